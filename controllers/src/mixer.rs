@@ -1,0 +1,124 @@
+//! Quad-X thrust allocation (EQUATIONS.md 1.5, 3 step 15) and its exact inverse.
+//!
+//! Rotor numbering is PX4 "Quad X": 1 front-right, 2 rear-left, 3 front-left, 4 rear-right;
+//! rotors 1 and 2 spin CCW seen from above (reaction torque +z body, nose right), 3 and 4 CW.
+//! Thrusts `F_i >= 0` push along body −z (up in FRD). `c_q` is a torque/thrust ratio in metres.
+
+use nalgebra::{Matrix4, Vector3, Vector4};
+
+/// Allocation between four rotor thrusts and the collective thrust / body torque `u`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mixer {
+    /// `l_ra = l_r/√2` [m]: the x and y distance of every rotor axis from the CoM.
+    pub arm_projection: f64,
+    /// `c_q` [m]: yaw reaction torque per newton of thrust.
+    pub torque_ratio: f64,
+}
+
+/// Collective thrust and body torque, the `u` of the model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Wrench {
+    /// `F_l` [N] along body z; negative is upward thrust (NED, EQUATIONS.md 1.3).
+    pub collective: f64,
+    /// `τ_b` [N·m] about the CoM, body (FRD) axes.
+    pub torque: Vector3<f64>,
+}
+
+/// Spin sense of each rotor: `+1` gives a `+c_q F_i` body z torque (EQUATIONS.md 1.5).
+pub const ROTOR_YAW_SIGN: [f64; 4] = [1.0, 1.0, -1.0, -1.0];
+
+impl Mixer {
+    /// A mixer for rotor axes at `arm_length` (= l_r, CoM to rotor axis [m]) on the diagonals.
+    pub fn new(arm_length: f64, torque_ratio: f64) -> Self {
+        Self {
+            arm_projection: arm_length / core::f64::consts::SQRT_2,
+            torque_ratio,
+        }
+    }
+
+    /// Body-frame positions `(x_i, y_i, 0)` [m] of the four rotor axes (rotor plane at CoM height).
+    pub fn rotor_positions(&self) -> [Vector3<f64>; 4] {
+        let a = self.arm_projection;
+        [
+            Vector3::new(a, a, 0.0),
+            Vector3::new(-a, -a, 0.0),
+            Vector3::new(a, -a, 0.0),
+            Vector3::new(-a, a, 0.0),
+        ]
+    }
+
+    /// The allocation matrix `A` with `[F_l, τ_x, τ_y, τ_z] = A F` (EQUATIONS.md 3 step 15).
+    pub fn matrix(&self) -> Matrix4<f64> {
+        let a = self.arm_projection;
+        let c = self.torque_ratio;
+        Matrix4::new(
+            -1.0, -1.0, -1.0, -1.0, //
+            -a, a, a, -a, //
+            a, -a, a, -a, //
+            c, c, -c, -c,
+        )
+    }
+
+    /// Rotor thrusts [N] to collective thrust and body torque: `u = A F`.
+    pub fn wrench(&self, thrusts: &[f64; 4]) -> Wrench {
+        let u = self.matrix() * Vector4::from_column_slice(thrusts);
+        Wrench {
+            collective: u[0],
+            torque: Vector3::new(u[1], u[2], u[3]),
+        }
+    }
+
+    /// Exact inverse `F = A⁻¹ u`, using that the rows of `A` are orthogonal:
+    /// `A⁻¹ = Aᵀ diag(1/4, 1/(4 l_ra²), 1/(4 l_ra²), 1/(4 c_q²))` (EQUATIONS.md 3 step 15, fixes F22).
+    pub fn thrusts(&self, wrench: &Wrench) -> [f64; 4] {
+        let a = self.arm_projection;
+        let c = self.torque_ratio;
+        let f = -wrench.collective / 4.0;
+        let tx = wrench.torque.x / (4.0 * a);
+        let ty = wrench.torque.y / (4.0 * a);
+        let tz = wrench.torque.z / (4.0 * c);
+        [
+            f - tx + ty + tz,
+            f + tx - ty + tz,
+            f + tx + ty - tz,
+            f - tx - ty - tz,
+        ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn equations_sheet_vector() {
+        // EQUATIONS.md 7: mixer(F_l = −13.6, τ_b = [0.1, −0.05, 0.02]).
+        let m = Mixer::new(0.225, 0.016);
+        let f = m.thrusts(&Wrench {
+            collective: -13.6,
+            torque: Vector3::new(0.1, -0.05, 0.02),
+        });
+        let expect = [3.476798, 3.948202, 3.166067, 3.008933];
+        for i in 0..4 {
+            assert!((f[i] - expect[i]).abs() < 1e-6, "{f:?}");
+        }
+    }
+
+    #[test]
+    fn inverse_is_exact() {
+        let m = Mixer::new(0.225, 0.016);
+        let f = [1.0, 2.5, 3.25, 0.5];
+        let back = m.thrusts(&m.wrench(&f));
+        for i in 0..4 {
+            assert!((back[i] - f[i]).abs() < 1e-12);
+        }
+        // Rotor geometry agrees with the matrix: τ = Σ r_i × (0,0,−F_i) + yaw reaction.
+        let w = m.wrench(&f);
+        let mut tau = Vector3::zeros();
+        for (i, r) in m.rotor_positions().iter().enumerate() {
+            tau += r.cross(&Vector3::new(0.0, 0.0, -f[i]));
+            tau.z += ROTOR_YAW_SIGN[i] * m.torque_ratio * f[i];
+        }
+        assert!((tau - w.torque).norm() < 1e-12);
+    }
+}

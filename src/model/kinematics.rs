@@ -1,0 +1,158 @@
+//! Kinematics of the UAV, hook and load (EQUATIONS.md 1.2, 2.1).
+
+use nalgebra::{Matrix3, Matrix3x2, Vector2, Vector3};
+
+use super::{Params, State};
+
+/// `[v]×`, the skew matrix with `[v]× w = v × w`.
+pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+/// `R_b^i = Rz(ψ) Ry(θ) Rx(φ)`, body to inertial (EQUATIONS.md 1.2, F1).
+pub fn body_to_inertial(eta: &Vector3<f64>) -> Matrix3<f64> {
+    let (sf, cf) = eta.x.sin_cos();
+    let (st, ct) = eta.y.sin_cos();
+    let (sp, cp) = eta.z.sin_cos();
+    Matrix3::new(
+        ct * cp,
+        sf * st * cp - cf * sp,
+        cf * st * cp + sf * sp,
+        ct * sp,
+        sf * st * sp + cf * cp,
+        cf * st * sp - sf * cp,
+        -st,
+        sf * ct,
+        cf * ct,
+    )
+}
+
+/// ZYX Euler angles `[φ, θ, ψ]` of a rotation matrix `R_b^i`, ψ in (−π, π].
+pub fn euler_from_rotation(r: &Matrix3<f64>) -> Vector3<f64> {
+    let theta = (-r[(2, 0)]).clamp(-1.0, 1.0).asin();
+    let phi = r[(2, 1)].atan2(r[(2, 2)]);
+    let psi = r[(1, 0)].atan2(r[(0, 0)]);
+    Vector3::new(phi, theta, psi)
+}
+
+/// Euler-rate matrix `R_v` with `ω_b = R_v η̇` (EQUATIONS.md 1.2).
+pub fn euler_rate_matrix(eta: &Vector3<f64>) -> Matrix3<f64> {
+    let (sf, cf) = eta.x.sin_cos();
+    let (st, ct) = eta.y.sin_cos();
+    Matrix3::new(1.0, 0.0, -st, 0.0, cf, sf * ct, 0.0, -sf, cf * ct)
+}
+
+/// Cable direction `n = R_p^i e3 = [cα sβ, −sα, cα cβ]` (hook to load, inertial).
+pub fn cable_direction(sigma: &Vector2<f64>) -> Vector3<f64> {
+    let (sa, ca) = sigma.x.sin_cos();
+    let (sb, cb) = sigma.y.sin_cos();
+    Vector3::new(ca * sb, -sa, ca * cb)
+}
+
+/// Swing angles `[α, β]` of a cable direction `n` (any length): `α = −asin(n_y)`, `β = atan2(n_x, n_z)`.
+pub fn swing_from_direction(n: &Vector3<f64>) -> Vector2<f64> {
+    let u = n.normalize();
+    Vector2::new((-u.y).clamp(-1.0, 1.0).asin(), u.x.atan2(u.z))
+}
+
+/// All kinematic quantities at one state, computed once and shared by the dynamics.
+#[derive(Clone, Debug)]
+pub struct Kinematics {
+    /// `R_b^i`.
+    pub rotation: Matrix3<f64>,
+    /// `R_v`.
+    pub euler_rate: Matrix3<f64>,
+    /// `Ṙ_v`.
+    pub euler_rate_dot: Matrix3<f64>,
+    /// Body rate `ω = R_v η̇` [rad/s], FRD.
+    pub body_rate: Vector3<f64>,
+    /// `J_L = ∂(R_b^i L)/∂η = −R_b^i [L]× R_v` (EQUATIONS.md 1.4).
+    pub hook_jacobian: Matrix3<f64>,
+    /// Cable direction `n` (unit, hook to load).
+    pub cable_direction: Vector3<f64>,
+    /// `N_σ = ∂n/∂σ` (EQUATIONS.md 2.1).
+    pub swing_jacobian: Matrix3x2<f64>,
+    /// `a_n`, the velocity-product part of `n̈` (EQUATIONS.md 2.1).
+    pub cable_accel_bias: Vector3<f64>,
+    /// Hook (suspension point) position `ξ = ξ_q + R_b^i L` [m].
+    pub suspension_point: Vector3<f64>,
+    /// Hook velocity `ξ̇ = ξ̇_q + R_b^i (ω × L)` [m/s].
+    pub suspension_point_velocity: Vector3<f64>,
+    /// Load position `ξ_p = ξ + l n` [m].
+    pub load_position: Vector3<f64>,
+    /// Load velocity `ξ̇_p = ξ̇ + l N_σ σ̇` [m/s].
+    pub load_velocity: Vector3<f64>,
+    /// `a_p = J̇_p q̇`, the velocity-product part of `ξ̈_p` (EQUATIONS.md 2.4).
+    pub load_accel_bias: Vector3<f64>,
+    /// `R_b^i ((Ṙ_v η̇) × L + ω × (ω × L))`, the velocity part of `R̈_b^i L`.
+    pub hook_accel_bias: Vector3<f64>,
+}
+
+impl Kinematics {
+    /// Computes every kinematic quantity at `state`.
+    pub fn new(p: &Params, state: &State) -> Self {
+        let eta = state.attitude();
+        let eta_dot = state.attitude_rates();
+        let sigma = state.swing_angles();
+        let sigma_dot = state.swing_rates();
+        let (sf, cf) = eta.x.sin_cos();
+        let (st, ct) = eta.y.sin_cos();
+        let (sa, ca) = sigma.x.sin_cos();
+        let (sb, cb) = sigma.y.sin_cos();
+        let (fd, td) = (eta_dot.x, eta_dot.y);
+        let (ad, bd) = (sigma_dot.x, sigma_dot.y);
+
+        let rotation = body_to_inertial(&eta);
+        let euler_rate = euler_rate_matrix(&eta);
+        #[rustfmt::skip]
+        let euler_rate_dot = Matrix3::new(
+            0.0, 0.0, -ct * td,
+            0.0, -sf * fd, cf * ct * fd - sf * st * td,
+            0.0, -cf * fd, -sf * ct * fd - cf * st * td,
+        );
+        let body_rate = euler_rate * eta_dot;
+        let l_vec = p.suspension_point;
+        let hook_jacobian = -rotation * skew(&l_vec) * euler_rate;
+
+        let n = Vector3::new(ca * sb, -sa, ca * cb);
+        #[rustfmt::skip]
+        let swing_jacobian = Matrix3x2::new(
+            -sa * sb, ca * cb,
+            -ca, 0.0,
+            -sa * cb, -ca * sb,
+        );
+        let s2 = ad * ad + bd * bd;
+        let cable_accel_bias = Vector3::new(
+            -ca * sb * s2 - 2.0 * sa * cb * ad * bd,
+            sa * ad * ad,
+            -ca * cb * s2 + 2.0 * sa * sb * ad * bd,
+        );
+
+        let l = p.cable_length;
+        let suspension_point = state.uav_position() + rotation * l_vec;
+        let suspension_point_velocity = state.uav_velocity() + rotation * body_rate.cross(&l_vec);
+        let load_position = suspension_point + n * l;
+        let load_velocity = suspension_point_velocity + swing_jacobian * sigma_dot * l;
+        let hook_accel_bias = rotation
+            * ((euler_rate_dot * eta_dot).cross(&l_vec)
+                + body_rate.cross(&body_rate.cross(&l_vec)));
+        let load_accel_bias = hook_accel_bias + cable_accel_bias * l;
+
+        Self {
+            rotation,
+            euler_rate,
+            euler_rate_dot,
+            body_rate,
+            hook_jacobian,
+            cable_direction: n,
+            swing_jacobian,
+            cable_accel_bias,
+            suspension_point,
+            suspension_point_velocity,
+            load_position,
+            load_velocity,
+            load_accel_bias,
+            hook_accel_bias,
+        }
+    }
+}

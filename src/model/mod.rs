@@ -1,0 +1,17 @@
+//! The paper's Euler-Lagrange model of a UAV with an off-center slung load (EQUATIONS.md 2).
+//!
+//! Generalized coordinates `q = [x_q, y_q, z_q, φ, θ, ψ, α, β]` (UAV CoM in NED, ZYX Euler
+//! angles, swing angles of the cable relative to NED). Everything is SI, angles in radians.
+
+pub mod dynamics;
+pub mod kinematics;
+pub mod params;
+pub mod state;
+
+pub use dynamics::{
+    coriolis, energy, forward_dynamics, generalized_force, gravity, mass_matrix, tension, Energy,
+    ExternalWrench, ModelError,
+};
+pub use kinematics::Kinematics;
+pub use params::Params;
+pub use state::{State, Vector8};

@@ -1,0 +1,58 @@
+//! Physical parameters of the vehicle and load (paper Table I plus EQUATIONS.md 5.4).
+
+use nalgebra::Vector3;
+use uosl_controllers::Mixer;
+
+/// Everything the model and the plants need to know about the vehicle and its load.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Params {
+    /// Gravity `g` [m/s²], acting along +z (NED, down).
+    pub gravity: f64,
+    /// UAV mass `m_q` [kg].
+    pub uav_mass: f64,
+    /// UAV principal inertia `diag(I_xx, I_yy, I_zz)` [kg·m²] in the body frame FRD.
+    pub uav_inertia: Vector3<f64>,
+    /// Rotor arm `l_r` [m]: CoM to each rotor axis.
+    pub arm_length: f64,
+    /// Rotor torque/thrust ratio `c_q` [m].
+    pub torque_ratio: f64,
+    /// Upper limit of each rotor's thrust [N] (used by actuators and controllers, not the plant).
+    pub max_rotor_thrust: f64,
+    /// Load mass `m_p` [kg].
+    pub load_mass: f64,
+    /// Isotropic inertia of the load body in the rapier plant [kg·m²] (a point mass: tiny).
+    pub load_inertia: f64,
+    /// Cable length `l` [m].
+    pub cable_length: f64,
+    /// Hook offset `L` [m] from the UAV CoM, body frame FRD (EQUATIONS.md 1.3).
+    pub suspension_point: Vector3<f64>,
+}
+
+impl Params {
+    /// The paper's Table I with the assumed values of EQUATIONS.md 5.4 and the first flight's hook
+    /// offset `L = [−0.12, 0, −0.05]` m.
+    pub fn paper() -> Self {
+        Self {
+            gravity: 9.81,
+            uav_mass: 1.32,
+            uav_inertia: Vector3::new(12.71e-3, 12.71e-3, 2.37e-3),
+            arm_length: 0.225,
+            torque_ratio: 0.016,
+            max_rotor_thrust: 8.0,
+            load_mass: 0.066,
+            load_inertia: 1e-9,
+            cable_length: 1.0,
+            suspension_point: Vector3::new(-0.12, 0.0, -0.05),
+        }
+    }
+
+    /// The quad-X mixer of this vehicle.
+    pub fn mixer(&self) -> Mixer {
+        Mixer::new(self.arm_length, self.torque_ratio)
+    }
+
+    /// Total mass `m_q + m_p` [kg].
+    pub fn total_mass(&self) -> f64 {
+        self.uav_mass + self.load_mass
+    }
+}

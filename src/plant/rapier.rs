@@ -1,0 +1,381 @@
+//! The rapier plant: the same system built independently from rigid bodies and a joint
+//! (DESIGN.md 4). The UAV is one dynamic body; the load is a second, point-like body; the
+//! cable is an impulse `SphericalJoint` (a rigid link, the paper's model) or a `RopeJoint`
+//! (may go slack). Nothing of the analytic model is used while stepping: only the initial
+//! tension at t = 0, before any step exists to measure it, comes from the model.
+
+use nalgebra::{Matrix3, Vector2, Vector3};
+use rapier3d_f64::math::{Matrix as DMat3, Rotation as DQuat, Vector as DVec3};
+use rapier3d_f64::prelude::{
+    ImpulseJointHandle, MassProperties, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
+    RopeJointBuilder, SphericalJointBuilder,
+};
+use serde::{Deserialize, Serialize};
+
+use super::{EnergyBalance, Plant, PlantError, PlantInput};
+use crate::model::kinematics::{euler_from_rotation, swing_from_direction};
+use crate::model::{self, Energy, Kinematics, Params, State, Vector8};
+use uosl_controllers::ROTOR_YAW_SIGN;
+
+/// How the cable is modelled in rapier.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CableKind {
+    /// Impulse spherical joint anchored `l` from the load's centre: a rigid link (the paper's model).
+    #[default]
+    Spherical,
+    /// Rope joint (maximum distance `l`): taut like a link, but may go slack.
+    Rope,
+}
+
+/// Solver settings of the rapier world, exposed so users can trade speed for accuracy.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RapierOptions {
+    /// Cable joint kind.
+    pub cable: CableKind,
+    /// `IntegrationParameters::num_solver_iterations`: rapier's substeps per step.
+    pub substeps: usize,
+    /// `num_internal_stabilization_iterations` (position-error correction passes per substep).
+    pub stabilization_iterations: usize,
+    /// `num_internal_pgs_iterations` (velocity iterations per substep).
+    pub pgs_iterations: usize,
+    /// Apply rotor forces along the attitude predicted at mid-step instead of the attitude at
+    /// the start of the step. Rapier holds user forces fixed in world axes over a step; the
+    /// thrust direction then lags the body by dt/2, a first-order error in dt.
+    pub midpoint_forces: bool,
+}
+
+impl Default for RapierOptions {
+    fn default() -> Self {
+        Self {
+            cable: CableKind::Spherical,
+            substeps: 4,
+            stabilization_iterations: 0,
+            pgs_iterations: 1,
+            midpoint_forces: true,
+        }
+    }
+}
+
+/// A UAV and its slung load as rapier rigid bodies.
+pub struct RapierPlant {
+    params: Params,
+    options: RapierOptions,
+    world: PhysicsWorld,
+    uav: RigidBodyHandle,
+    load: RigidBodyHandle,
+    cable: ImpulseJointHandle,
+    /// Last reported yaw [rad], for unwrapping ψ so it is continuous like the model's.
+    last_yaw: f64,
+    tension: Vector3<f64>,
+    input_work: f64,
+    steps: u64,
+    time: f64,
+}
+
+fn to_glam(v: &Vector3<f64>) -> DVec3 {
+    DVec3::new(v.x, v.y, v.z)
+}
+
+fn to_na(v: DVec3) -> Vector3<f64> {
+    Vector3::new(v.x, v.y, v.z)
+}
+
+fn rotation_to_quat(r: &Matrix3<f64>) -> DQuat {
+    let m = DMat3::from_cols(
+        to_glam(&r.column(0).into_owned()),
+        to_glam(&r.column(1).into_owned()),
+        to_glam(&r.column(2).into_owned()),
+    );
+    DQuat::from_mat3(&m).normalize()
+}
+
+fn quat_to_rotation(q: &DQuat) -> Matrix3<f64> {
+    let m = DMat3::from_quat(*q);
+    Matrix3::from_columns(&[to_na(m.x_axis), to_na(m.y_axis), to_na(m.z_axis)])
+}
+
+/// Wraps an angle to (−π, π].
+fn wrap(a: f64) -> f64 {
+    let w = a.rem_euclid(std::f64::consts::TAU);
+    if w > std::f64::consts::PI {
+        w - std::f64::consts::TAU
+    } else {
+        w
+    }
+}
+
+impl RapierPlant {
+    /// Builds the world at `initial` (NED gravity, no colliders, nothing can sleep).
+    pub fn new(params: Params, initial: State, options: RapierOptions) -> Self {
+        let k = Kinematics::new(&params, &initial);
+        let mut world = PhysicsWorld::new();
+        world.gravity = DVec3::new(0.0, 0.0, params.gravity);
+        let ip = &mut world.integration_parameters;
+        ip.num_solver_iterations = options.substeps.max(1);
+        ip.num_internal_stabilization_iterations = options.stabilization_iterations;
+        ip.num_internal_pgs_iterations = options.pgs_iterations.max(1);
+
+        let uav_body = RigidBodyBuilder::dynamic()
+            .translation(to_glam(&initial.uav_position()))
+            .linvel(to_glam(&initial.uav_velocity()))
+            .angvel(to_glam(&(k.rotation * k.body_rate)))
+            .additional_mass_properties(MassProperties::new(
+                DVec3::ZERO,
+                params.uav_mass,
+                to_glam(&params.uav_inertia),
+            ))
+            .can_sleep(false)
+            .linear_damping(0.0)
+            .angular_damping(0.0)
+            .build();
+        let mut uav_body = uav_body;
+        uav_body.set_rotation(rotation_to_quat(&k.rotation), true);
+
+        // The load swings about the hook: its angular velocity is the cable's, n × ṅ.
+        let n = k.cable_direction;
+        let n_dot = k.swing_jacobian * initial.swing_rates();
+        let load_body = RigidBodyBuilder::dynamic()
+            .translation(to_glam(&k.load_position))
+            .linvel(to_glam(&k.load_velocity))
+            .angvel(to_glam(&n.cross(&n_dot)))
+            .additional_mass_properties(MassProperties::new(
+                DVec3::ZERO,
+                params.load_mass,
+                DVec3::splat(params.load_inertia),
+            ))
+            .can_sleep(false)
+            .linear_damping(0.0)
+            .angular_damping(0.0)
+            .build();
+
+        let uav = world.bodies.insert(uav_body);
+        let load = world.bodies.insert(load_body);
+        let hook_local = to_glam(&params.suspension_point);
+        let cable = match options.cable {
+            CableKind::Spherical => {
+                // Anchor on the load at −l n (load frame = world frame at t = 0).
+                let joint = SphericalJointBuilder::new()
+                    .local_anchor1(hook_local)
+                    .local_anchor2(to_glam(&(-n * params.cable_length)))
+                    .contacts_enabled(false);
+                world.impulse_joints.insert(uav, load, joint, true)
+            }
+            CableKind::Rope => {
+                let joint = RopeJointBuilder::new(params.cable_length)
+                    .local_anchor1(hook_local)
+                    .local_anchor2(DVec3::ZERO)
+                    .contacts_enabled(false);
+                world.impulse_joints.insert(uav, load, joint, true)
+            }
+        };
+
+        // No step has happened yet: take the tension at t = 0 from the model at zero input.
+        let zero = PlantInput::default();
+        let wrench = params.mixer().wrench(&zero.rotor_thrusts);
+        let qg = model::generalized_force(&params, &k, &wrench, &zero.external);
+        let tension = model::forward_dynamics(&params, &k, &initial, &qg)
+            .map(|qdd| model::tension(&params, &k, &qdd, &zero.external))
+            .unwrap_or_else(|_| Vector3::repeat(f64::NAN));
+
+        Self {
+            last_yaw: initial.q[5],
+            params,
+            options,
+            world,
+            uav,
+            load,
+            cable,
+            tension,
+            input_work: 0.0,
+            steps: 0,
+            time: 0.0,
+        }
+    }
+
+    /// The solver options in use.
+    pub fn options(&self) -> &RapierOptions {
+        &self.options
+    }
+
+    /// Distance between the hook on the UAV and the cable's anchor on the load [m]: the joint's
+    /// constraint error (0 for an exact rigid link; for a rope it is the slack).
+    pub fn joint_gap(&self) -> f64 {
+        let uav = &self.world.bodies[self.uav];
+        let load = &self.world.bodies[self.load];
+        let joint = &self
+            .world
+            .impulse_joints
+            .get(self.cable)
+            .expect("cable joint")
+            .data;
+        let a1 = uav
+            .position()
+            .transform_point(joint.local_frame1.translation);
+        let a2 = load
+            .position()
+            .transform_point(joint.local_frame2.translation);
+        match self.options.cable {
+            CableKind::Spherical => (a1 - a2).length(),
+            CableKind::Rope => (a1 - a2).length() - self.params.cable_length,
+        }
+    }
+
+    /// Power of a force through the CoM and a torque, both in world axes.
+    fn uav_power(force: DVec3, torque: DVec3, v: DVec3, w: DVec3) -> f64 {
+        force.dot(v) + torque.dot(w)
+    }
+}
+
+impl Plant for RapierPlant {
+    fn name(&self) -> &'static str {
+        "rapier"
+    }
+
+    fn state(&self) -> State {
+        let uav = &self.world.bodies[self.uav];
+        let load = &self.world.bodies[self.load];
+        let r = quat_to_rotation(uav.rotation());
+        let mut eta = euler_from_rotation(&r);
+        eta.z = self.last_yaw + wrap(eta.z - self.last_yaw);
+        let w_world = to_na(uav.angvel());
+        let w = r.transpose() * w_world;
+        let (sf, cf) = eta.x.sin_cos();
+        let (st, ct) = eta.y.sin_cos();
+        // η̇ = R_v⁻¹ ω (EQUATIONS.md 1.2)
+        let yaw_rate = (w.y * sf + w.z * cf) / ct;
+        let eta_dot = Vector3::new(w.x + st * yaw_rate, w.y * cf - w.z * sf, yaw_rate);
+
+        let x_q = to_na(uav.translation());
+        let v_q = to_na(uav.linvel());
+        let hook_arm = r * self.params.suspension_point;
+        let hook = x_q + hook_arm;
+        let hook_vel = v_q + w_world.cross(&hook_arm);
+        let d = to_na(load.translation()) - hook;
+        let sigma = swing_from_direction(&d);
+        let n = d.normalize();
+        let v_rel = to_na(load.linvel()) - hook_vel;
+        let n_dot = (v_rel - n * v_rel.dot(&n)) / d.norm();
+        let (sa, ca) = sigma.x.sin_cos();
+        let (sb, cb) = sigma.y.sin_cos();
+        let e_alpha = Vector3::new(-sa * sb, -ca, -sa * cb);
+        let e_beta = Vector3::new(ca * cb, 0.0, -ca * sb);
+        let sigma_dot = Vector2::new(e_alpha.dot(&n_dot), e_beta.dot(&n_dot) / (ca * ca));
+
+        let mut q = Vector8::zeros();
+        let mut qd = Vector8::zeros();
+        q.fixed_rows_mut::<3>(0).copy_from(&x_q);
+        q.fixed_rows_mut::<3>(3).copy_from(&eta);
+        q.fixed_rows_mut::<2>(6).copy_from(&sigma);
+        qd.fixed_rows_mut::<3>(0).copy_from(&v_q);
+        qd.fixed_rows_mut::<3>(3).copy_from(&eta_dot);
+        qd.fixed_rows_mut::<2>(6).copy_from(&sigma_dot);
+        State::new(q, qd)
+    }
+
+    fn step(&mut self, input: &PlantInput, dt: f64) -> Result<(), PlantError> {
+        let p = &self.params;
+        let mixer = p.mixer();
+        let ext = &input.external;
+        self.world.integration_parameters.dt = dt;
+
+        let (v0, w0) = {
+            let uav = &mut self.world.bodies[self.uav];
+            let q_now = *uav.rotation();
+            let w_world = uav.angvel();
+            // Attitude at mid-step (see `RapierOptions::midpoint_forces`).
+            let q_force = if self.options.midpoint_forces {
+                (DQuat::from_scaled_axis(w_world * (0.5 * dt)) * q_now).normalize()
+            } else {
+                q_now
+            };
+            let com = uav.translation();
+            uav.reset_forces(true);
+            uav.reset_torques(true);
+            let body_z = q_force * DVec3::Z;
+            for (i, r_i) in mixer.rotor_positions().iter().enumerate() {
+                let f_i = input.rotor_thrusts[i];
+                // Thrust along body −z at the rotor; yaw reaction ±c_q F_i (EQUATIONS.md 1.5).
+                uav.add_force_at_point(body_z * (-f_i), com + q_force * to_glam(r_i), true);
+                uav.add_torque(body_z * (ROTOR_YAW_SIGN[i] * p.torque_ratio * f_i), true);
+            }
+            uav.add_force(to_glam(&ext.uav_force), true);
+            uav.add_torque(q_force * to_glam(&ext.uav_torque), true);
+            (uav.linvel(), uav.angvel())
+        };
+        let (f_uav, t_uav) = {
+            let uav = &self.world.bodies[self.uav];
+            (uav.user_force(), uav.user_torque())
+        };
+        let vp0 = {
+            let load = &mut self.world.bodies[self.load];
+            load.reset_forces(true);
+            load.reset_torques(true);
+            load.add_force(to_glam(&ext.load_force), true);
+            load.linvel()
+        };
+
+        self.world.step();
+
+        let uav = &self.world.bodies[self.uav];
+        let load = &self.world.bodies[self.load];
+        let (v1, w1, vp1) = (uav.linvel(), uav.angvel(), load.linvel());
+        // Work of the held forces over the step, by the trapezoidal rule on their power.
+        let f_load = to_glam(&ext.load_force);
+        self.input_work += 0.5
+            * dt
+            * (Self::uav_power(f_uav, t_uav, v0, w0)
+                + Self::uav_power(f_uav, t_uav, v1, w1)
+                + f_load.dot(vp0 + vp1));
+        // Mean cable force on the load over the step, from its momentum balance.
+        self.tension = to_na(vp1 - vp0) * (p.load_mass / dt)
+            - Vector3::z() * (p.load_mass * p.gravity)
+            - ext.load_force;
+        self.steps += 1;
+        self.time = self.steps as f64 * dt;
+
+        let finite = uav.translation().is_finite()
+            && uav.rotation().is_finite()
+            && v1.is_finite()
+            && w1.is_finite()
+            && load.translation().is_finite()
+            && vp1.is_finite();
+        if !finite {
+            return Err(PlantError::Diverged {
+                plant: "rapier",
+                time: self.time,
+            });
+        }
+        let yaw = self.state().q[5];
+        self.last_yaw = yaw;
+        Ok(())
+    }
+
+    fn cable_tension(&self) -> Vector3<f64> {
+        self.tension
+    }
+
+    fn load_position(&self) -> Vector3<f64> {
+        to_na(self.world.bodies[self.load].translation())
+    }
+
+    fn energy_balance(&self) -> EnergyBalance {
+        let p = &self.params;
+        let uav = &self.world.bodies[self.uav];
+        let load = &self.world.bodies[self.load];
+        let r = quat_to_rotation(uav.rotation());
+        let w = r.transpose() * to_na(uav.angvel());
+        let wp = to_na(load.angvel());
+        let kinetic = 0.5 * p.uav_mass * to_na(uav.linvel()).norm_squared()
+            + 0.5 * w.dot(&p.uav_inertia.component_mul(&w))
+            + 0.5 * p.load_mass * to_na(load.linvel()).norm_squared()
+            + 0.5 * p.load_inertia * wp.norm_squared();
+        let potential =
+            -p.gravity * (p.uav_mass * uav.translation().z + p.load_mass * load.translation().z);
+        EnergyBalance {
+            energy: Energy { kinetic, potential },
+            input_work: self.input_work,
+        }
+    }
+}
