@@ -1,1 +1,222 @@
-fn main() {}
+//! `uosl`: the command-line interface. It parses, calls the library and prints.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use uosl::model::{self, Kinematics, State, Vector8};
+use uosl::plant::{AnalyticPlant, Plant, RapierPlant};
+use uosl::record::{csv::CsvRecorder, ensure_dir, write_atomic};
+use uosl::scenario::{PlantKind, Scenario, VehicleFile};
+use uosl::sim::{run_open_loop, RunTiming};
+
+/// Co-simulator for a quadrotor UAV with an off-center slung load: the paper's analytic model
+/// against the rapier3d rigid-body engine.
+#[derive(Parser)]
+#[command(name = "uosl", version, about)]
+struct Cli {
+    /// No progress bars.
+    #[arg(long, short, global = true)]
+    quiet: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scenario on one plant and write DIR/trajectory.csv.
+    Simulate {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Plant to run (default: the scenario's `plant.kind`).
+        #[arg(long, value_enum)]
+        plant: Option<PlantKind>,
+        /// Step [s] (default: the scenario's `plant.dt`).
+        #[arg(long)]
+        dt: Option<f64>,
+        /// Sample period of the CSV [s] (default: the scenario's `output.sample`, 0.01).
+        #[arg(long)]
+        sample: Option<f64>,
+        /// Output directory (default: out/<scenario name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Run both plants on the same input; report their differences, energy drift and a
+    /// dt-convergence table (printed, and written as validation.md and validation.json).
+    Validate {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Output directory (default: out/<scenario name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Print M(q), C(q,q̇)q̇ and G(q) at a state (for checking the derivation).
+    Model {
+        /// Vehicle file (TOML).
+        vehicle: PathBuf,
+        /// q = x_q,y_q,z_q,phi,theta,psi,alpha,beta [m, rad].
+        #[arg(long, allow_hyphen_values = true)]
+        q: String,
+        /// q̇ [m/s, rad/s], 8 values (default zeros).
+        #[arg(long, allow_hyphen_values = true)]
+        qdot: Option<String>,
+        /// Print JSON: {"M": 8×8 row-major, "Cqdot": [8], "G": [8]}.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match dispatch(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn dispatch(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Simulate {
+            scenario,
+            plant,
+            dt,
+            sample,
+            out,
+        } => simulate(&scenario, plant, dt, sample, out, cli.quiet),
+        Command::Validate { scenario, out } => validate(&scenario, out, cli.quiet),
+        Command::Model {
+            vehicle,
+            q,
+            qdot,
+            json,
+        } => model_cmd(&vehicle, &q, qdot.as_deref(), json),
+    }
+}
+
+fn out_dir(out: Option<PathBuf>, scenario: &Scenario) -> PathBuf {
+    out.unwrap_or_else(|| Path::new("out").join(scenario.name()))
+}
+
+fn progress_bar(quiet: bool, len: u64) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(len);
+    bar.set_style(
+        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} steps ({eta})")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar
+}
+
+fn simulate(
+    file: &Path,
+    plant: Option<PlantKind>,
+    dt: Option<f64>,
+    sample: Option<f64>,
+    out: Option<PathBuf>,
+    quiet: bool,
+) -> Result<()> {
+    let sc = Scenario::load(file)?;
+    let kind = plant.unwrap_or(sc.spec.plant.kind);
+    let dt = dt.unwrap_or(sc.dt());
+    if !(dt > 0.0 && dt <= 0.1) {
+        bail!("--dt: {dt} is outside (0, 0.1] s");
+    }
+    let sample = sample.unwrap_or(sc.spec.output.sample);
+    let timing = RunTiming::new(sc.spec.duration, dt, sample).map_err(|e| anyhow::anyhow!("--sample: {e}"))?;
+    let dir = out_dir(out, &sc);
+    ensure_dir(&dir)?;
+    let mut plant: Box<dyn Plant> = match kind {
+        PlantKind::Analytic => Box::new(AnalyticPlant::new(sc.params.clone(), sc.initial)),
+        PlantKind::Rapier => Box::new(RapierPlant::new(sc.params.clone(), sc.initial, sc.spec.plant.rapier)),
+    };
+    let csv_path = dir.join("trajectory.csv");
+    let mut csv = CsvRecorder::create(&csv_path)?;
+    let bar = progress_bar(quiet || timing.steps < 20_000, timing.steps);
+    bar.set_message(format!("{} on {}", sc.name(), kind.name()));
+    run_open_loop(plant.as_mut(), &sc.params, &sc.inputs, &timing, &mut csv, &mut |k, _| bar.set_position(k))
+        .with_context(|| format!("simulating {}", file.display()))?;
+    bar.finish_and_clear();
+    let path = csv.finish()?;
+    if !quiet {
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn validate(file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<()> {
+    let sc = Scenario::load(file)?;
+    let dir = out_dir(out, &sc);
+    ensure_dir(&dir)?;
+    let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new_spinner() };
+    let report = uosl::validate::validate(&sc, &mut |m| bar.set_message(m.to_string()))
+        .with_context(|| format!("validating {}", file.display()))?;
+    bar.finish_and_clear();
+    let md = report.to_markdown();
+    print!("{md}");
+    write_atomic(&dir.join("validation.md"), md.as_bytes())?;
+    let json = serde_json::to_string_pretty(&report)?;
+    write_atomic(&dir.join("validation.json"), json.as_bytes())?;
+    if !quiet {
+        println!("\nwrote {}/validation.md and validation.json", dir.display());
+    }
+    Ok(())
+}
+
+fn parse_vec8(what: &str, s: &str) -> Result<Vector8> {
+    let vals: Vec<f64> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f64>().with_context(|| format!("{what}: `{t}` is not a number")))
+        .collect::<Result<_>>()?;
+    if vals.len() != 8 {
+        bail!("{what}: expected 8 comma-separated values, got {}", vals.len());
+    }
+    if let Some(v) = vals.iter().find(|v| !v.is_finite()) {
+        bail!("{what}: {v} is not finite");
+    }
+    Ok(Vector8::from_column_slice(&vals))
+}
+
+fn model_cmd(vehicle: &Path, q: &str, qdot: Option<&str>, json: bool) -> Result<()> {
+    let (_, p) = VehicleFile::load(vehicle)?;
+    let q = parse_vec8("--q", q)?;
+    let qd = match qdot {
+        Some(s) => parse_vec8("--qdot", s)?,
+        None => Vector8::zeros(),
+    };
+    if q[4].cos() < 1e-6 || q[6].cos() < 1e-6 {
+        bail!("--q: theta and alpha must be within (-pi/2, pi/2): the model is singular at ±90°");
+    }
+    let s = State::new(q, qd);
+    let k = Kinematics::new(&p, &s);
+    let m = model::mass_matrix(&p, &k);
+    let c = model::coriolis(&p, &k, &s);
+    let g = model::gravity(&p, &k);
+    if json {
+        let rows: Vec<Vec<f64>> = (0..8).map(|i| (0..8).map(|j| m[(i, j)]).collect()).collect();
+        let v = serde_json::json!({
+            "M": rows,
+            "Cqdot": c.as_slice(),
+            "G": g.as_slice(),
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!("M(q) =");
+        for i in 0..8 {
+            let row: Vec<String> = (0..8).map(|j| format!("{:>14.6e}", m[(i, j)])).collect();
+            println!("  {}", row.join(" "));
+        }
+        let fmt = |v: &Vector8| v.iter().map(|x| format!("{x:.9e}")).collect::<Vec<_>>().join(", ");
+        println!("C(q,qdot) qdot = [{}]", fmt(&c));
+        println!("G(q) = [{}]", fmt(&g));
+    }
+    Ok(())
+}

@@ -44,6 +44,19 @@ pub struct RapierOptions {
     /// the start of the step. Rapier holds user forces fixed in world axes over a step; the
     /// thrust direction then lags the body by dt/2, a first-order error in dt.
     pub midpoint_forces: bool,
+    /// Treat rapier's symplectic Euler as the leapfrog scheme it is conjugate to: start the
+    /// bodies from the velocity half a substep back, `v(−h/2) = v(0) − a(0) h/2`, and report
+    /// velocities moved forward by half a substep, `v(t) = u + a h/2`. Positions then converge
+    /// at second order in dt instead of first (free fall: the ½·g·t·h offset disappears).
+    /// Nothing inside the engine changes.
+    pub staggered_velocities: bool,
+    /// Pre-scale the UAV's user torque so the engine's step-start world inertia acts like the
+    /// mid-step one (see `apply_forces`).
+    pub midpoint_inertia: bool,
+    /// rapier steps per plant step: the engine runs at `dt / engine_steps`. rapier builds its
+    /// constraints with the world inertia at the start of each engine step, an error of first
+    /// order in the engine step that substeps do not remove; this does.
+    pub engine_steps: usize,
 }
 
 impl Default for RapierOptions {
@@ -54,6 +67,9 @@ impl Default for RapierOptions {
             stabilization_iterations: 0,
             pgs_iterations: 1,
             midpoint_forces: true,
+            staggered_velocities: true,
+            midpoint_inertia: false,
+            engine_steps: 1,
         }
     }
 }
@@ -72,6 +88,28 @@ pub struct RapierPlant {
     input_work: f64,
     steps: u64,
     time: f64,
+    /// Raw rapier velocities before the last step, and that step's length.
+    previous: Option<(BodyVelocities, f64)>,
+}
+
+/// Linear and angular (world) velocities of both bodies as rapier holds them.
+#[derive(Clone, Copy, Debug)]
+struct BodyVelocities {
+    uav_lin: DVec3,
+    uav_ang: DVec3,
+    load_lin: DVec3,
+    load_ang: DVec3,
+}
+
+impl BodyVelocities {
+    fn map2(&self, o: &Self, f: impl Fn(DVec3, DVec3) -> DVec3) -> Self {
+        Self {
+            uav_lin: f(self.uav_lin, o.uav_lin),
+            uav_ang: f(self.uav_ang, o.uav_ang),
+            load_lin: f(self.load_lin, o.load_lin),
+            load_ang: f(self.load_ang, o.load_ang),
+        }
+    }
 }
 
 fn to_glam(v: &Vector3<f64>) -> DVec3 {
@@ -191,7 +229,109 @@ impl RapierPlant {
             input_work: 0.0,
             steps: 0,
             time: 0.0,
+            previous: None,
         }
+    }
+
+    fn raw_velocities(&self) -> BodyVelocities {
+        let uav = &self.world.bodies[self.uav];
+        let load = &self.world.bodies[self.load];
+        BodyVelocities {
+            uav_lin: uav.linvel(),
+            uav_ang: uav.angvel(),
+            load_lin: load.linvel(),
+            load_ang: load.angvel(),
+        }
+    }
+
+    fn set_raw_velocities(&mut self, v: &BodyVelocities) {
+        let uav = &mut self.world.bodies[self.uav];
+        uav.set_linvel(v.uav_lin, true);
+        uav.set_angvel(v.uav_ang, true);
+        let load = &mut self.world.bodies[self.load];
+        load.set_linvel(v.load_lin, true);
+        load.set_angvel(v.load_ang, true);
+    }
+
+    /// Substep length `h` [s].
+    fn substep(&self, dt: f64) -> f64 {
+        dt / self.world.integration_parameters.num_solver_iterations.max(1) as f64
+    }
+
+    /// Velocities at the current time: the raw (half-substep-behind) ones moved forward by
+    /// `a h/2`, with `a` the mean acceleration of the last step (see `staggered_velocities`).
+    fn velocities(&self) -> BodyVelocities {
+        let raw = self.raw_velocities();
+        match (self.options.staggered_velocities, self.previous) {
+            (true, Some((prev, dt))) => {
+                let k = 0.5 * self.substep(dt) / dt;
+                raw.map2(&prev, |u, p| u + (u - p) * k)
+            }
+            _ => raw,
+        }
+    }
+
+    /// Sets the user forces of one step: rotor thrusts along body −z at the rotors, yaw
+    /// reactions ±c_q F_i (EQUATIONS.md 1.5), external wrenches. Returns the UAV's total user
+    /// force and torque (world axes).
+    fn apply_forces(&mut self, input: &PlantInput, dt: f64, w_world: DVec3) -> (DVec3, DVec3) {
+        let p = &self.params;
+        let mixer = p.mixer();
+        let ext = &input.external;
+        let uav = &mut self.world.bodies[self.uav];
+        let q_now = *uav.rotation();
+        // Attitude at mid-step (see `RapierOptions::midpoint_forces`).
+        let q_force = if self.options.midpoint_forces {
+            (DQuat::from_scaled_axis(w_world * (0.5 * dt)) * q_now).normalize()
+        } else {
+            q_now
+        };
+        let com = uav.translation();
+        uav.reset_forces(true);
+        uav.reset_torques(true);
+        let body_z = q_force * DVec3::Z;
+        for (i, r_i) in mixer.rotor_positions().iter().enumerate() {
+            let f_i = input.rotor_thrusts[i];
+            uav.add_force_at_point(body_z * (-f_i), com + q_force * to_glam(r_i), true);
+            uav.add_torque(body_z * (ROTOR_YAW_SIGN[i] * p.torque_ratio * f_i), true);
+        }
+        uav.add_force(to_glam(&ext.uav_force), true);
+        uav.add_torque(q_force * to_glam(&ext.uav_torque), true);
+        if self.options.midpoint_inertia {
+            // rapier turns the torque into Δω = I_w(R_start)⁻¹ τ h at every substep, with the
+            // world inertia of the step's start. The mid-step inertia is the second-order
+            // choice, so hand it τ' = I_w(R_start) I_w(R_mid)⁻¹ τ (exact compensation).
+            let inertia = to_glam(&p.uav_inertia);
+            let tau = uav.user_torque();
+            let in_mid = q_force * ((q_force.inverse() * tau) / inertia);
+            let tau_comp = q_now * ((q_now.inverse() * in_mid) * inertia);
+            uav.reset_torques(true);
+            uav.add_torque(tau_comp, true);
+        }
+        let totals = (uav.user_force(), uav.user_torque());
+        let load = &mut self.world.bodies[self.load];
+        load.reset_forces(true);
+        load.reset_torques(true);
+        load.add_force(to_glam(&ext.load_force), true);
+        totals
+    }
+
+    /// Before the first step: replace v(0) by v(−h/2) = v(0) − a(0) h/2, with a(0) measured by
+    /// a trial step of the engine itself (then undone).
+    fn stagger_initial_velocities(&mut self, input: &PlantInput, dt: f64) {
+        let v0 = self.raw_velocities();
+        let poses = (
+            *self.world.bodies[self.uav].position(),
+            *self.world.bodies[self.load].position(),
+        );
+        self.apply_forces(input, dt, v0.uav_ang);
+        self.world.step();
+        let v1 = self.raw_velocities();
+        self.world.bodies[self.uav].set_position(poses.0, true);
+        self.world.bodies[self.load].set_position(poses.1, true);
+        let k = 0.5 * self.substep(dt) / dt;
+        let shifted = v0.map2(&v1, |a, b| a - (b - a) * k);
+        self.set_raw_velocities(&shifted);
     }
 
     /// The solver options in use.
@@ -239,7 +379,8 @@ impl Plant for RapierPlant {
         let r = quat_to_rotation(uav.rotation());
         let mut eta = euler_from_rotation(&r);
         eta.z = self.last_yaw + wrap(eta.z - self.last_yaw);
-        let w_world = to_na(uav.angvel());
+        let vel = self.velocities();
+        let w_world = to_na(vel.uav_ang);
         let w = r.transpose() * w_world;
         let (sf, cf) = eta.x.sin_cos();
         let (st, ct) = eta.y.sin_cos();
@@ -248,14 +389,14 @@ impl Plant for RapierPlant {
         let eta_dot = Vector3::new(w.x + st * yaw_rate, w.y * cf - w.z * sf, yaw_rate);
 
         let x_q = to_na(uav.translation());
-        let v_q = to_na(uav.linvel());
+        let v_q = to_na(vel.uav_lin);
         let hook_arm = r * self.params.suspension_point;
         let hook = x_q + hook_arm;
         let hook_vel = v_q + w_world.cross(&hook_arm);
         let d = to_na(load.translation()) - hook;
         let sigma = swing_from_direction(&d);
         let n = d.normalize();
-        let v_rel = to_na(load.linvel()) - hook_vel;
+        let v_rel = to_na(vel.load_lin) - hook_vel;
         let n_dot = (v_rel - n * v_rel.dot(&n)) / d.norm();
         let (sa, ca) = sigma.x.sin_cos();
         let (sb, cb) = sigma.y.sin_cos();
@@ -275,72 +416,46 @@ impl Plant for RapierPlant {
     }
 
     fn step(&mut self, input: &PlantInput, dt: f64) -> Result<(), PlantError> {
-        let p = &self.params;
-        let mixer = p.mixer();
+        let n = self.options.engine_steps.max(1);
+        let h = dt / n as f64;
+        self.world.integration_parameters.dt = h;
+        if self.steps == 0 && self.options.staggered_velocities {
+            self.stagger_initial_velocities(input, h);
+        }
+        let p = self.params.clone();
         let ext = &input.external;
-        self.world.integration_parameters.dt = dt;
-
-        let (v0, w0) = {
-            let uav = &mut self.world.bodies[self.uav];
-            let q_now = *uav.rotation();
-            let w_world = uav.angvel();
-            // Attitude at mid-step (see `RapierOptions::midpoint_forces`).
-            let q_force = if self.options.midpoint_forces {
-                (DQuat::from_scaled_axis(w_world * (0.5 * dt)) * q_now).normalize()
-            } else {
-                q_now
-            };
-            let com = uav.translation();
-            uav.reset_forces(true);
-            uav.reset_torques(true);
-            let body_z = q_force * DVec3::Z;
-            for (i, r_i) in mixer.rotor_positions().iter().enumerate() {
-                let f_i = input.rotor_thrusts[i];
-                // Thrust along body −z at the rotor; yaw reaction ±c_q F_i (EQUATIONS.md 1.5).
-                uav.add_force_at_point(body_z * (-f_i), com + q_force * to_glam(r_i), true);
-                uav.add_torque(body_z * (ROTOR_YAW_SIGN[i] * p.torque_ratio * f_i), true);
-            }
-            uav.add_force(to_glam(&ext.uav_force), true);
-            uav.add_torque(q_force * to_glam(&ext.uav_torque), true);
-            (uav.linvel(), uav.angvel())
-        };
-        let (f_uav, t_uav) = {
-            let uav = &self.world.bodies[self.uav];
-            (uav.user_force(), uav.user_torque())
-        };
-        let vp0 = {
-            let load = &mut self.world.bodies[self.load];
-            load.reset_forces(true);
-            load.reset_torques(true);
-            load.add_force(to_glam(&ext.load_force), true);
-            load.linvel()
-        };
-
-        self.world.step();
-
-        let uav = &self.world.bodies[self.uav];
-        let load = &self.world.bodies[self.load];
-        let (v1, w1, vp1) = (uav.linvel(), uav.angvel(), load.linvel());
-        // Work of the held forces over the step, by the trapezoidal rule on their power.
         let f_load = to_glam(&ext.load_force);
-        self.input_work += 0.5
-            * dt
-            * (Self::uav_power(f_uav, t_uav, v0, w0)
-                + Self::uav_power(f_uav, t_uav, v1, w1)
-                + f_load.dot(vp0 + vp1));
+        let load_v_start = self.velocities().load_lin;
+        let mut v1 = self.velocities();
+        for _ in 0..n {
+            let v0 = self.velocities();
+            let raw0 = self.raw_velocities();
+            let (f_uav, t_uav) = self.apply_forces(input, h, v0.uav_ang);
+            self.world.step();
+            self.previous = Some((raw0, h));
+            v1 = self.velocities();
+            // Work of the held forces over the engine step: trapezoidal rule on their power.
+            self.input_work += 0.5
+                * h
+                * (Self::uav_power(f_uav, t_uav, v0.uav_lin, v0.uav_ang)
+                    + Self::uav_power(f_uav, t_uav, v1.uav_lin, v1.uav_ang)
+                    + f_load.dot(v0.load_lin + v1.load_lin));
+        }
         // Mean cable force on the load over the step, from its momentum balance.
-        self.tension = to_na(vp1 - vp0) * (p.load_mass / dt)
+        self.tension = to_na(v1.load_lin - load_v_start) * (p.load_mass / dt)
             - Vector3::z() * (p.load_mass * p.gravity)
             - ext.load_force;
         self.steps += 1;
         self.time = self.steps as f64 * dt;
 
+        let uav = &self.world.bodies[self.uav];
+        let load = &self.world.bodies[self.load];
         let finite = uav.translation().is_finite()
             && uav.rotation().is_finite()
-            && v1.is_finite()
-            && w1.is_finite()
+            && v1.uav_lin.is_finite()
+            && v1.uav_ang.is_finite()
             && load.translation().is_finite()
-            && vp1.is_finite();
+            && v1.load_lin.is_finite();
         if !finite {
             return Err(PlantError::Diverged {
                 plant: "rapier",
@@ -364,12 +479,13 @@ impl Plant for RapierPlant {
         let p = &self.params;
         let uav = &self.world.bodies[self.uav];
         let load = &self.world.bodies[self.load];
+        let vel = self.velocities();
         let r = quat_to_rotation(uav.rotation());
-        let w = r.transpose() * to_na(uav.angvel());
-        let wp = to_na(load.angvel());
-        let kinetic = 0.5 * p.uav_mass * to_na(uav.linvel()).norm_squared()
+        let w = r.transpose() * to_na(vel.uav_ang);
+        let wp = to_na(vel.load_ang);
+        let kinetic = 0.5 * p.uav_mass * to_na(vel.uav_lin).norm_squared()
             + 0.5 * w.dot(&p.uav_inertia.component_mul(&w))
-            + 0.5 * p.load_mass * to_na(load.linvel()).norm_squared()
+            + 0.5 * p.load_mass * to_na(vel.load_lin).norm_squared()
             + 0.5 * p.load_inertia * wp.norm_squared();
         let potential =
             -p.gravity * (p.uav_mass * uav.translation().z + p.load_mass * load.translation().z);

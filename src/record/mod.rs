@@ -1,0 +1,77 @@
+//! Recorders: they listen to samples and write files; they never change the run.
+
+pub mod csv;
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+
+/// A file written under a temporary name and renamed into place only when complete, so a
+/// half-written output is never presented as finished.
+pub struct AtomicFile {
+    tmp: PathBuf,
+    dest: PathBuf,
+    writer: Option<BufWriter<File>>,
+}
+
+impl AtomicFile {
+    /// Starts writing `dest` (through `.<name>.partial` beside it).
+    pub fn create(dest: &Path) -> anyhow::Result<Self> {
+        let name = dest
+            .file_name()
+            .with_context(|| format!("{}: not a file name", dest.display()))?
+            .to_string_lossy()
+            .into_owned();
+        let tmp = dest.with_file_name(format!(".{name}.partial"));
+        let file = File::create(&tmp)
+            .with_context(|| format!("cannot create {}", tmp.display()))?;
+        Ok(Self {
+            tmp,
+            dest: dest.to_path_buf(),
+            writer: Some(BufWriter::new(file)),
+        })
+    }
+
+    /// The writer.
+    pub fn writer(&mut self) -> &mut BufWriter<File> {
+        self.writer.as_mut().expect("file already finished")
+    }
+
+    /// Flushes and renames into place.
+    pub fn finish(mut self) -> anyhow::Result<PathBuf> {
+        let mut w = self.writer.take().expect("file already finished");
+        w.flush()
+            .and_then(|_| w.get_ref().sync_all())
+            .with_context(|| format!("cannot write {}", self.tmp.display()))?;
+        drop(w);
+        std::fs::rename(&self.tmp, &self.dest)
+            .with_context(|| format!("cannot rename {} to {}", self.tmp.display(), self.dest.display()))?;
+        Ok(self.dest.clone())
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        if self.writer.take().is_some() {
+            // Not finished: remove the partial file.
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+/// Writes a whole file atomically.
+pub fn write_atomic(dest: &Path, bytes: &[u8]) -> anyhow::Result<PathBuf> {
+    let mut f = AtomicFile::create(dest)?;
+    f.writer()
+        .write_all(bytes)
+        .with_context(|| format!("cannot write {}", dest.display()))?;
+    f.finish()
+}
+
+/// Creates the output directory, with a clear error if it cannot be.
+pub fn ensure_dir(dir: &Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create output directory {}", dir.display()))
+}

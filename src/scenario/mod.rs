@@ -1,0 +1,312 @@
+//! Scenario and vehicle files: TOML schemas read with serde (`deny_unknown_fields`) and
+//! validated, with errors that name the file, the field and the reason.
+
+mod error;
+mod vehicle;
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Vector2, Vector3};
+use serde::{Deserialize, Serialize};
+
+pub use error::ConfigError;
+use error::{read_toml, Checker};
+pub use vehicle::{LoadSpec, UavSpec, VehicleFile};
+
+use crate::model::{Params, State, Vector8};
+use crate::plant::RapierOptions;
+use crate::sim::{InputSchedule, InputSegment, SegmentInput};
+
+/// Which plant runs a scenario.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum PlantKind {
+    /// The rapier3d rigid-body world (the independent engine).
+    #[default]
+    Rapier,
+    /// RK4 on the paper's Euler-Lagrange model.
+    Analytic,
+}
+
+impl PlantKind {
+    /// `"rapier"` or `"analytic"`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            PlantKind::Rapier => "rapier",
+            PlantKind::Analytic => "analytic",
+        }
+    }
+}
+
+/// A scenario file as written.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// A name for reports.
+    pub name: String,
+    /// What the scenario shows.
+    #[serde(default)]
+    pub description: String,
+    /// Vehicle file, relative to this scenario file.
+    pub vehicle: PathBuf,
+    /// Simulated time [s].
+    pub duration: f64,
+    /// Changes to the vehicle file's load and hook for this scenario.
+    #[serde(default)]
+    pub vehicle_overrides: VehicleOverrides,
+    /// Initial state.
+    #[serde(default)]
+    pub initial: InitialSpec,
+    /// Plant and integration settings.
+    #[serde(default)]
+    pub plant: PlantSpec,
+    /// Output settings.
+    #[serde(default)]
+    pub output: OutputSpec,
+    /// Open-loop input schedule: segments in time order.
+    #[serde(default)]
+    pub inputs: Vec<InputSpec>,
+}
+
+/// Per-scenario overrides of the vehicle file.
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleOverrides {
+    /// Hook offset `L` [m], body FRD.
+    pub suspension_point: Option<[f64; 3]>,
+    /// Load mass `m_p` [kg].
+    pub load_mass: Option<f64>,
+    /// Cable length `l` [m].
+    pub cable_length: Option<f64>,
+}
+
+/// Initial state, in the paper's coordinates; angles in degrees (edge of the program).
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitialSpec {
+    /// UAV CoM position `ξ_q` [m], NED (z down: altitude 10 m is z = −10).
+    pub position: [f64; 3],
+    /// UAV CoM velocity [m/s], NED.
+    pub velocity: [f64; 3],
+    /// `[φ, θ, ψ]` [deg].
+    pub attitude_deg: [f64; 3],
+    /// `[φ̇, θ̇, ψ̇]` [deg/s] (Euler rates, not body rates).
+    pub attitude_rates_deg_s: [f64; 3],
+    /// `[α, β]` [deg].
+    pub swing_deg: [f64; 2],
+    /// `[α̇, β̇]` [deg/s].
+    pub swing_rates_deg_s: [f64; 2],
+}
+
+/// Plant settings.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantSpec {
+    /// Plant used by `uosl simulate` unless `--plant` says otherwise.
+    pub kind: PlantKind,
+    /// Step [s].
+    pub dt: f64,
+    /// rapier solver settings.
+    pub rapier: RapierOptions,
+}
+
+impl Default for PlantSpec {
+    fn default() -> Self {
+        Self {
+            kind: PlantKind::Rapier,
+            dt: 1e-3,
+            rapier: RapierOptions::default(),
+        }
+    }
+}
+
+/// Output settings.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSpec {
+    /// Sample period of `trajectory.csv` [s]; a multiple of `plant.dt`.
+    pub sample: f64,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        Self { sample: 0.01 }
+    }
+}
+
+/// One open-loop input segment, active until `t_end`.
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct InputSpec {
+    /// End of the segment [s].
+    pub t_end: f64,
+    /// Rotor thrusts `F_1..F_4` [N] (quad-X numbering). Excludes the other fields.
+    pub rotor_thrusts: Option<[f64; 4]>,
+    /// Collective thrust [N], positive up (`F_l = −collective`).
+    pub collective_thrust: Option<f64>,
+    /// Body torque [N·m], FRD; added to the trim torque when `trim = true`.
+    pub body_torque: Option<[f64; 3]>,
+    /// Start from the hover trim: collective `(m_q+m_p) g` and the torque that cancels the
+    /// cable's torque `−L × R_i^b(m_p g e3)` at the initial attitude (from G, EQUATIONS.md 2.5).
+    #[serde(default)]
+    pub trim: bool,
+}
+
+/// A loaded and validated scenario, ready to run.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    /// The file it came from.
+    pub file: PathBuf,
+    /// The file as written.
+    pub spec: ScenarioFile,
+    /// Vehicle parameters after overrides.
+    pub params: Params,
+    /// Initial state.
+    pub initial: State,
+    /// Open-loop inputs.
+    pub inputs: InputSchedule,
+}
+
+impl Scenario {
+    /// Reads the scenario file, its vehicle file, applies overrides and validates everything.
+    pub fn load(file: &Path) -> Result<Self, ConfigError> {
+        let spec: ScenarioFile = read_toml(file)?;
+        let vehicle_path = file.parent().unwrap_or(Path::new(".")).join(&spec.vehicle);
+        let (_, mut params) = VehicleFile::load(&vehicle_path)?;
+        let c = Checker { file };
+        let o = &spec.vehicle_overrides;
+        if let Some(l) = o.suspension_point {
+            c.finite_all("vehicle_overrides.suspension_point", &l)?;
+            params.suspension_point = Vector3::from(l);
+        }
+        if let Some(m) = o.load_mass {
+            params.load_mass = c.positive("vehicle_overrides.load_mass", m)?;
+        }
+        if let Some(l) = o.cable_length {
+            params.cable_length = c.positive("vehicle_overrides.cable_length", l)?;
+        }
+        c.positive("duration", spec.duration)?;
+        if spec.duration > 1e5 {
+            return Err(c.fail("duration", "longer than 1e5 s"));
+        }
+        let dt = c.open_range("plant.dt", spec.plant.dt, 0.0, 0.1, "a step must be positive and at most 0.1 s")?;
+        let r = &spec.plant.rapier;
+        if r.substeps == 0 || r.substeps > 1000 {
+            return Err(c.fail("plant.rapier.substeps", format!("must be in 1..=1000, got {}", r.substeps)));
+        }
+        if r.pgs_iterations == 0 || r.pgs_iterations > 1000 {
+            return Err(c.fail("plant.rapier.pgs_iterations", format!("must be in 1..=1000, got {}", r.pgs_iterations)));
+        }
+        if r.stabilization_iterations > 1000 {
+            return Err(c.fail("plant.rapier.stabilization_iterations", "must be at most 1000"));
+        }
+        let sample = c.positive("output.sample", spec.output.sample)?;
+        sample_ratio(sample, dt).map_err(|e| c.fail("output.sample", e))?;
+        let initial = initial_state(&c, &spec.initial)?;
+        let inputs = input_schedule(&c, &spec.inputs, spec.duration, &params, &initial)?;
+        Ok(Self {
+            file: file.to_path_buf(),
+            spec,
+            params,
+            initial,
+            inputs,
+        })
+    }
+
+    /// Step [s].
+    pub fn dt(&self) -> f64 {
+        self.spec.plant.dt
+    }
+
+    /// A short name.
+    pub fn name(&self) -> &str {
+        &self.spec.name
+    }
+}
+
+/// `sample / dt` as a whole number of steps, or why not.
+pub fn sample_ratio(sample: f64, dt: f64) -> Result<u64, String> {
+    let r = sample / dt;
+    let n = r.round();
+    if n < 1.0 || (r - n).abs() > 1e-6 * n {
+        return Err(format!("{sample} s is not a whole multiple of the step dt = {dt} s"));
+    }
+    Ok(n as u64)
+}
+
+fn initial_state(c: &Checker, s: &InitialSpec) -> Result<State, ConfigError> {
+    c.finite_all("initial.position", &s.position)?;
+    c.finite_all("initial.velocity", &s.velocity)?;
+    c.finite_all("initial.attitude_rates_deg_s", &s.attitude_rates_deg_s)?;
+    c.finite_all("initial.swing_rates_deg_s", &s.swing_rates_deg_s)?;
+    c.finite_all("initial.attitude_deg", &s.attitude_deg)?;
+    let why = "the model's ZYX Euler and swing coordinates are singular at ±90° (EQUATIONS.md 1.1)";
+    c.open_range("initial.attitude_deg[0]", s.attitude_deg[0], -90.0, 90.0, why)?;
+    c.open_range("initial.attitude_deg[1]", s.attitude_deg[1], -90.0, 90.0, why)?;
+    c.open_range("initial.swing_deg[0]", s.swing_deg[0], -90.0, 90.0, why)?;
+    c.open_range("initial.swing_deg[1]", s.swing_deg[1], -90.0, 90.0, why)?;
+    let deg = |v: f64| v.to_radians();
+    let mut q = Vector8::zeros();
+    let mut qd = Vector8::zeros();
+    q.fixed_rows_mut::<3>(0).copy_from(&Vector3::from(s.position));
+    q.fixed_rows_mut::<3>(3).copy_from(&Vector3::from(s.attitude_deg).map(deg));
+    q.fixed_rows_mut::<2>(6).copy_from(&Vector2::from(s.swing_deg).map(deg));
+    qd.fixed_rows_mut::<3>(0).copy_from(&Vector3::from(s.velocity));
+    qd.fixed_rows_mut::<3>(3).copy_from(&Vector3::from(s.attitude_rates_deg_s).map(deg));
+    qd.fixed_rows_mut::<2>(6).copy_from(&Vector2::from(s.swing_rates_deg_s).map(deg));
+    Ok(State::new(q, qd))
+}
+
+fn input_schedule(
+    c: &Checker,
+    specs: &[InputSpec],
+    duration: f64,
+    params: &Params,
+    initial: &State,
+) -> Result<InputSchedule, ConfigError> {
+    let mut segments = Vec::with_capacity(specs.len());
+    let mut t_prev = 0.0;
+    for (i, s) in specs.iter().enumerate() {
+        let f = |name: &str| format!("inputs[{i}].{name}");
+        let t_end = c.positive(&f("t_end"), s.t_end)?;
+        if t_end <= t_prev {
+            return Err(c.fail(f("t_end"), format!("{t_end} s does not come after the previous segment's end {t_prev} s")));
+        }
+        t_prev = t_end;
+        let input = if let Some(th) = s.rotor_thrusts {
+            if s.collective_thrust.is_some() || s.body_torque.is_some() || s.trim {
+                return Err(c.fail(f("rotor_thrusts"), "give either rotor_thrusts, or collective_thrust/body_torque/trim, not both"));
+            }
+            c.finite_all(&f("rotor_thrusts"), &th)?;
+            SegmentInput::RotorThrusts(th)
+        } else {
+            let torque = s.body_torque.unwrap_or([0.0; 3]);
+            c.finite_all(&f("body_torque"), &torque)?;
+            let collective = match (s.collective_thrust, s.trim) {
+                (Some(v), _) => Some(c.finite(&f("collective_thrust"), v)?),
+                (None, true) => None,
+                (None, false) => {
+                    return Err(c.fail(f("collective_thrust"), "missing: give rotor_thrusts, collective_thrust (with body_torque), or trim = true"));
+                }
+            };
+            let (trim_collective, trim_torque) = if s.trim {
+                let t = crate::sim::hover_trim(params, initial);
+                (t.0, t.1)
+            } else {
+                (0.0, Vector3::zeros())
+            };
+            SegmentInput::Wrench {
+                collective_up: collective.unwrap_or(trim_collective),
+                body_torque: trim_torque + Vector3::from(torque),
+            }
+        };
+        segments.push(InputSegment { t_end, input });
+    }
+    if t_prev < duration - 1e-12 {
+        return Err(c.fail(
+            "inputs",
+            format!("the input schedule ends at {t_prev} s, before the scenario's duration {duration} s"),
+        ));
+    }
+    Ok(InputSchedule { segments })
+}

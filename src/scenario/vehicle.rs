@@ -1,0 +1,115 @@
+//! Vehicle files (`assets/vehicles/*.toml`): the physical parameters of UAV and load.
+
+use std::path::Path;
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use super::error::{read_toml, Checker, ConfigError};
+use crate::model::Params;
+
+/// A vehicle file as written.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleFile {
+    /// A name for reports.
+    pub name: String,
+    /// Gravity `g` [m/s²] (NED: acts along +z).
+    #[serde(default = "default_gravity")]
+    pub gravity: f64,
+    /// The UAV.
+    pub uav: UavSpec,
+    /// The slung load and its cable.
+    pub load: LoadSpec,
+}
+
+fn default_gravity() -> f64 {
+    9.81
+}
+
+/// UAV parameters.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct UavSpec {
+    /// `m_q` [kg].
+    pub mass: f64,
+    /// Principal inertia `[I_xx, I_yy, I_zz]` [kg·m²], body FRD.
+    pub inertia: [f64; 3],
+    /// `l_r` [m], CoM to rotor axis.
+    pub arm_length: f64,
+    /// `c_q` [m], rotor torque/thrust ratio.
+    pub torque_ratio: f64,
+    /// Per-rotor thrust limit [N].
+    pub max_rotor_thrust: f64,
+}
+
+/// Load and cable parameters.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoadSpec {
+    /// `m_p` [kg].
+    pub mass: f64,
+    /// `l` [m].
+    pub cable_length: f64,
+    /// Hook offset `L` [m] from the UAV CoM, body FRD.
+    pub suspension_point: [f64; 3],
+    /// Isotropic inertia of the load body in the rapier plant [kg·m²] (point mass: tiny).
+    #[serde(default = "default_load_inertia")]
+    pub inertia: f64,
+}
+
+fn default_load_inertia() -> f64 {
+    1e-9
+}
+
+impl VehicleFile {
+    /// Reads and validates a vehicle file.
+    pub fn load(file: &Path) -> Result<(Self, Params), ConfigError> {
+        let v: Self = read_toml(file)?;
+        let params = v.to_params(file)?;
+        Ok((v, params))
+    }
+
+    /// Validates and converts to model parameters.
+    pub fn to_params(&self, file: &Path) -> Result<Params, ConfigError> {
+        let c = Checker { file };
+        c.finite("gravity", self.gravity)?;
+        if self.gravity < 0.0 {
+            return Err(c.fail("gravity", format!("must be >= 0 (it acts along +z, down), got {}", self.gravity)));
+        }
+        c.positive("uav.mass", self.uav.mass)?;
+        for (i, x) in self.uav.inertia.iter().enumerate() {
+            c.positive(&format!("uav.inertia[{i}]"), *x)?;
+        }
+        let [a, b, cc] = self.uav.inertia;
+        if a + b < cc || a + cc < b || b + cc < a {
+            return Err(c.fail(
+                "uav.inertia",
+                format!("{:?} violates the triangle inequality of principal moments", self.uav.inertia),
+            ));
+        }
+        c.positive("uav.arm_length", self.uav.arm_length)?;
+        c.positive("uav.torque_ratio", self.uav.torque_ratio)?;
+        c.positive("uav.max_rotor_thrust", self.uav.max_rotor_thrust)?;
+        c.positive("load.mass", self.load.mass)?;
+        c.positive("load.cable_length", self.load.cable_length)?;
+        c.positive("load.inertia", self.load.inertia)?;
+        c.finite_all("load.suspension_point", &self.load.suspension_point)?;
+        let l = Vector3::from(self.load.suspension_point);
+        if l.norm() >= self.load.cable_length * 10.0 + 10.0 {
+            return Err(c.fail("load.suspension_point", format!("|L| = {} m is implausibly large", l.norm())));
+        }
+        Ok(Params {
+            gravity: self.gravity,
+            uav_mass: self.uav.mass,
+            uav_inertia: Vector3::from(self.uav.inertia),
+            arm_length: self.uav.arm_length,
+            torque_ratio: self.uav.torque_ratio,
+            max_rotor_thrust: self.uav.max_rotor_thrust,
+            load_mass: self.load.mass,
+            load_inertia: self.load.inertia,
+            cable_length: self.load.cable_length,
+            suspension_point: l,
+        })
+    }
+}

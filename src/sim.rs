@@ -1,0 +1,194 @@
+//! The one simulation loop (DESIGN.md 1): inputs -> plant -> samples for the recorders.
+//!
+//! For open-loop runs the input comes from an [`InputSchedule`]; recorders only listen.
+
+use nalgebra::Vector3;
+use thiserror::Error;
+
+use crate::model::{kinematics::body_to_inertial, Energy, Params, State};
+use crate::plant::{Plant, PlantError, PlantInput};
+use uosl_controllers::Wrench;
+
+/// What one open-loop segment applies.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SegmentInput {
+    /// Rotor thrusts [N].
+    RotorThrusts([f64; 4]),
+    /// Collective thrust [N, positive up] and body torque [N·m], mixed into rotor thrusts by
+    /// the exact inverse mixer (EQUATIONS.md 3 step 15).
+    Wrench {
+        /// Collective thrust [N], positive up.
+        collective_up: f64,
+        /// Body torque [N·m], FRD.
+        body_torque: Vector3<f64>,
+    },
+}
+
+/// One segment of an open-loop schedule, active for `t < t_end`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InputSegment {
+    /// End time [s].
+    pub t_end: f64,
+    /// What it applies.
+    pub input: SegmentInput,
+}
+
+/// Piecewise-constant open-loop inputs.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct InputSchedule {
+    /// Segments in time order; the last one covers the scenario's end.
+    pub segments: Vec<InputSegment>,
+}
+
+impl InputSchedule {
+    /// Rotor thrusts for the step that starts at `t` (sampled at the step's start: a zero-order
+    /// hold, so both plants see the same sequence at equal dt).
+    pub fn rotor_thrusts(&self, params: &Params, t: f64, dt: f64) -> [f64; 4] {
+        let seg = self
+            .segments
+            .iter()
+            .find(|s| t < s.t_end - 1e-6 * dt)
+            .or(self.segments.last());
+        match seg.map(|s| s.input) {
+            None => [0.0; 4],
+            Some(SegmentInput::RotorThrusts(f)) => f,
+            Some(SegmentInput::Wrench {
+                collective_up,
+                body_torque,
+            }) => params.mixer().thrusts(&Wrench {
+                collective: -collective_up,
+                torque: body_torque,
+            }),
+        }
+    }
+}
+
+/// Hover trim at `state`'s attitude: collective thrust `(m_q+m_p) g` [N, up] and the body
+/// torque `−L × R_i^b (m_p g e3)` that cancels the hanging load's torque. At level attitude this
+/// is `G_η = m_p g [−l_y, l_x, 0]` (EQUATIONS.md 2.5, 1.4).
+pub fn hover_trim(p: &Params, state: &State) -> (f64, Vector3<f64>) {
+    let r = body_to_inertial(&state.attitude());
+    let pull_on_uav = r.transpose() * Vector3::z() * (p.load_mass * p.gravity);
+    (p.total_mass() * p.gravity, -p.suspension_point.cross(&pull_on_uav))
+}
+
+/// What recorders see at each sample time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample {
+    /// Simulated time [s] (`step_index · dt`).
+    pub time: f64,
+    /// True state.
+    pub state: State,
+    /// Load position as the plant holds it [m].
+    pub load_position: Vector3<f64>,
+    /// Force of the cable on the load [N], inertial, mean over the last step.
+    pub cable_force: Vector3<f64>,
+    /// Energy now.
+    pub energy: Energy,
+    /// Work done by the inputs since t = 0 [J].
+    pub input_work: f64,
+    /// Rotor thrusts applied from this time on [N].
+    pub rotor_thrusts: [f64; 4],
+}
+
+impl Sample {
+    /// Scalar tension `n·F_t` [N]; negative when taut (EQUATIONS.md 1.3).
+    pub fn tension(&self) -> f64 {
+        let n = crate::model::kinematics::cable_direction(&self.state.swing_angles());
+        n.dot(&self.cable_force)
+    }
+}
+
+/// Something that listens to samples (csv writer, in-memory trajectory, ...).
+pub trait Recorder {
+    /// Called at every sample time, in order.
+    fn record(&mut self, sample: &Sample) -> anyhow::Result<()>;
+}
+
+/// Keeps every sample in memory.
+#[derive(Clone, Debug, Default)]
+pub struct Trajectory {
+    /// Samples in time order.
+    pub samples: Vec<Sample>,
+}
+
+impl Recorder for Trajectory {
+    fn record(&mut self, sample: &Sample) -> anyhow::Result<()> {
+        self.samples.push(*sample);
+        Ok(())
+    }
+}
+
+/// Timing of a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunTiming {
+    /// Step [s].
+    pub dt: f64,
+    /// Number of steps.
+    pub steps: u64,
+    /// Record every this many steps.
+    pub sample_every: u64,
+}
+
+impl RunTiming {
+    /// Timing for `duration` seconds at `dt`, sampling every `sample` seconds.
+    pub fn new(duration: f64, dt: f64, sample: f64) -> Result<Self, String> {
+        let sample_every = crate::scenario::sample_ratio(sample, dt)?;
+        Ok(Self {
+            dt,
+            steps: (duration / dt).round() as u64,
+            sample_every,
+        })
+    }
+}
+
+/// Why a run stopped early.
+#[derive(Debug, Error)]
+pub enum SimError {
+    /// The plant failed (diverged or left the model's domain).
+    #[error(transparent)]
+    Plant(#[from] PlantError),
+    /// A recorder failed.
+    #[error("recording failed: {0:#}")]
+    Recorder(anyhow::Error),
+}
+
+/// Runs an open-loop schedule on `plant`, handing samples to `recorder`; `progress(k, n)` is
+/// called every few hundred steps.
+pub fn run_open_loop(
+    plant: &mut dyn Plant,
+    params: &Params,
+    inputs: &InputSchedule,
+    timing: &RunTiming,
+    recorder: &mut dyn Recorder,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<(), SimError> {
+    let dt = timing.dt;
+    let mut input = PlantInput::default();
+    for k in 0..=timing.steps {
+        let t = k as f64 * dt;
+        input.rotor_thrusts = inputs.rotor_thrusts(params, t, dt);
+        if k % timing.sample_every == 0 {
+            let balance = plant.energy_balance();
+            let sample = Sample {
+                time: t,
+                state: plant.state(),
+                load_position: plant.load_position(),
+                cable_force: plant.cable_tension(),
+                energy: balance.energy,
+                input_work: balance.input_work,
+                rotor_thrusts: input.rotor_thrusts,
+            };
+            recorder.record(&sample).map_err(SimError::Recorder)?;
+        }
+        if k == timing.steps {
+            break;
+        }
+        plant.step(&input, dt)?;
+        if k % 256 == 0 {
+            progress(k, timing.steps);
+        }
+    }
+    progress(timing.steps, timing.steps);
+    Ok(())
+}
