@@ -7,7 +7,7 @@
 
 pub mod model;
 pub mod plant;
+pub mod record;
 pub mod scenario;
 pub mod sim;
-pub mod record;
 pub mod validate;

@@ -131,19 +131,31 @@ fn simulate(
         bail!("--dt: {dt} is outside (0, 0.1] s");
     }
     let sample = sample.unwrap_or(sc.spec.output.sample);
-    let timing = RunTiming::new(sc.spec.duration, dt, sample).map_err(|e| anyhow::anyhow!("--sample: {e}"))?;
+    let timing = RunTiming::new(sc.spec.duration, dt, sample)
+        .map_err(|e| anyhow::anyhow!("--sample: {e}"))?;
     let dir = out_dir(out, &sc);
     ensure_dir(&dir)?;
     let mut plant: Box<dyn Plant> = match kind {
         PlantKind::Analytic => Box::new(AnalyticPlant::new(sc.params.clone(), sc.initial)),
-        PlantKind::Rapier => Box::new(RapierPlant::new(sc.params.clone(), sc.initial, sc.spec.plant.rapier)),
+        PlantKind::Rapier => Box::new(RapierPlant::new(
+            sc.params.clone(),
+            sc.initial,
+            sc.spec.plant.rapier,
+        )),
     };
     let csv_path = dir.join("trajectory.csv");
     let mut csv = CsvRecorder::create(&csv_path)?;
     let bar = progress_bar(quiet || timing.steps < 20_000, timing.steps);
     bar.set_message(format!("{} on {}", sc.name(), kind.name()));
-    run_open_loop(plant.as_mut(), &sc.params, &sc.inputs, &timing, &mut csv, &mut |k, _| bar.set_position(k))
-        .with_context(|| format!("simulating {}", file.display()))?;
+    run_open_loop(
+        plant.as_mut(),
+        &sc.params,
+        &sc.inputs,
+        &timing,
+        &mut csv,
+        &mut |k, _| bar.set_position(k),
+    )
+    .with_context(|| format!("simulating {}", file.display()))?;
     bar.finish_and_clear();
     let path = csv.finish()?;
     if !quiet {
@@ -156,7 +168,11 @@ fn validate(file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<()> {
     let sc = Scenario::load(file)?;
     let dir = out_dir(out, &sc);
     ensure_dir(&dir)?;
-    let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new_spinner() };
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new_spinner()
+    };
     let report = uosl::validate::validate(&sc, &mut |m| bar.set_message(m.to_string()))
         .with_context(|| format!("validating {}", file.display()))?;
     bar.finish_and_clear();
@@ -166,7 +182,10 @@ fn validate(file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<()> {
     let json = serde_json::to_string_pretty(&report)?;
     write_atomic(&dir.join("validation.json"), json.as_bytes())?;
     if !quiet {
-        println!("\nwrote {}/validation.md and validation.json", dir.display());
+        println!(
+            "\nwrote {}/validation.md and validation.json",
+            dir.display()
+        );
     }
     Ok(())
 }
@@ -174,10 +193,17 @@ fn validate(file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<()> {
 fn parse_vec8(what: &str, s: &str) -> Result<Vector8> {
     let vals: Vec<f64> = s
         .split(',')
-        .map(|t| t.trim().parse::<f64>().with_context(|| format!("{what}: `{t}` is not a number")))
+        .map(|t| {
+            t.trim()
+                .parse::<f64>()
+                .with_context(|| format!("{what}: `{t}` is not a number"))
+        })
         .collect::<Result<_>>()?;
     if vals.len() != 8 {
-        bail!("{what}: expected 8 comma-separated values, got {}", vals.len());
+        bail!(
+            "{what}: expected 8 comma-separated values, got {}",
+            vals.len()
+        );
     }
     if let Some(v) = vals.iter().find(|v| !v.is_finite()) {
         bail!("{what}: {v} is not finite");
@@ -201,7 +227,9 @@ fn model_cmd(vehicle: &Path, q: &str, qdot: Option<&str>, json: bool) -> Result<
     let c = model::coriolis(&p, &k, &s);
     let g = model::gravity(&p, &k);
     if json {
-        let rows: Vec<Vec<f64>> = (0..8).map(|i| (0..8).map(|j| m[(i, j)]).collect()).collect();
+        let rows: Vec<Vec<f64>> = (0..8)
+            .map(|i| (0..8).map(|j| m[(i, j)]).collect())
+            .collect();
         let v = serde_json::json!({
             "M": rows,
             "Cqdot": c.as_slice(),
@@ -214,7 +242,12 @@ fn model_cmd(vehicle: &Path, q: &str, qdot: Option<&str>, json: bool) -> Result<
             let row: Vec<String> = (0..8).map(|j| format!("{:>14.6e}", m[(i, j)])).collect();
             println!("  {}", row.join(" "));
         }
-        let fmt = |v: &Vector8| v.iter().map(|x| format!("{x:.9e}")).collect::<Vec<_>>().join(", ");
+        let fmt = |v: &Vector8| {
+            v.iter()
+                .map(|x| format!("{x:.9e}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
         println!("C(q,qdot) qdot = [{}]", fmt(&c));
         println!("G(q) = [{}]", fmt(&g));
     }

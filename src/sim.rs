@@ -69,7 +69,10 @@ impl InputSchedule {
 pub fn hover_trim(p: &Params, state: &State) -> (f64, Vector3<f64>) {
     let r = body_to_inertial(&state.attitude());
     let pull_on_uav = r.transpose() * Vector3::z() * (p.load_mass * p.gravity);
-    (p.total_mass() * p.gravity, -p.suspension_point.cross(&pull_on_uav))
+    (
+        p.total_mass() * p.gravity,
+        -p.suspension_point.cross(&pull_on_uav),
+    )
 }
 
 /// What recorders see at each sample time.

@@ -151,16 +151,22 @@ pub fn run_plant(
     dt: f64,
     sample: f64,
 ) -> Result<TimedRun, SimError> {
-    let timing = RunTiming::new(scenario.spec.duration, dt, sample).map_err(|e| {
-        SimError::Recorder(anyhow::anyhow!("{}: {e}", scenario.file.display()))
-    })?;
+    let timing = RunTiming::new(scenario.spec.duration, dt, sample)
+        .map_err(|e| SimError::Recorder(anyhow::anyhow!("{}: {e}", scenario.file.display())))?;
     let mut plant: Box<dyn Plant> = match kind {
         PlantKind::Analytic => Box::new(AnalyticPlant::new(params.clone(), scenario.initial)),
         PlantKind::Rapier => Box::new(RapierPlant::new(params.clone(), scenario.initial, *rapier)),
     };
     let mut traj = Trajectory::default();
     let start = Instant::now();
-    run_open_loop(plant.as_mut(), params, &scenario.inputs, &timing, &mut traj, &mut |_, _| {})?;
+    run_open_loop(
+        plant.as_mut(),
+        params,
+        &scenario.inputs,
+        &timing,
+        &mut traj,
+        &mut |_, _| {},
+    )?;
     let elapsed = start.elapsed().as_secs_f64();
     Ok(TimedRun {
         trajectory: traj,
@@ -210,7 +216,7 @@ pub struct ValidationReport {
     pub analytic_energy: EnergyDrift,
     /// Energy residual of the rapier plant at `dt`.
     pub rapier_energy: EnergyDrift,
-    /// Largest rapier joint gap seen is not sampled; cost per step at `dt` [µs].
+    /// Analytic cost per step at `dt` [µs].
     pub analytic_us_per_step: f64,
     /// rapier cost per step at `dt` [µs].
     pub rapier_us_per_step: f64,
@@ -219,7 +225,10 @@ pub struct ValidationReport {
 }
 
 /// Runs the whole validation of an open-loop scenario.
-pub fn validate(scenario: &Scenario, progress: &mut dyn FnMut(&str)) -> Result<ValidationReport, SimError> {
+pub fn validate(
+    scenario: &Scenario,
+    progress: &mut dyn FnMut(&str),
+) -> Result<ValidationReport, SimError> {
     let p = &scenario.params;
     let opts = scenario.spec.plant.rapier;
     let dt = scenario.dt();
@@ -229,7 +238,14 @@ pub fn validate(scenario: &Scenario, progress: &mut dyn FnMut(&str)) -> Result<V
     // other run's sample times.
     progress("reference (analytic RK4 at dt/16)");
     let reference = run_plant(scenario, PlantKind::Analytic, p, &opts, ref_dt, dt / 2.0)?;
-    let reference_coarse = run_plant(scenario, PlantKind::Analytic, p, &opts, ref_dt * 2.0, dt / 2.0)?;
+    let reference_coarse = run_plant(
+        scenario,
+        PlantKind::Analytic,
+        p,
+        &opts,
+        ref_dt * 2.0,
+        dt / 2.0,
+    )?;
     progress("analytic and rapier at the scenario's dt");
     let analytic = run_plant(scenario, PlantKind::Analytic, p, &opts, dt, sample)?;
     let rapier = run_plant(scenario, PlantKind::Rapier, p, &opts, dt, sample)?;
@@ -290,14 +306,31 @@ impl ValidationReport {
         );
         let _ = writeln!(s, "| quantity | rapier vs analytic max | RMS | analytic vs reference max | rapier vs reference max |");
         let _ = writeln!(s, "|---|---|---|---|---|");
-        let rows: [(&str, fn(&Differences) -> ErrorStats, f64); 8] = [
+        type Row = (&'static str, fn(&Differences) -> ErrorStats, f64);
+        let rows: [Row; 8] = [
             ("UAV position [m]", |d| d.uav_position_m, 1.0),
-            ("Euler angles [deg]", |d| d.attitude_rad, 180.0 / std::f64::consts::PI),
-            ("swing angles [deg]", |d| d.swing_rad, 180.0 / std::f64::consts::PI),
+            (
+                "Euler angles [deg]",
+                |d| d.attitude_rad,
+                180.0 / std::f64::consts::PI,
+            ),
+            (
+                "swing angles [deg]",
+                |d| d.swing_rad,
+                180.0 / std::f64::consts::PI,
+            ),
             ("load position [m]", |d| d.load_position_m, 1.0),
             ("UAV velocity [m/s]", |d| d.uav_velocity_m_s, 1.0),
-            ("Euler rates [deg/s]", |d| d.attitude_rates_rad_s, 180.0 / std::f64::consts::PI),
-            ("swing rates [deg/s]", |d| d.swing_rates_rad_s, 180.0 / std::f64::consts::PI),
+            (
+                "Euler rates [deg/s]",
+                |d| d.attitude_rates_rad_s,
+                180.0 / std::f64::consts::PI,
+            ),
+            (
+                "swing rates [deg/s]",
+                |d| d.swing_rates_rad_s,
+                180.0 / std::f64::consts::PI,
+            ),
             ("tension n·F_t [N]", |d| d.tension_n, 1.0),
         ];
         for (name, f, k) in rows {
@@ -312,7 +345,11 @@ impl ValidationReport {
             );
         }
         let _ = writeln!(s, "\nEnergy residual E(t) − E(0) − W_inputs(t): analytic max {:.3e} J (final {:.3e}); rapier max {:.3e} J (final {:.3e}).", self.analytic_energy.max_abs_j, self.analytic_energy.final_j, self.rapier_energy.max_abs_j, self.rapier_energy.final_j);
-        let _ = writeln!(s, "Cost: analytic {:.2} µs/step, rapier {:.2} µs/step.\n", self.analytic_us_per_step, self.rapier_us_per_step);
+        let _ = writeln!(
+            s,
+            "Cost: analytic {:.2} µs/step, rapier {:.2} µs/step.\n",
+            self.analytic_us_per_step, self.rapier_us_per_step
+        );
         let _ = writeln!(s, "## dt convergence (max error vs reference)\n");
         let _ = writeln!(s, "| dt [ms] | analytic pos [m] | analytic angle [deg] | rapier pos [m] | rapier angle [deg] | analytic µs/step | rapier µs/step |");
         let _ = writeln!(s, "|---|---|---|---|---|---|---|");

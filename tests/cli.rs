@@ -29,7 +29,15 @@ fn simulate_writes_the_trajectory_with_the_contract_columns() {
     let out = tmpdir("sim");
     for plant in ["rapier", "analytic"] {
         let dir = out.join(plant);
-        let o = uosl(&["simulate", "assets/scenarios/open_loop_pulses.toml", "--plant", plant, "--out", dir.to_str().unwrap(), "-q"]);
+        let o = uosl(&[
+            "simulate",
+            "assets/scenarios/open_loop_pulses.toml",
+            "--plant",
+            plant,
+            "--out",
+            dir.to_str().unwrap(),
+            "-q",
+        ]);
         assert!(o.status.success(), "{}", stderr(&o));
         let csv = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
         let mut lines = csv.lines();
@@ -41,12 +49,34 @@ fn simulate_writes_the_trajectory_with_the_contract_columns() {
     }
     // --sample and --dt are honoured.
     let dir = out.join("coarse");
-    let o = uosl(&["simulate", "assets/scenarios/hover_trim.toml", "--plant", "analytic", "--dt", "0.002", "--sample", "0.1", "--out", dir.to_str().unwrap(), "-q"]);
+    let o = uosl(&[
+        "simulate",
+        "assets/scenarios/hover_trim.toml",
+        "--plant",
+        "analytic",
+        "--dt",
+        "0.002",
+        "--sample",
+        "0.1",
+        "--out",
+        dir.to_str().unwrap(),
+        "-q",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let csv = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 31);
     // A sample period that is not a multiple of dt is refused.
-    let o = uosl(&["simulate", "assets/scenarios/hover_trim.toml", "--dt", "0.003", "--sample", "0.01", "--out", dir.to_str().unwrap(), "-q"]);
+    let o = uosl(&[
+        "simulate",
+        "assets/scenarios/hover_trim.toml",
+        "--dt",
+        "0.003",
+        "--sample",
+        "0.01",
+        "--out",
+        dir.to_str().unwrap(),
+        "-q",
+    ]);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("--sample"), "{}", stderr(&o));
 }
@@ -57,7 +87,13 @@ fn same_scenario_gives_identical_bytes() {
     let mut files = Vec::new();
     for i in 0..2 {
         let dir = out.join(i.to_string());
-        let o = uosl(&["simulate", "assets/scenarios/free_fall.toml", "--out", dir.to_str().unwrap(), "-q"]);
+        let o = uosl(&[
+            "simulate",
+            "assets/scenarios/free_fall.toml",
+            "--out",
+            dir.to_str().unwrap(),
+            "-q",
+        ]);
         assert!(o.status.success());
         files.push(std::fs::read(dir.join("trajectory.csv")).unwrap());
     }
@@ -67,12 +103,22 @@ fn same_scenario_gives_identical_bytes() {
 #[test]
 fn validate_writes_markdown_and_json() {
     let out = tmpdir("val");
-    let o = uosl(&["validate", "assets/scenarios/open_loop_pulses.toml", "--out", out.to_str().unwrap(), "-q"]);
+    let o = uosl(&[
+        "validate",
+        "assets/scenarios/open_loop_pulses.toml",
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("dt convergence"));
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("validation.json")).unwrap()).unwrap();
-    let pos = json["analytic_vs_reference"]["uav_position_m"]["max"].as_f64().unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("validation.json")).unwrap())
+            .unwrap();
+    let pos = json["analytic_vs_reference"]["uav_position_m"]["max"]
+        .as_f64()
+        .unwrap();
     assert!(pos < 1e-6, "analytic at 1 ms vs converged: {pos}");
     assert_eq!(json["convergence"].as_array().unwrap().len(), 4);
     assert!(out.join("validation.md").exists());
@@ -81,9 +127,12 @@ fn validate_writes_markdown_and_json() {
 #[test]
 fn model_prints_m_cqdot_g_with_negative_values() {
     let o = uosl(&[
-        "model", "assets/vehicles/paper_quad.toml",
-        "--q", "0,0,-5,0.05,-0.08,0.3,0.1,-0.15",
-        "--qdot", "0.2,-0.1,0.05,0.1,-0.2,0.05,0.3,-0.2",
+        "model",
+        "assets/vehicles/paper_quad.toml",
+        "--q",
+        "0,0,-5,0.05,-0.08,0.3,0.1,-0.15",
+        "--qdot",
+        "0.2,-0.1,0.05,0.1,-0.2,0.05,0.3,-0.2",
         "--json",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -96,20 +145,33 @@ fn model_prints_m_cqdot_g_with_negative_values() {
     assert!((v["G"][2].as_f64().unwrap() + 13.59666).abs() < 1e-5);
     assert!((v["Cqdot"][7].as_f64().unwrap() - 1.057895e-03).abs() < 1e-9);
     // Text form works too.
-    let o = uosl(&["model", "assets/vehicles/paper_quad.toml", "--q", "-1,0,0,0,0,0,0,0"]);
+    let o = uosl(&[
+        "model",
+        "assets/vehicles/paper_quad.toml",
+        "--q",
+        "-1,0,0,0,0,0,0,0",
+    ]);
     assert!(o.status.success());
     assert!(String::from_utf8_lossy(&o.stdout).contains("G(q)"));
     // Wrong count and singular states are errors, not panics.
     let o = uosl(&["model", "assets/vehicles/paper_quad.toml", "--q", "1,2,3"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("expected 8"));
-    let o = uosl(&["model", "assets/vehicles/paper_quad.toml", "--q", "0,0,0,0,1.5707963267948966,0,0,0"]);
+    let o = uosl(&[
+        "model",
+        "assets/vehicles/paper_quad.toml",
+        "--q",
+        "0,0,0,0,1.5707963267948966,0,0,0",
+    ]);
     assert_eq!(o.status.code(), Some(1));
 }
 
 /// Writes a vehicle file with `field = value` replacing the paper value.
 fn bad_vehicle(dir: &Path, name: &str, from: &str, to: &str) -> PathBuf {
-    let src = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/vehicles/paper_quad.toml")).unwrap();
+    let src = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/vehicles/paper_quad.toml"),
+    )
+    .unwrap();
     assert!(src.contains(from), "{from}");
     let p = dir.join(format!("{name}.toml"));
     std::fs::write(&p, src.replacen(from, to, 1)).unwrap();
@@ -118,7 +180,14 @@ fn bad_vehicle(dir: &Path, name: &str, from: &str, to: &str) -> PathBuf {
 
 fn scenario_with(dir: &Path, name: &str, vehicle: &Path, body: &str) -> PathBuf {
     let p = dir.join(format!("{name}.toml"));
-    std::fs::write(&p, format!("name = \"{name}\"\nvehicle = \"{}\"\n{body}", vehicle.display())).unwrap();
+    std::fs::write(
+        &p,
+        format!(
+            "name = \"{name}\"\nvehicle = \"{}\"\n{body}",
+            vehicle.display()
+        ),
+    )
+    .unwrap();
     p
 }
 
@@ -128,12 +197,42 @@ fn invalid_vehicle_fields_are_named_errors() {
     let cases = [
         ("mass = 1.32", "mass = -1.0", "uav.mass", "must be > 0"),
         ("mass = 0.066", "mass = 0.0", "load.mass", "must be > 0"),
-        ("cable_length = 1.0", "cable_length = -0.5", "load.cable_length", "must be > 0"),
-        ("inertia = [12.71e-3, 12.71e-3, 2.37e-3]", "inertia = [12.71e-3, nan, 2.37e-3]", "uav.inertia[1]", "finite"),
-        ("inertia = [12.71e-3, 12.71e-3, 2.37e-3]", "inertia = [1e-3, 1e-3, 5e-3]", "uav.inertia", "triangle"),
-        ("arm_length = 0.225", "arm_length = 0", "uav.arm_length", "must be > 0"),
-        ("suspension_point = [-0.12, 0.0, -0.05]", "suspension_point = [-0.12, inf, -0.05]", "load.suspension_point[1]", "finite"),
-        ("mass = 1.32", "mass = 1.32\nbogus = 3", "bogus", "unknown field"),
+        (
+            "cable_length = 1.0",
+            "cable_length = -0.5",
+            "load.cable_length",
+            "must be > 0",
+        ),
+        (
+            "inertia = [12.71e-3, 12.71e-3, 2.37e-3]",
+            "inertia = [12.71e-3, nan, 2.37e-3]",
+            "uav.inertia[1]",
+            "finite",
+        ),
+        (
+            "inertia = [12.71e-3, 12.71e-3, 2.37e-3]",
+            "inertia = [1e-3, 1e-3, 5e-3]",
+            "uav.inertia",
+            "triangle",
+        ),
+        (
+            "arm_length = 0.225",
+            "arm_length = 0",
+            "uav.arm_length",
+            "must be > 0",
+        ),
+        (
+            "suspension_point = [-0.12, 0.0, -0.05]",
+            "suspension_point = [-0.12, inf, -0.05]",
+            "load.suspension_point[1]",
+            "finite",
+        ),
+        (
+            "mass = 1.32",
+            "mass = 1.32\nbogus = 3",
+            "bogus",
+            "unknown field",
+        ),
         ("mass = 1.32", "mass = \"heavy\"", "mass", "invalid type"),
         ("torque_ratio = 0.016", "", "torque_ratio", "missing field"),
     ];
@@ -143,11 +242,29 @@ fn invalid_vehicle_fields_are_named_errors() {
         let o = uosl(&["model", v.to_str().unwrap(), "--q", "0,0,0,0,0,0,0,0"]);
         let e = stderr(&o);
         assert_eq!(o.status.code(), Some(1), "case {i}: {e}");
-        assert!(e.contains(&format!("veh{i}.toml")) && e.contains(field) && e.contains(reason), "case {i}: {e}");
-        let s = scenario_with(&dir, &format!("sc{i}"), &v, "duration = 1.0\n[[inputs]]\nt_end = 1.0\ntrim = true\n");
-        let o = uosl(&["simulate", s.to_str().unwrap(), "--out", dir.join("o").to_str().unwrap(), "-q"]);
+        assert!(
+            e.contains(&format!("veh{i}.toml")) && e.contains(field) && e.contains(reason),
+            "case {i}: {e}"
+        );
+        let s = scenario_with(
+            &dir,
+            &format!("sc{i}"),
+            &v,
+            "duration = 1.0\n[[inputs]]\nt_end = 1.0\ntrim = true\n",
+        );
+        let o = uosl(&[
+            "simulate",
+            s.to_str().unwrap(),
+            "--out",
+            dir.join("o").to_str().unwrap(),
+            "-q",
+        ]);
         assert_eq!(o.status.code(), Some(1), "case {i}");
-        assert!(stderr(&o).contains(&format!("veh{i}.toml")), "case {i}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains(&format!("veh{i}.toml")),
+            "case {i}: {}",
+            stderr(&o)
+        );
     }
 }
 
@@ -158,34 +275,102 @@ fn invalid_scenario_fields_are_named_errors() {
     let ok_inputs = "[[inputs]]\nt_end = 2.0\ntrim = true\n";
     let cases = [
         ("duration = -1.0\n", "duration", "must be > 0"),
-        ("duration = 1.0\n[initial]\nattitude_deg = [0.0, 95.0, 0.0]\n", "initial.attitude_deg[1]", "outside (-90, 90)"),
-        ("duration = 1.0\n[initial]\nswing_deg = [90.0, 0.0]\n", "initial.swing_deg[0]", "outside"),
-        ("duration = 1.0\n[initial]\nposition = [0.0, nan, 0.0]\n", "initial.position[1]", "finite"),
+        (
+            "duration = 1.0\n[initial]\nattitude_deg = [0.0, 95.0, 0.0]\n",
+            "initial.attitude_deg[1]",
+            "outside (-90, 90)",
+        ),
+        (
+            "duration = 1.0\n[initial]\nswing_deg = [90.0, 0.0]\n",
+            "initial.swing_deg[0]",
+            "outside",
+        ),
+        (
+            "duration = 1.0\n[initial]\nposition = [0.0, nan, 0.0]\n",
+            "initial.position[1]",
+            "finite",
+        ),
         ("duration = 1.0\n[plant]\ndt = 0.0\n", "plant.dt", "outside"),
-        ("duration = 1.0\n[plant.rapier]\nsubsteps = 0\n", "plant.rapier.substeps", "1..=1000"),
-        ("duration = 1.0\n[plant.rapier]\ncable = \"chain\"\n", "cable", "unknown variant"),
-        ("duration = 1.0\n[output]\nsample = 0.0015\n", "output.sample", "multiple"),
-        ("duration = 1.0\n[vehicle_overrides]\nload_mass = -2.0\n", "vehicle_overrides.load_mass", "must be > 0"),
+        (
+            "duration = 1.0\n[plant.rapier]\nsubsteps = 0\n",
+            "plant.rapier.substeps",
+            "1..=1000",
+        ),
+        (
+            "duration = 1.0\n[plant.rapier]\ncable = \"chain\"\n",
+            "cable",
+            "unknown variant",
+        ),
+        (
+            "duration = 1.0\n[output]\nsample = 0.0015\n",
+            "output.sample",
+            "multiple",
+        ),
+        (
+            "duration = 1.0\n[vehicle_overrides]\nload_mass = -2.0\n",
+            "vehicle_overrides.load_mass",
+            "must be > 0",
+        ),
         ("duration = 1.0\nwind = 3\n", "wind", "unknown field"),
     ];
     for (i, (body, field, reason)) in cases.iter().enumerate() {
         let s = scenario_with(&dir, &format!("sc{i}"), &veh, &format!("{body}{ok_inputs}"));
-        let o = uosl(&["simulate", s.to_str().unwrap(), "--out", dir.join("o").to_str().unwrap(), "-q"]);
+        let o = uosl(&[
+            "simulate",
+            s.to_str().unwrap(),
+            "--out",
+            dir.join("o").to_str().unwrap(),
+            "-q",
+        ]);
         let e = stderr(&o);
         assert_eq!(o.status.code(), Some(1), "case {i}: {e}");
-        assert!(e.contains(&format!("sc{i}.toml")) && e.contains(field) && e.contains(reason), "case {i}: {e}");
+        assert!(
+            e.contains(&format!("sc{i}.toml")) && e.contains(field) && e.contains(reason),
+            "case {i}: {e}"
+        );
     }
     // Input schedule errors.
     let sched = [
-        ("[[inputs]]\nt_end = 0.5\ntrim = true\n", "inputs", "before the scenario's duration"),
-        ("[[inputs]]\nt_end = 0.5\ntrim = true\n[[inputs]]\nt_end = 0.4\ntrim = true\n", "inputs[1].t_end", "does not come after"),
-        ("[[inputs]]\nt_end = 1.0\nrotor_thrusts = [1.0, 1.0, 1.0, 1.0]\ntrim = true\n", "inputs[0].rotor_thrusts", "not both"),
-        ("[[inputs]]\nt_end = 1.0\nbody_torque = [0.0, 0.0, 0.0]\n", "inputs[0].collective_thrust", "missing"),
-        ("[[inputs]]\nt_end = 1.0\nrotor_thrusts = [1.0, nan, 1.0, 1.0]\n", "inputs[0].rotor_thrusts[1]", "finite"),
+        (
+            "[[inputs]]\nt_end = 0.5\ntrim = true\n",
+            "inputs",
+            "before the scenario's duration",
+        ),
+        (
+            "[[inputs]]\nt_end = 0.5\ntrim = true\n[[inputs]]\nt_end = 0.4\ntrim = true\n",
+            "inputs[1].t_end",
+            "does not come after",
+        ),
+        (
+            "[[inputs]]\nt_end = 1.0\nrotor_thrusts = [1.0, 1.0, 1.0, 1.0]\ntrim = true\n",
+            "inputs[0].rotor_thrusts",
+            "not both",
+        ),
+        (
+            "[[inputs]]\nt_end = 1.0\nbody_torque = [0.0, 0.0, 0.0]\n",
+            "inputs[0].collective_thrust",
+            "missing",
+        ),
+        (
+            "[[inputs]]\nt_end = 1.0\nrotor_thrusts = [1.0, nan, 1.0, 1.0]\n",
+            "inputs[0].rotor_thrusts[1]",
+            "finite",
+        ),
     ];
     for (i, (inputs, field, reason)) in sched.iter().enumerate() {
-        let s = scenario_with(&dir, &format!("in{i}"), &veh, &format!("duration = 1.0\n{inputs}"));
-        let o = uosl(&["simulate", s.to_str().unwrap(), "--out", dir.join("o").to_str().unwrap(), "-q"]);
+        let s = scenario_with(
+            &dir,
+            &format!("in{i}"),
+            &veh,
+            &format!("duration = 1.0\n{inputs}"),
+        );
+        let o = uosl(&[
+            "simulate",
+            s.to_str().unwrap(),
+            "--out",
+            dir.join("o").to_str().unwrap(),
+            "-q",
+        ]);
         let e = stderr(&o);
         assert_eq!(o.status.code(), Some(1), "case {i}: {e}");
         assert!(e.contains(field) && e.contains(reason), "case {i}: {e}");
@@ -201,9 +386,19 @@ fn unwritable_output_is_a_clear_error() {
     let dir = tmpdir("unwritable");
     let blocker = dir.join("file");
     std::fs::write(&blocker, "x").unwrap();
-    let o = uosl(&["simulate", "assets/scenarios/hover_trim.toml", "--out", blocker.join("sub").to_str().unwrap(), "-q"]);
+    let o = uosl(&[
+        "simulate",
+        "assets/scenarios/hover_trim.toml",
+        "--out",
+        blocker.join("sub").to_str().unwrap(),
+        "-q",
+    ]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("cannot create output directory"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("cannot create output directory"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -213,7 +408,15 @@ fn diverging_analytic_run_is_an_error_and_leaves_no_csv() {
     // A huge pitch torque flips the UAV through θ = 90°, outside the analytic model's domain.
     let s = scenario_with(&dir, "flip", &veh, "duration = 2.0\n[[inputs]]\nt_end = 2.0\ncollective_thrust = 13.6\nbody_torque = [0.0, 2.0, 0.0]\n");
     let out = dir.join("o");
-    let o = uosl(&["simulate", s.to_str().unwrap(), "--plant", "analytic", "--out", out.to_str().unwrap(), "-q"]);
+    let o = uosl(&[
+        "simulate",
+        s.to_str().unwrap(),
+        "--plant",
+        "analytic",
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("domain"), "{}", stderr(&o));
     assert!(!out.join("trajectory.csv").exists());

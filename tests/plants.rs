@@ -7,12 +7,17 @@ use uosl::sim::{run_open_loop, RunTiming, Trajectory};
 use uosl::validate::{compare, energy_drift, run_plant};
 
 fn scenario(name: &str) -> Scenario {
-    let path = format!("{}/assets/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let path = format!(
+        "{}/assets/scenarios/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
     Scenario::load(std::path::Path::new(&path)).expect("bundled scenario loads")
 }
 
 fn run(sc: &Scenario, kind: PlantKind, opts: &RapierOptions, dt: f64) -> Trajectory {
-    run_plant(sc, kind, &sc.params, opts, dt, 0.01).expect("run").trajectory
+    run_plant(sc, kind, &sc.params, opts, dt, 0.01)
+        .expect("run")
+        .trajectory
 }
 
 fn max_excursion(t: &Trajectory) -> (f64, f64) {
@@ -21,7 +26,9 @@ fn max_excursion(t: &Trajectory) -> (f64, f64) {
     let mut ang: f64 = 0.0;
     for s in &t.samples {
         let d = s.state.q - s0.state.q;
-        pos = pos.max(d.fixed_rows::<3>(0).norm()).max((s.load_position - s0.load_position).norm());
+        pos = pos
+            .max(d.fixed_rows::<3>(0).norm())
+            .max((s.load_position - s0.load_position).norm());
         ang = ang.max(d.fixed_rows::<5>(3).amax());
     }
     (pos, ang)
@@ -33,7 +40,10 @@ fn hover_trim_holds_still_in_both_plants() {
     // Analytic: the trim is an exact equilibrium of the model, so only round-off moves it.
     let a = run(&sc, PlantKind::Analytic, &RapierOptions::default(), 1e-3);
     let (pos, ang) = max_excursion(&a);
-    assert!(pos < 1e-9 && ang < 1e-9, "analytic moved {pos} m, {ang} rad");
+    assert!(
+        pos < 1e-9 && ang < 1e-9,
+        "analytic moved {pos} m, {ang} rad"
+    );
     // rapier: the joint solver's residual is the only disturbance; 3 s of hover must stay
     // within 1e-6 m and 1e-6 rad (observed ~1e-10).
     let r = run(&sc, PlantKind::Rapier, &RapierOptions::default(), 1e-3);
@@ -43,7 +53,11 @@ fn hover_trim_holds_still_in_both_plants() {
     let p = &sc.params;
     for t in [&a, &r] {
         let last = t.samples.last().unwrap();
-        assert!((last.tension() + p.load_mass * p.gravity).abs() < 1e-6, "{}", last.tension());
+        assert!(
+            (last.tension() + p.load_mass * p.gravity).abs() < 1e-6,
+            "{}",
+            last.tension()
+        );
     }
 }
 
@@ -77,7 +91,9 @@ fn energy_balance_holds_under_inputs() {
 fn analytic_plant_converges_at_fourth_order() {
     let sc = scenario("open_loop_pulses");
     let o = RapierOptions::default();
-    let reference = run_plant(&sc, PlantKind::Analytic, &sc.params, &o, 1e-3 / 16.0, 0.01).unwrap().trajectory;
+    let reference = run_plant(&sc, PlantKind::Analytic, &sc.params, &o, 1e-3 / 16.0, 0.01)
+        .unwrap()
+        .trajectory;
     let e1 = compare(&run(&sc, PlantKind::Analytic, &o, 1e-3), &reference);
     let e2 = compare(&run(&sc, PlantKind::Analytic, &o, 2e-3), &reference);
     // Acceptance: dt = 1 ms within 1e-6 m and 1e-6 rad of the converged solution.
@@ -91,15 +107,36 @@ fn rapier_agrees_with_the_analytic_model_on_pulses() {
     let sc = scenario("open_loop_pulses");
     let analytic = run(&sc, PlantKind::Analytic, &RapierOptions::default(), 1e-3);
     // The swing must really be tens of degrees, or the comparison shows little.
-    let swing = analytic.samples.iter().map(|s| s.state.q[6].abs().max(s.state.q[7].abs())).fold(0.0, f64::max);
-    assert!(swing.to_degrees() > 15.0, "max swing {}°", swing.to_degrees());
+    let swing = analytic
+        .samples
+        .iter()
+        .map(|s| s.state.q[6].abs().max(s.state.q[7].abs()))
+        .fold(0.0, f64::max);
+    assert!(
+        swing.to_degrees() > 15.0,
+        "max swing {}°",
+        swing.to_degrees()
+    );
     // Default settings (1 engine step per 1 ms): first order, measured 2.4 cm and 0.52°.
-    let d1 = compare(&run(&sc, PlantKind::Rapier, &RapierOptions::default(), 1e-3), &analytic);
-    assert!(d1.max_position() < 0.04 && d1.max_angle().to_degrees() < 0.8, "{d1:?}");
+    let d1 = compare(
+        &run(&sc, PlantKind::Rapier, &RapierOptions::default(), 1e-3),
+        &analytic,
+    );
+    assert!(
+        d1.max_position() < 0.04 && d1.max_angle().to_degrees() < 0.8,
+        "{d1:?}"
+    );
     // Eight engine steps per 1 ms step: measured 5.6 mm and 0.104°.
-    let fine = RapierOptions { engine_steps: 8, substeps: 1, ..RapierOptions::default() };
+    let fine = RapierOptions {
+        engine_steps: 8,
+        substeps: 1,
+        ..RapierOptions::default()
+    };
     let d8 = compare(&run(&sc, PlantKind::Rapier, &fine, 1e-3), &analytic);
-    assert!(d8.max_position() < 0.008 && d8.max_angle().to_degrees() < 0.15, "{d8:?}");
+    assert!(
+        d8.max_position() < 0.008 && d8.max_angle().to_degrees() < 0.15,
+        "{d8:?}"
+    );
     // Error is first order in the engine step (substeps barely matter): 8× finer engine
     // steps with 4× fewer substeps each gave 4.2× smaller error.
     assert!(d1.max_position() / d8.max_position() > 3.5);
@@ -109,7 +146,10 @@ fn rapier_agrees_with_the_analytic_model_on_pulses() {
 fn rope_cable_matches_the_rigid_link_while_taut() {
     let sc = scenario("open_loop_pulses");
     let sph = run(&sc, PlantKind::Rapier, &RapierOptions::default(), 1e-3);
-    let rope = RapierOptions { cable: uosl::plant::CableKind::Rope, ..RapierOptions::default() };
+    let rope = RapierOptions {
+        cable: uosl::plant::CableKind::Rope,
+        ..RapierOptions::default()
+    };
     let r = run(&sc, PlantKind::Rapier, &rope, 1e-3);
     let d = compare(&r, &sph);
     // Both are taut throughout (tension < 0); their difference is solver error, which is
@@ -137,10 +177,25 @@ fn analytic_plant_refuses_the_euler_singularity() {
     let mut plant = AnalyticPlant::new(Params::paper(), s);
     let inputs = uosl::sim::InputSchedule::default();
     let timing = RunTiming::new(1.0, 1e-3, 0.01).unwrap();
-    let err = run_open_loop(&mut plant, &Params::paper(), &inputs, &timing, &mut Trajectory::default(), &mut |_, _| {})
-        .expect_err("must stop at the singularity");
+    let err = run_open_loop(
+        &mut plant,
+        &Params::paper(),
+        &inputs,
+        &timing,
+        &mut Trajectory::default(),
+        &mut |_, _| {},
+    )
+    .expect_err("must stop at the singularity");
     assert!(err.to_string().contains("domain"), "{err}");
     // rapier has no such singularity and runs through.
     let mut r = RapierPlant::new(Params::paper(), s, RapierOptions::default());
-    run_open_loop(&mut r, &Params::paper(), &inputs, &timing, &mut Trajectory::default(), &mut |_, _| {}).unwrap();
+    run_open_loop(
+        &mut r,
+        &Params::paper(),
+        &inputs,
+        &timing,
+        &mut Trajectory::default(),
+        &mut |_, _| {},
+    )
+    .unwrap();
 }

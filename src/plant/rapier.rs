@@ -255,7 +255,11 @@ impl RapierPlant {
 
     /// Substep length `h` [s].
     fn substep(&self, dt: f64) -> f64 {
-        dt / self.world.integration_parameters.num_solver_iterations.max(1) as f64
+        dt / self
+            .world
+            .integration_parameters
+            .num_solver_iterations
+            .max(1) as f64
     }
 
     /// Velocities at the current time: the raw (half-substep-behind) ones moved forward by

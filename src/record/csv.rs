@@ -10,15 +10,43 @@ use crate::sim::{Recorder, Sample};
 
 /// The leading columns, fixed by the CLI contract (SI units, radians).
 pub const STATE_COLUMNS: [&str; 20] = [
-    "t", "x_q", "y_q", "z_q", "phi", "theta", "psi", "alpha", "beta", "x_q_dot", "y_q_dot",
-    "z_q_dot", "phi_dot", "theta_dot", "psi_dot", "alpha_dot", "beta_dot", "xp_x", "xp_y", "xp_z",
+    "t",
+    "x_q",
+    "y_q",
+    "z_q",
+    "phi",
+    "theta",
+    "psi",
+    "alpha",
+    "beta",
+    "x_q_dot",
+    "y_q_dot",
+    "z_q_dot",
+    "phi_dot",
+    "theta_dot",
+    "psi_dot",
+    "alpha_dot",
+    "beta_dot",
+    "xp_x",
+    "xp_y",
+    "xp_z",
 ];
 
 /// Further columns: cable force on the load (inertial) and its scalar `n·F_t`, energies, input
 /// work and rotor thrusts.
 pub const EXTRA_COLUMNS: [&str; 12] = [
-    "tension_x", "tension_y", "tension_z", "tension", "energy_kinetic", "energy_potential",
-    "energy_total", "input_work", "f1", "f2", "f3", "f4",
+    "tension_x",
+    "tension_y",
+    "tension_z",
+    "tension",
+    "energy_kinetic",
+    "energy_potential",
+    "energy_total",
+    "input_work",
+    "f1",
+    "f2",
+    "f3",
+    "f4",
 ];
 
 /// Streams samples to `trajectory.csv`, renamed into place by [`CsvRecorder::finish`].
@@ -31,7 +59,11 @@ impl CsvRecorder {
     /// Starts `path` and writes the header.
     pub fn create(path: &Path) -> anyhow::Result<Self> {
         let mut file = AtomicFile::create(path)?;
-        let header: Vec<&str> = STATE_COLUMNS.iter().chain(EXTRA_COLUMNS.iter()).copied().collect();
+        let header: Vec<&str> = STATE_COLUMNS
+            .iter()
+            .chain(EXTRA_COLUMNS.iter())
+            .copied()
+            .collect();
         writeln!(file.writer(), "{}", header.join(","))
             .with_context(|| format!("cannot write {}", path.display()))?;
         Ok(Self {

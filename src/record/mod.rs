@@ -25,8 +25,8 @@ impl AtomicFile {
             .to_string_lossy()
             .into_owned();
         let tmp = dest.with_file_name(format!(".{name}.partial"));
-        let file = File::create(&tmp)
-            .with_context(|| format!("cannot create {}", tmp.display()))?;
+        let file =
+            File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
         Ok(Self {
             tmp,
             dest: dest.to_path_buf(),
@@ -46,8 +46,13 @@ impl AtomicFile {
             .and_then(|_| w.get_ref().sync_all())
             .with_context(|| format!("cannot write {}", self.tmp.display()))?;
         drop(w);
-        std::fs::rename(&self.tmp, &self.dest)
-            .with_context(|| format!("cannot rename {} to {}", self.tmp.display(), self.dest.display()))?;
+        std::fs::rename(&self.tmp, &self.dest).with_context(|| {
+            format!(
+                "cannot rename {} to {}",
+                self.tmp.display(),
+                self.dest.display()
+            )
+        })?;
         Ok(self.dest.clone())
     }
 }

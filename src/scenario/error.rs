@@ -74,7 +74,14 @@ impl Checker<'_> {
     }
 
     /// Finite and within the open interval (lo, hi).
-    pub fn open_range(&self, field: &str, v: f64, lo: f64, hi: f64, why: &str) -> Result<f64, ConfigError> {
+    pub fn open_range(
+        &self,
+        field: &str,
+        v: f64,
+        lo: f64,
+        hi: f64,
+        why: &str,
+    ) -> Result<f64, ConfigError> {
         self.finite(field, v)?;
         if v <= lo || v >= hi {
             return Err(self.fail(field, format!("{v} is outside ({lo}, {hi}): {why}")));

@@ -189,16 +189,31 @@ impl Scenario {
         if spec.duration > 1e5 {
             return Err(c.fail("duration", "longer than 1e5 s"));
         }
-        let dt = c.open_range("plant.dt", spec.plant.dt, 0.0, 0.1, "a step must be positive and at most 0.1 s")?;
+        let dt = c.open_range(
+            "plant.dt",
+            spec.plant.dt,
+            0.0,
+            0.1,
+            "a step must be positive and at most 0.1 s",
+        )?;
         let r = &spec.plant.rapier;
         if r.substeps == 0 || r.substeps > 1000 {
-            return Err(c.fail("plant.rapier.substeps", format!("must be in 1..=1000, got {}", r.substeps)));
+            return Err(c.fail(
+                "plant.rapier.substeps",
+                format!("must be in 1..=1000, got {}", r.substeps),
+            ));
         }
         if r.pgs_iterations == 0 || r.pgs_iterations > 1000 {
-            return Err(c.fail("plant.rapier.pgs_iterations", format!("must be in 1..=1000, got {}", r.pgs_iterations)));
+            return Err(c.fail(
+                "plant.rapier.pgs_iterations",
+                format!("must be in 1..=1000, got {}", r.pgs_iterations),
+            ));
         }
         if r.stabilization_iterations > 1000 {
-            return Err(c.fail("plant.rapier.stabilization_iterations", "must be at most 1000"));
+            return Err(c.fail(
+                "plant.rapier.stabilization_iterations",
+                "must be at most 1000",
+            ));
         }
         let sample = c.positive("output.sample", spec.output.sample)?;
         sample_ratio(sample, dt).map_err(|e| c.fail("output.sample", e))?;
@@ -229,7 +244,9 @@ pub fn sample_ratio(sample: f64, dt: f64) -> Result<u64, String> {
     let r = sample / dt;
     let n = r.round();
     if n < 1.0 || (r - n).abs() > 1e-6 * n {
-        return Err(format!("{sample} s is not a whole multiple of the step dt = {dt} s"));
+        return Err(format!(
+            "{sample} s is not a whole multiple of the step dt = {dt} s"
+        ));
     }
     Ok(n as u64)
 }
@@ -241,19 +258,37 @@ fn initial_state(c: &Checker, s: &InitialSpec) -> Result<State, ConfigError> {
     c.finite_all("initial.swing_rates_deg_s", &s.swing_rates_deg_s)?;
     c.finite_all("initial.attitude_deg", &s.attitude_deg)?;
     let why = "the model's ZYX Euler and swing coordinates are singular at ±90° (EQUATIONS.md 1.1)";
-    c.open_range("initial.attitude_deg[0]", s.attitude_deg[0], -90.0, 90.0, why)?;
-    c.open_range("initial.attitude_deg[1]", s.attitude_deg[1], -90.0, 90.0, why)?;
+    c.open_range(
+        "initial.attitude_deg[0]",
+        s.attitude_deg[0],
+        -90.0,
+        90.0,
+        why,
+    )?;
+    c.open_range(
+        "initial.attitude_deg[1]",
+        s.attitude_deg[1],
+        -90.0,
+        90.0,
+        why,
+    )?;
     c.open_range("initial.swing_deg[0]", s.swing_deg[0], -90.0, 90.0, why)?;
     c.open_range("initial.swing_deg[1]", s.swing_deg[1], -90.0, 90.0, why)?;
     let deg = |v: f64| v.to_radians();
     let mut q = Vector8::zeros();
     let mut qd = Vector8::zeros();
-    q.fixed_rows_mut::<3>(0).copy_from(&Vector3::from(s.position));
-    q.fixed_rows_mut::<3>(3).copy_from(&Vector3::from(s.attitude_deg).map(deg));
-    q.fixed_rows_mut::<2>(6).copy_from(&Vector2::from(s.swing_deg).map(deg));
-    qd.fixed_rows_mut::<3>(0).copy_from(&Vector3::from(s.velocity));
-    qd.fixed_rows_mut::<3>(3).copy_from(&Vector3::from(s.attitude_rates_deg_s).map(deg));
-    qd.fixed_rows_mut::<2>(6).copy_from(&Vector2::from(s.swing_rates_deg_s).map(deg));
+    q.fixed_rows_mut::<3>(0)
+        .copy_from(&Vector3::from(s.position));
+    q.fixed_rows_mut::<3>(3)
+        .copy_from(&Vector3::from(s.attitude_deg).map(deg));
+    q.fixed_rows_mut::<2>(6)
+        .copy_from(&Vector2::from(s.swing_deg).map(deg));
+    qd.fixed_rows_mut::<3>(0)
+        .copy_from(&Vector3::from(s.velocity));
+    qd.fixed_rows_mut::<3>(3)
+        .copy_from(&Vector3::from(s.attitude_rates_deg_s).map(deg));
+    qd.fixed_rows_mut::<2>(6)
+        .copy_from(&Vector2::from(s.swing_rates_deg_s).map(deg));
     Ok(State::new(q, qd))
 }
 
@@ -270,12 +305,18 @@ fn input_schedule(
         let f = |name: &str| format!("inputs[{i}].{name}");
         let t_end = c.positive(&f("t_end"), s.t_end)?;
         if t_end <= t_prev {
-            return Err(c.fail(f("t_end"), format!("{t_end} s does not come after the previous segment's end {t_prev} s")));
+            return Err(c.fail(
+                f("t_end"),
+                format!("{t_end} s does not come after the previous segment's end {t_prev} s"),
+            ));
         }
         t_prev = t_end;
         let input = if let Some(th) = s.rotor_thrusts {
             if s.collective_thrust.is_some() || s.body_torque.is_some() || s.trim {
-                return Err(c.fail(f("rotor_thrusts"), "give either rotor_thrusts, or collective_thrust/body_torque/trim, not both"));
+                return Err(c.fail(
+                    f("rotor_thrusts"),
+                    "give either rotor_thrusts, or collective_thrust/body_torque/trim, not both",
+                ));
             }
             c.finite_all(&f("rotor_thrusts"), &th)?;
             SegmentInput::RotorThrusts(th)

@@ -75,7 +75,13 @@ impl VehicleFile {
         let c = Checker { file };
         c.finite("gravity", self.gravity)?;
         if self.gravity < 0.0 {
-            return Err(c.fail("gravity", format!("must be >= 0 (it acts along +z, down), got {}", self.gravity)));
+            return Err(c.fail(
+                "gravity",
+                format!(
+                    "must be >= 0 (it acts along +z, down), got {}",
+                    self.gravity
+                ),
+            ));
         }
         c.positive("uav.mass", self.uav.mass)?;
         for (i, x) in self.uav.inertia.iter().enumerate() {
@@ -85,7 +91,10 @@ impl VehicleFile {
         if a + b < cc || a + cc < b || b + cc < a {
             return Err(c.fail(
                 "uav.inertia",
-                format!("{:?} violates the triangle inequality of principal moments", self.uav.inertia),
+                format!(
+                    "{:?} violates the triangle inequality of principal moments",
+                    self.uav.inertia
+                ),
             ));
         }
         c.positive("uav.arm_length", self.uav.arm_length)?;
@@ -97,7 +106,10 @@ impl VehicleFile {
         c.finite_all("load.suspension_point", &self.load.suspension_point)?;
         let l = Vector3::from(self.load.suspension_point);
         if l.norm() >= self.load.cable_length * 10.0 + 10.0 {
-            return Err(c.fail("load.suspension_point", format!("|L| = {} m is implausibly large", l.norm())));
+            return Err(c.fail(
+                "load.suspension_point",
+                format!("|L| = {} m is implausibly large", l.norm()),
+            ));
         }
         Ok(Params {
             gravity: self.gravity,
