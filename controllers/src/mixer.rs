@@ -122,3 +122,54 @@ mod tests {
         assert!((tau - w.torque).norm() < 1e-12);
     }
 }
+
+/// Rotor thrusts for `(F_l, τ_b)` within `[0, f_max]`, with the priority of EQUATIONS.md P6:
+/// roll and pitch torque are kept, the collective gives way first, then yaw torque, and only
+/// then roll and pitch are scaled. Returns the thrusts and whether anything was limited.
+pub fn saturate(
+    mixer: &Mixer,
+    collective: f64,
+    torque: &Vector3<f64>,
+    f_max: f64,
+) -> ([f64; 4], bool) {
+    let f = mixer.thrusts(&Wrench {
+        collective,
+        torque: *torque,
+    });
+    if f.iter().all(|&x| (0.0..=f_max).contains(&x)) {
+        return (f, false);
+    }
+    // Torque parts of the allocation around a zero collective.
+    let parts = |t: &Vector3<f64>| {
+        mixer.thrusts(&Wrench {
+            collective: 0.0,
+            torque: *t,
+        })
+    };
+    let fit = |d: &[f64; 4], want: f64| -> Option<[f64; 4]> {
+        let lo = d.iter().fold(f64::INFINITY, |m, &x| m.min(x));
+        let hi = d.iter().fold(f64::NEG_INFINITY, |m, &x| m.max(x));
+        if hi - lo > f_max {
+            return None;
+        }
+        // Per-rotor share of the collective, moved only as far as needed.
+        let c = want.clamp(-lo, f_max - hi);
+        Some([d[0] + c, d[1] + c, d[2] + c, d[3] + c])
+    };
+    let want = -collective / 4.0;
+    if let Some(out) = fit(&parts(torque), want) {
+        return (out, true);
+    }
+    let no_yaw = Vector3::new(torque.x, torque.y, 0.0);
+    if let Some(out) = fit(&parts(&no_yaw), want) {
+        return (out, true);
+    }
+    // Scale roll/pitch torque so its spread equals f_max.
+    let d = parts(&no_yaw);
+    let lo = d.iter().fold(f64::INFINITY, |m, &x| m.min(x));
+    let hi = d.iter().fold(f64::NEG_INFINITY, |m, &x| m.max(x));
+    let s = f_max / (hi - lo);
+    let d = [d[0] * s, d[1] * s, d[2] * s, d[3] * s];
+    let out = fit(&d, want).unwrap_or([f_max / 2.0; 4]);
+    (out, true)
+}

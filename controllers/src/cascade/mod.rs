@@ -1,0 +1,293 @@
+//! The paper's cascade controller (EQUATIONS.md §3, steps 0-15), with the corrections F6, F12,
+//! F16, F19, F22 applied. Outer loop: load velocity -> desired tension (outer.rs); middle loop:
+//! swing angles (swing.rs); decoupler: hook acceleration -> thrust vector -> attitude
+//! (decoupler.rs); tension estimate (tension.rs); inner loop: attitude (attitude.rs).
+
+mod attitude;
+mod decoupler;
+/// The decoupler's pure inversions, for tests and users checking them.
+pub mod decoupler_api {
+    pub use super::decoupler::{attitude_from_thrust, thrust_constraint};
+}
+mod outer;
+mod swing;
+mod tension;
+
+#[allow(unused_imports)] // supplies sin_cos etc. when built without std
+use nalgebra::ComplexField;
+use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
+
+use crate::kinematics::{
+    body_to_inertial, cable_direction, euler_rate_matrix, euler_rate_matrix_dot, swing_jacobian,
+};
+use crate::{Command, Controller, Estimate, Reference, VehicleModel};
+
+/// Gains of the three loops (EQUATIONS.md 5.2).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CascadeGains {
+    /// `K_η` (diagonal).
+    pub k_eta: Vector3<f64>,
+    /// `K_pη` (diagonal).
+    pub kp_eta: Vector3<f64>,
+    /// `K_σ` (diagonal).
+    pub k_sigma: Vector2<f64>,
+    /// `K_pσ` (diagonal).
+    pub kp_sigma: Vector2<f64>,
+    /// `K_ξp` (diagonal), read as [`CascadeOptions::velocity_gain`] says.
+    pub k_xi: Vector3<f64>,
+}
+
+impl Default for CascadeGains {
+    /// The paper's gains (EQUATIONS.md 5.2).
+    fn default() -> Self {
+        Self {
+            k_eta: Vector3::new(13.6, 13.6, 5.2),
+            kp_eta: Vector3::new(13.6, 13.6, 5.2),
+            k_sigma: Vector2::new(3.2, 3.2),
+            kp_sigma: Vector2::new(3.2, 3.2),
+            k_xi: Vector3::new(1.4, 1.4, 4.0),
+        }
+    }
+}
+
+/// How `K_ξp` is read (EQUATIONS.md F27).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VelocityGain {
+    /// `F_td = K_ξp e` [N per m/s], as printed: outer pole −k/m_p (−21, −61 rad/s).
+    Literal,
+    /// `F_td = m_p K_ξp e` (acceleration gains): outer pole −k (default; stable in SIM).
+    PerUnitMass,
+}
+
+/// Which κ the decoupler uses (EQUATIONS.md F14).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kappa {
+    /// The paper's "steady state" κ, without the centripetal term.
+    Paper,
+    /// `κ + l(α̇² + cα² β̇²)`, exact (default).
+    Exact,
+}
+
+/// Which tension estimate (EQUATIONS.md F23).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TensionEstimate {
+    /// (xi_calculation) with σ̈ = σ̈_cmd.
+    Paper,
+    /// The exact closed form of step 11, needing only σ̇ (default).
+    Exact,
+}
+
+/// Desired-rate signals the paper leaves unspecified (EQUATIONS.md F32, P8).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum DesiredRates {
+    /// `σ̇_d = η̇_d = 0` (default).
+    Zero,
+    /// `σ̇_d` by a dirty derivative of σ_d with time constant τ [s]; `η̇_d = 0`.
+    FilteredSwing(f64),
+}
+
+/// Which angles `F_l` is computed from in (solveFld1) (EQUATIONS.md F18).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ThrustFrom {
+    /// `F_l = u_z/(cφ_d cθ_d) = −‖F^r‖` (default, the exact inverse).
+    Desired,
+    /// `F_l = u_z/(cφ cθ)` with the measured angles (tilt compensation, as printed).
+    Actual,
+}
+
+/// Options for every place where EQUATIONS.md records an approximation or open question.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CascadeOptions {
+    /// F27.
+    pub velocity_gain: VelocityGain,
+    /// F14.
+    pub kappa: Kappa,
+    /// F23.
+    pub tension: TensionEstimate,
+    /// F32.
+    pub desired_rates: DesiredRates,
+    /// F18.
+    pub thrust_from: ThrustFrom,
+    /// Outer and middle loops on; off runs the attitude loop alone on `Reference::attitude`
+    /// and `Reference::collective` (the paper's E1).
+    pub outer_loops: bool,
+    /// Upper bound of the collective `F_up` [N] (EQUATIONS.md 5.4: 25 N).
+    pub max_collective: f64,
+    /// Lower bound of the collective `F_min` [N] (0.5 N).
+    pub min_collective: f64,
+    /// Limit of |α_d|, |β_d| [rad] (25°).
+    pub max_swing: f64,
+    /// Limit of |φ_d|, |θ_d| [rad] (35°).
+    pub max_tilt: f64,
+}
+
+impl Default for CascadeOptions {
+    fn default() -> Self {
+        Self {
+            velocity_gain: VelocityGain::PerUnitMass,
+            kappa: Kappa::Exact,
+            tension: TensionEstimate::Exact,
+            desired_rates: DesiredRates::Zero,
+            thrust_from: ThrustFrom::Desired,
+            outer_loops: true,
+            max_collective: 25.0,
+            min_collective: 0.5,
+            max_swing: 25f64.to_radians(),
+            max_tilt: 35f64.to_radians(),
+        }
+    }
+}
+
+/// The paper's controller.
+#[derive(Clone, Debug)]
+pub struct CascadeController {
+    /// Vehicle as the controller knows it.
+    pub vehicle: VehicleModel,
+    /// Gains.
+    pub gains: CascadeGains,
+    /// Options.
+    pub options: CascadeOptions,
+    /// Dirty-derivative state of σ_d: (previous σ_d, filtered σ̇_d).
+    swing_filter: Option<(Vector2<f64>, Vector2<f64>)>,
+}
+
+/// Quantities of step 0 shared by every later step.
+pub(crate) struct Frame {
+    pub r: Matrix3<f64>,
+    pub rv: Matrix3<f64>,
+    pub rv_dot: Matrix3<f64>,
+    pub w: Vector3<f64>,
+    pub n: Vector3<f64>,
+    pub ns: nalgebra::Matrix3x2<f64>,
+    pub load_velocity: Vector3<f64>,
+    /// `R_b^i ((Ṙ_v η̇) × L + ω × (ω × L))`, the velocity part of `R̈_b^i L`.
+    pub hook_accel_vel: Vector3<f64>,
+}
+
+impl Frame {
+    /// Step 0: kinematics (EQUATIONS.md 3 step 0, 2.1).
+    pub fn new(v: &VehicleModel, e: &Estimate) -> Self {
+        let r = body_to_inertial(&e.attitude);
+        let rv = euler_rate_matrix(&e.attitude);
+        let rv_dot = euler_rate_matrix_dot(&e.attitude, &e.attitude_rates);
+        let w = rv * e.attitude_rates;
+        let n = cable_direction(&e.swing_angles);
+        let ns = swing_jacobian(&e.swing_angles);
+        let l = v.suspension_point;
+        let load_velocity = e.uav_velocity + r * w.cross(&l) + ns * e.swing_rates * v.cable_length;
+        let hook_accel_vel = r * ((rv_dot * e.attitude_rates).cross(&l) + w.cross(&w.cross(&l)));
+        Self {
+            r,
+            rv,
+            rv_dot,
+            w,
+            n,
+            ns,
+            load_velocity,
+            hook_accel_vel,
+        }
+    }
+}
+
+impl CascadeController {
+    /// A controller with the given gains and options.
+    pub fn new(vehicle: VehicleModel, gains: CascadeGains, options: CascadeOptions) -> Self {
+        Self {
+            vehicle,
+            gains,
+            options,
+            swing_filter: None,
+        }
+    }
+
+    /// σ̇_d per [`DesiredRates`] (step 3).
+    fn desired_swing_rate(&mut self, sigma_d: &Vector2<f64>, dt: f64) -> Vector2<f64> {
+        match self.options.desired_rates {
+            DesiredRates::Zero => Vector2::zeros(),
+            DesiredRates::FilteredSwing(tau) => {
+                let (prev, rate) = self.swing_filter.unwrap_or((*sigma_d, Vector2::zeros()));
+                let raw = if dt > 0.0 {
+                    (sigma_d - prev) / dt
+                } else {
+                    Vector2::zeros()
+                };
+                let a = if tau > 0.0 { dt / (tau + dt) } else { 1.0 };
+                let rate = rate + (raw - rate) * a;
+                self.swing_filter = Some((*sigma_d, rate));
+                rate
+            }
+        }
+    }
+}
+
+impl Controller for CascadeController {
+    fn name(&self) -> &'static str {
+        "proposed"
+    }
+
+    fn reset(&mut self) {
+        self.swing_filter = None;
+    }
+
+    fn update(&mut self, e: &Estimate, reference: &Reference, dt: f64) -> Command {
+        let v = self.vehicle;
+        let f = Frame::new(&v, e);
+        let mut cmd = Command::default();
+        let (eta_d, collective) = if self.options.outer_loops {
+            // Steps 1-2: outer loop and (Ftd:solve).
+            let outer = outer::desired_tension(&v, &self.gains, &self.options, &f, reference);
+            cmd.saturated |= outer.guarded;
+            cmd.tension_desired = outer.vector;
+            cmd.swing_desired = outer.swing;
+            // Steps 3-4: middle loop.
+            let sigma_dot_d = self.desired_swing_rate(&outer.swing, dt);
+            let sw = swing::virtual_input(&v, &self.gains, e, &outer.swing, &sigma_dot_d);
+            cmd.swing_accel_cmd = sw.accel_cmd;
+            cmd.swing_accel_virtual = sw.accel_virtual;
+            // Steps 5-8: decoupler.
+            let dec = decoupler::attitude_and_thrust(
+                &v,
+                &self.options,
+                &f,
+                e,
+                outer.scalar,
+                &sw.accel_virtual,
+                reference.yaw,
+            );
+            cmd.saturated |= dec.limited;
+            cmd.hook_accel_desired = dec.hook_accel;
+            cmd.thrust_vector = dec.thrust_vector;
+            (dec.attitude, dec.collective)
+        } else {
+            (reference.attitude, reference.collective)
+        };
+        // Steps 9-10: inner loop.
+        cmd.attitude_desired = eta_d;
+        cmd.collective = collective;
+        let eta_dd_tr = attitude::tracking_accel(&self.gains, e, &eta_d, &Vector3::zeros());
+        cmd.attitude_accel_tr = eta_dd_tr;
+        let eta_dd_cmd = eta_dd_tr; // η̈_d = 0 (paper)
+                                    // Step 11: tension estimate.
+        let sigma_dd = cmd.swing_accel_cmd;
+        let ft = match self.options.tension {
+            TensionEstimate::Exact => tension::exact(&v, &f, e, collective, &eta_dd_cmd),
+            TensionEstimate::Paper => tension::paper(&v, &f, e, collective, &eta_dd_cmd, &sigma_dd),
+        };
+        cmd.tension_estimate = ft;
+        // Steps 12-14: cable torque and attitude law.
+        let (tau_ft, tau_b) = attitude::body_torque(&v, &f, e, &eta_dd_cmd, &ft);
+        cmd.cable_torque = tau_ft;
+        cmd.body_torque = tau_b;
+        // Step 15: mixer and saturation (P6).
+        let (thrusts, clipped) =
+            crate::mixer::saturate(&v.mixer(), collective, &tau_b, v.max_rotor_thrust);
+        cmd.saturated |= clipped;
+        cmd.rotor_thrusts = thrusts;
+        cmd
+    }
+}
+
+/// `diag(v)` for 2-vectors.
+pub(crate) fn diag2(v: &Vector2<f64>) -> Matrix2<f64> {
+    Matrix2::from_diagonal(v)
+}

@@ -1,0 +1,60 @@
+//! Steps 1-2: outer loop on the load velocity, (Ftd) and (Ftd:solve) (EQUATIONS.md 3).
+
+#[allow(unused_imports)] // supplies atan etc. when built without std
+use nalgebra::ComplexField;
+use nalgebra::{Vector2, Vector3};
+
+use super::{CascadeGains, CascadeOptions, Frame, VelocityGain};
+use crate::{Reference, VehicleModel};
+
+/// Desired tension and swing.
+pub(crate) struct Outer {
+    /// `F_td` vector [N] (cable on load, inertial).
+    pub vector: Vector3<f64>,
+    /// Scalar `F_td` [N] (< 0).
+    pub scalar: f64,
+    /// `σ_d = [α_d, β_d]` [rad].
+    pub swing: Vector2<f64>,
+    /// A guard (P2) or the swing limit engaged.
+    pub guarded: bool,
+}
+
+pub(crate) fn desired_tension(
+    v: &VehicleModel,
+    g: &CascadeGains,
+    o: &CascadeOptions,
+    f: &Frame,
+    r: &Reference,
+) -> Outer {
+    let mp = v.load_mass;
+    let e = r.load_velocity - f.load_velocity;
+    let k = match o.velocity_gain {
+        VelocityGain::Literal => g.k_xi,
+        VelocityGain::PerUnitMass => g.k_xi * mp, // F27
+    };
+    // (Ftd), EQUATIONS.md 3 step 1, without the C_ξ q̇ term (F19); D_ξp = 0.
+    let mut ftd = k.component_mul(&e) + r.load_acceleration * mp - Vector3::z() * (mp * v.gravity);
+    let mut guarded = false;
+    // P2: the cable can only pull, F_tzd ≤ −ε.
+    let eps = 0.2 * mp * v.gravity;
+    if ftd.z > -eps {
+        ftd.z = -eps;
+        guarded = true;
+    }
+    // (Ftd:solve): atan, not atan2, the sign is carried by F_td < 0 (F20, P3).
+    let mut beta = (ftd.x / ftd.z).atan();
+    let mut alpha = -(ftd.y * beta.cos() / ftd.z).atan();
+    let scalar = ftd.z / (alpha.cos() * beta.cos());
+    let lim = o.max_swing;
+    if alpha.abs() > lim || beta.abs() > lim {
+        alpha = alpha.clamp(-lim, lim);
+        beta = beta.clamp(-lim, lim);
+        guarded = true;
+    }
+    Outer {
+        vector: ftd,
+        scalar,
+        swing: Vector2::new(alpha, beta),
+        guarded,
+    }
+}

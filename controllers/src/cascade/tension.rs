@@ -1,0 +1,62 @@
+//! Step 11: tension estimate (xi_calculation)/(Ft), EQUATIONS.md 3 (F23, F24, P9).
+
+#[allow(unused_imports)] // supplies cos etc. when built without std
+use nalgebra::ComplexField;
+use nalgebra::Vector3;
+
+use super::Frame;
+use crate::{Estimate, VehicleModel};
+
+/// `R̈_b^i L` with the commanded `η̈`: `R (ω̇_cmd × L + ω × (ω × L))`, `ω̇_cmd = R_v η̈ + Ṙ_v η̇`.
+fn hook_accel(v: &VehicleModel, f: &Frame, e: &Estimate, eta_dd: &Vector3<f64>) -> Vector3<f64> {
+    let l = v.suspension_point;
+    let w_dot = f.rv * eta_dd + f.rv_dot * e.attitude_rates;
+    f.r * (w_dot.cross(&l) + f.w.cross(&f.w.cross(&l)))
+}
+
+/// Exact closed form (recommended): projects both Newton equations on `n`; needs only σ̇.
+/// `F_t = μ [n·R e3 F_l/m_q + n·R̈L − l(α̇² + cα² β̇²)]`, `μ = m_q m_p/(m_q+m_p)`, drag = 0.
+pub(crate) fn exact(
+    v: &VehicleModel,
+    f: &Frame,
+    e: &Estimate,
+    collective: f64,
+    eta_dd: &Vector3<f64>,
+) -> Vector3<f64> {
+    let (mq, mp) = (v.uav_mass, v.load_mass);
+    let mu = mq * mp / (mq + mp);
+    let ca = e.swing_angles.x.cos();
+    let (ad, bd) = (e.swing_rates.x, e.swing_rates.y);
+    let thrust = f.r.column(2) * collective;
+    let scalar = mu
+        * (f.n.dot(&thrust) / mq + f.n.dot(&hook_accel(v, f, e, eta_dd))
+            - v.cable_length * (ad * ad + ca * ca * bd * bd));
+    f.n * scalar
+}
+
+/// The paper's route: `ξ̈_p` from the total momentum with `σ̈ = σ̈_cmd`, then
+/// `F_t = m_p ξ̈_p − m_p g e3` (keeps the tangential residue P9 describes).
+pub(crate) fn paper(
+    v: &VehicleModel,
+    f: &Frame,
+    e: &Estimate,
+    collective: f64,
+    eta_dd: &Vector3<f64>,
+    sigma_dd: &nalgebra::Vector2<f64>,
+) -> Vector3<f64> {
+    let (mq, mp, l) = (v.uav_mass, v.load_mass, v.cable_length);
+    let (sa, ca) = (e.swing_angles.x.sin(), e.swing_angles.x.cos());
+    let (sb, cb) = (e.swing_angles.y.sin(), e.swing_angles.y.cos());
+    let (ad, bd) = (e.swing_rates.x, e.swing_rates.y);
+    let s2 = ad * ad + bd * bd;
+    let a_n = Vector3::new(
+        -ca * sb * s2 - 2.0 * sa * cb * ad * bd,
+        sa * ad * ad,
+        -ca * cb * s2 + 2.0 * sa * sb * ad * bd,
+    );
+    let cable_accel = (f.ns * sigma_dd + a_n) * l;
+    let load_accel =
+        (f.r.column(2) * collective + (hook_accel(v, f, e, eta_dd) + cable_accel) * mq) / (mq + mp)
+            + Vector3::z() * v.gravity;
+    load_accel * mp - Vector3::z() * (mp * v.gravity)
+}
