@@ -64,15 +64,6 @@ impl Differences {
     }
 }
 
-fn wrap(a: f64) -> f64 {
-    let w = (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
-    if w <= -std::f64::consts::PI {
-        w + std::f64::consts::TAU
-    } else {
-        w
-    }
-}
-
 /// Compares `a` and `b` at every sample time they share (to 1e-9 s).
 pub fn compare(a: &Trajectory, b: &Trajectory) -> Differences {
     let mut cols: [Vec<f64>; 8] = Default::default();
@@ -84,7 +75,11 @@ pub fn compare(a: &Trajectory, b: &Trajectory) -> Differences {
             let dv = sa.state.qdot - sb.state.qdot;
             let maxabs = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
             cols[0].push(dq.fixed_rows::<3>(0).norm());
-            cols[1].push(maxabs(&[dq[3], dq[4], wrap(dq[5])]));
+            cols[1].push(maxabs(&[
+                dq[3],
+                dq[4],
+                uosl_controllers::kinematics::wrap_angle(dq[5]),
+            ]));
             cols[2].push(maxabs(&[dq[6], dq[7]]));
             cols[3].push((sa.load_position - sb.load_position).norm());
             cols[4].push(dv.fixed_rows::<3>(0).norm());

@@ -4,28 +4,10 @@ use nalgebra::{Matrix3, Matrix3x2, Vector2, Vector3};
 
 use super::{Params, State};
 
-/// `[v]×`, the skew matrix with `[v]× w = v × w`.
-pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
-}
-
-/// `R_b^i = Rz(ψ) Ry(θ) Rx(φ)`, body to inertial (EQUATIONS.md 1.2, F1).
-pub fn body_to_inertial(eta: &Vector3<f64>) -> Matrix3<f64> {
-    let (sf, cf) = eta.x.sin_cos();
-    let (st, ct) = eta.y.sin_cos();
-    let (sp, cp) = eta.z.sin_cos();
-    Matrix3::new(
-        ct * cp,
-        sf * st * cp - cf * sp,
-        cf * st * cp + sf * sp,
-        ct * sp,
-        sf * st * sp + cf * cp,
-        cf * st * sp - sf * cp,
-        -st,
-        sf * ct,
-        cf * ct,
-    )
-}
+pub use uosl_controllers::kinematics::{
+    body_to_inertial, cable_direction, euler_rate_matrix, euler_rate_matrix_dot, skew,
+    swing_jacobian,
+};
 
 /// ZYX Euler angles `[φ, θ, ψ]` of a rotation matrix `R_b^i`, ψ in (−π, π].
 pub fn euler_from_rotation(r: &Matrix3<f64>) -> Vector3<f64> {
@@ -33,20 +15,6 @@ pub fn euler_from_rotation(r: &Matrix3<f64>) -> Vector3<f64> {
     let phi = r[(2, 1)].atan2(r[(2, 2)]);
     let psi = r[(1, 0)].atan2(r[(0, 0)]);
     Vector3::new(phi, theta, psi)
-}
-
-/// Euler-rate matrix `R_v` with `ω_b = R_v η̇` (EQUATIONS.md 1.2).
-pub fn euler_rate_matrix(eta: &Vector3<f64>) -> Matrix3<f64> {
-    let (sf, cf) = eta.x.sin_cos();
-    let (st, ct) = eta.y.sin_cos();
-    Matrix3::new(1.0, 0.0, -st, 0.0, cf, sf * ct, 0.0, -sf, cf * ct)
-}
-
-/// Cable direction `n = R_p^i e3 = [cα sβ, −sα, cα cβ]` (hook to load, inertial).
-pub fn cable_direction(sigma: &Vector2<f64>) -> Vector3<f64> {
-    let (sa, ca) = sigma.x.sin_cos();
-    let (sb, cb) = sigma.y.sin_cos();
-    Vector3::new(ca * sb, -sa, ca * cb)
 }
 
 /// Swing angles `[α, β]` of a cable direction `n` (any length): `α = −asin(n_y)`, `β = atan2(n_x, n_z)`.
@@ -95,32 +63,19 @@ impl Kinematics {
         let eta_dot = state.attitude_rates();
         let sigma = state.swing_angles();
         let sigma_dot = state.swing_rates();
-        let (sf, cf) = eta.x.sin_cos();
-        let (st, ct) = eta.y.sin_cos();
         let (sa, ca) = sigma.x.sin_cos();
         let (sb, cb) = sigma.y.sin_cos();
-        let (fd, td) = (eta_dot.x, eta_dot.y);
         let (ad, bd) = (sigma_dot.x, sigma_dot.y);
 
         let rotation = body_to_inertial(&eta);
         let euler_rate = euler_rate_matrix(&eta);
-        #[rustfmt::skip]
-        let euler_rate_dot = Matrix3::new(
-            0.0, 0.0, -ct * td,
-            0.0, -sf * fd, cf * ct * fd - sf * st * td,
-            0.0, -cf * fd, -sf * ct * fd - cf * st * td,
-        );
+        let euler_rate_dot = euler_rate_matrix_dot(&eta, &eta_dot);
         let body_rate = euler_rate * eta_dot;
         let l_vec = p.suspension_point;
         let hook_jacobian = -rotation * skew(&l_vec) * euler_rate;
 
-        let n = Vector3::new(ca * sb, -sa, ca * cb);
-        #[rustfmt::skip]
-        let swing_jacobian = Matrix3x2::new(
-            -sa * sb, ca * cb,
-            -ca, 0.0,
-            -sa * cb, -ca * sb,
-        );
+        let n = cable_direction(&sigma);
+        let swing_jacobian = swing_jacobian(&sigma);
         let s2 = ad * ad + bd * bd;
         let cable_accel_bias = Vector3::new(
             -ca * sb * s2 - 2.0 * sa * cb * ad * bd,

@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 use super::{EnergyBalance, Plant, PlantError, PlantInput};
 use crate::model::kinematics::{euler_from_rotation, swing_from_direction};
 use crate::model::{self, Energy, Kinematics, Params, State, Vector8};
+use uosl_controllers::kinematics::{euler_rates_from_body_rates, swing_jacobian, wrap_angle};
 use uosl_controllers::ROTOR_YAW_SIGN;
 
 /// How the cable is modelled in rapier.
@@ -132,16 +133,6 @@ fn rotation_to_quat(r: &Matrix3<f64>) -> DQuat {
 fn quat_to_rotation(q: &DQuat) -> Matrix3<f64> {
     let m = DMat3::from_quat(*q);
     Matrix3::from_columns(&[to_na(m.x_axis), to_na(m.y_axis), to_na(m.z_axis)])
-}
-
-/// Wraps an angle to (−π, π].
-fn wrap(a: f64) -> f64 {
-    let w = a.rem_euclid(std::f64::consts::TAU);
-    if w > std::f64::consts::PI {
-        w - std::f64::consts::TAU
-    } else {
-        w
-    }
 }
 
 impl RapierPlant {
@@ -382,15 +373,12 @@ impl Plant for RapierPlant {
         let load = &self.world.bodies[self.load];
         let r = quat_to_rotation(uav.rotation());
         let mut eta = euler_from_rotation(&r);
-        eta.z = self.last_yaw + wrap(eta.z - self.last_yaw);
+        eta.z = self.last_yaw + wrap_angle(eta.z - self.last_yaw);
         let vel = self.velocities();
         let w_world = to_na(vel.uav_ang);
         let w = r.transpose() * w_world;
-        let (sf, cf) = eta.x.sin_cos();
-        let (st, ct) = eta.y.sin_cos();
         // η̇ = R_v⁻¹ ω (EQUATIONS.md 1.2)
-        let yaw_rate = (w.y * sf + w.z * cf) / ct;
-        let eta_dot = Vector3::new(w.x + st * yaw_rate, w.y * cf - w.z * sf, yaw_rate);
+        let eta_dot = euler_rates_from_body_rates(&eta, &w);
 
         let x_q = to_na(uav.translation());
         let v_q = to_na(vel.uav_lin);
@@ -402,11 +390,13 @@ impl Plant for RapierPlant {
         let n = d.normalize();
         let v_rel = to_na(vel.load_lin) - hook_vel;
         let n_dot = (v_rel - n * v_rel.dot(&n)) / d.norm();
-        let (sa, ca) = sigma.x.sin_cos();
-        let (sb, cb) = sigma.y.sin_cos();
-        let e_alpha = Vector3::new(-sa * sb, -ca, -sa * cb);
-        let e_beta = Vector3::new(ca * cb, 0.0, -ca * sb);
-        let sigma_dot = Vector2::new(e_alpha.dot(&n_dot), e_beta.dot(&n_dot) / (ca * ca));
+        // ṅ = N_σ σ̇ with orthogonal columns of norms 1 and cos α (EQUATIONS.md 2.1).
+        let ns = swing_jacobian(&sigma);
+        let ca = sigma.x.cos();
+        let sigma_dot = Vector2::new(
+            ns.column(0).dot(&n_dot),
+            ns.column(1).dot(&n_dot) / (ca * ca),
+        );
 
         let mut q = Vector8::zeros();
         let mut qd = Vector8::zeros();
