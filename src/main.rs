@@ -11,7 +11,7 @@ use uosl::model::{self, Kinematics, State, Vector8};
 use uosl::plant::{AnalyticPlant, Plant, RapierPlant};
 use uosl::record::{csv::CsvRecorder, ensure_dir, write_atomic};
 use uosl::scenario::{PlantKind, Scenario, VehicleFile};
-use uosl::sim::{run_open_loop, RunTiming};
+use uosl::sim::{run_closed_loop, run_open_loop, RunTiming};
 
 /// Co-simulator for a quadrotor UAV with an off-center slung load: the paper's analytic model
 /// against the rapier3d rigid-body engine.
@@ -147,14 +147,32 @@ fn simulate(
     let mut csv = CsvRecorder::create(&csv_path)?;
     let bar = progress_bar(quiet || timing.steps < 20_000, timing.steps);
     bar.set_message(format!("{} on {}", sc.name(), kind.name()));
-    run_open_loop(
-        plant.as_mut(),
-        &sc.params,
-        &sc.inputs,
-        &timing,
-        &mut csv,
-        &mut |k, _| bar.set_position(k),
-    )
+    let mut on_progress = |k, _| bar.set_position(k);
+    match &sc.closed_loop {
+        None => run_open_loop(
+            plant.as_mut(),
+            &sc.params,
+            &sc.inputs,
+            &timing,
+            &mut csv,
+            &mut on_progress,
+        ),
+        Some(cl) => {
+            let every = cl
+                .control_every(dt)
+                .map_err(|e| anyhow::anyhow!("--dt: {e}"))?;
+            let mut controller = cl.build(&sc.params);
+            run_closed_loop(
+                plant.as_mut(),
+                controller.as_mut(),
+                &cl.reference,
+                every,
+                &timing,
+                &mut csv,
+                &mut on_progress,
+            )
+        }
+    }
     .with_context(|| format!("simulating {}", file.display()))?;
     bar.finish_and_clear();
     let path = csv.finish()?;

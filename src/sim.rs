@@ -7,7 +7,7 @@ use thiserror::Error;
 
 use crate::model::{kinematics::body_to_inertial, Energy, Params, State};
 use crate::plant::{Plant, PlantError, PlantInput};
-use uosl_controllers::Wrench;
+use uosl_controllers::{Command, Controller, Estimate, Reference, Wrench};
 
 /// What one open-loop segment applies.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -92,6 +92,8 @@ pub struct Sample {
     pub input_work: f64,
     /// Rotor thrusts applied from this time on [N].
     pub rotor_thrusts: [f64; 4],
+    /// The controller's last command with its loop internals (closed loop only).
+    pub command: Option<Command>,
 }
 
 impl Sample {
@@ -181,6 +183,94 @@ pub fn run_open_loop(
                 energy: balance.energy,
                 input_work: balance.input_work,
                 rotor_thrusts: input.rotor_thrusts,
+                command: None,
+            };
+            recorder.record(&sample).map_err(SimError::Recorder)?;
+        }
+        if k == timing.steps {
+            break;
+        }
+        plant.step(&input, dt)?;
+        if k % 256 == 0 {
+            progress(k, timing.steps);
+        }
+    }
+    progress(timing.steps, timing.steps);
+    Ok(())
+}
+
+/// A reference that changes at given times: each segment holds from `t_start` on.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ReferenceProfile {
+    /// `(t_start [s], reference)` in time order; before the first, the first applies.
+    pub segments: Vec<(f64, Reference)>,
+}
+
+impl ReferenceProfile {
+    /// The reference at time `t`.
+    pub fn at(&self, t: f64) -> Reference {
+        self.segments
+            .iter()
+            .rev()
+            .find(|(t0, _)| *t0 <= t + 1e-12)
+            .or(self.segments.first())
+            .map(|(_, r)| *r)
+            .unwrap_or_default()
+    }
+}
+
+/// The estimate a perfect sensor suite gives: the true state in the controller's terms.
+pub fn perfect_estimate(state: &State) -> Estimate {
+    Estimate {
+        uav_velocity: state.uav_velocity(),
+        uav_position: state.uav_position(),
+        attitude: state.attitude(),
+        attitude_rates: state.attitude_rates(),
+        swing_angles: state.swing_angles(),
+        swing_rates: state.swing_rates(),
+    }
+}
+
+/// Runs `controller` in closed loop on `plant`: at every `control_every`-th step the true state
+/// goes through the sensors (perfect for now) to the controller, whose rotor thrusts are held
+/// until its next tick.
+#[allow(clippy::too_many_arguments)]
+pub fn run_closed_loop(
+    plant: &mut dyn Plant,
+    controller: &mut dyn Controller,
+    reference: &ReferenceProfile,
+    control_every: u64,
+    timing: &RunTiming,
+    recorder: &mut dyn Recorder,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<(), SimError> {
+    let dt = timing.dt;
+    let period = control_every.max(1);
+    let mut input = PlantInput::default();
+    let mut command = None;
+    for k in 0..=timing.steps {
+        let t = k as f64 * dt;
+        let state = plant.state();
+        if k % period == 0 {
+            let cmd = controller.update(
+                &perfect_estimate(&state),
+                &reference.at(t),
+                dt * period as f64,
+            );
+            input.rotor_thrusts = cmd.rotor_thrusts;
+            command = Some(cmd);
+        }
+        if k % timing.sample_every == 0 {
+            let balance = plant.energy_balance();
+            let sample = Sample {
+                time: t,
+                state,
+                load_position: plant.load_position(),
+                cable_force: plant.cable_tension(),
+                energy: balance.energy,
+                input_work: balance.input_work,
+                rotor_thrusts: input.rotor_thrusts,
+                command,
             };
             recorder.record(&sample).map_err(SimError::Recorder)?;
         }

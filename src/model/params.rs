@@ -1,7 +1,7 @@
 //! Physical parameters of the vehicle and load (paper Table I plus EQUATIONS.md 5.4).
 
 use nalgebra::Vector3;
-use uosl_controllers::Mixer;
+use uosl_controllers::{Mixer, VehicleModel};
 
 /// Everything the model and the plants need to know about the vehicle and its load.
 #[derive(Clone, Debug, PartialEq)]
@@ -49,6 +49,21 @@ impl Params {
     /// The quad-X mixer of this vehicle.
     pub fn mixer(&self) -> Mixer {
         Mixer::new(self.arm_length, self.torque_ratio)
+    }
+
+    /// The vehicle as a controller knows it (here: exactly, no model error).
+    pub fn controller_model(&self) -> VehicleModel {
+        VehicleModel {
+            gravity: self.gravity,
+            uav_mass: self.uav_mass,
+            uav_inertia: self.uav_inertia,
+            load_mass: self.load_mass,
+            cable_length: self.cable_length,
+            suspension_point: self.suspension_point,
+            arm_length: self.arm_length,
+            torque_ratio: self.torque_ratio,
+            max_rotor_thrust: self.max_rotor_thrust,
+        }
     }
 
     /// Total mass `m_q + m_p` [kg].

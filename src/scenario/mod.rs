@@ -63,9 +63,153 @@ pub struct ScenarioFile {
     /// Output settings.
     #[serde(default)]
     pub output: OutputSpec,
-    /// Open-loop input schedule: segments in time order.
+    /// Open-loop input schedule: segments in time order (not with `[controller]`).
     #[serde(default)]
     pub inputs: Vec<InputSpec>,
+    /// Closed loop: the controller and its settings.
+    pub controller: Option<ControllerSpec>,
+    /// Closed loop: the reference, as segments that each hold from `t_start` on.
+    #[serde(default)]
+    pub reference: Vec<ReferenceSpec>,
+}
+
+/// Which controller runs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerKind {
+    /// The paper's cascade controller.
+    #[default]
+    Proposed,
+}
+
+/// `K_ξp` reading (EQUATIONS.md F27).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VelocityGainSpec {
+    /// As printed, N per m/s.
+    Literal,
+    /// Acceleration gains, `F_td = m_p K e` (default).
+    #[default]
+    PerUnitMass,
+}
+
+/// Paper form or exact form of an approximation (κ F14, tension F23).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FormSpec {
+    /// The paper's form.
+    Paper,
+    /// The exact form (default).
+    #[default]
+    Exact,
+}
+
+/// Which angles give the collective (F18).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ThrustFromSpec {
+    /// The desired angles: `F_l = −‖F^r‖` (default).
+    #[default]
+    Desired,
+    /// The measured angles (tilt compensation).
+    Actual,
+}
+
+/// Controller settings (EQUATIONS.md 3, 5.2, 5.4).
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerSpec {
+    /// Which controller.
+    pub kind: ControllerKind,
+    /// Tick rate [Hz]; its period must be a whole number of plant steps.
+    pub rate_hz: f64,
+    /// F27.
+    pub velocity_gain: VelocityGainSpec,
+    /// F14.
+    pub kappa: FormSpec,
+    /// F23.
+    pub tension: FormSpec,
+    /// F18.
+    pub thrust_from: ThrustFromSpec,
+    /// F32: time constant of the dirty derivative giving σ̇_d [s]; 0 means σ̇_d = 0.
+    pub swing_rate_filter_s: f64,
+    /// Outer and middle loops on (off: attitude loop alone, the paper's E1).
+    pub outer_loops: bool,
+    /// `F_up` [N].
+    pub max_collective: f64,
+    /// `F_min` [N].
+    pub min_collective: f64,
+    /// Limit of the desired swing angles [deg].
+    pub max_swing_deg: f64,
+    /// Limit of the desired tilt [deg].
+    pub max_tilt_deg: f64,
+}
+
+impl Default for ControllerSpec {
+    fn default() -> Self {
+        Self {
+            kind: ControllerKind::Proposed,
+            rate_hz: 1000.0,
+            velocity_gain: VelocityGainSpec::PerUnitMass,
+            kappa: FormSpec::Exact,
+            tension: FormSpec::Exact,
+            thrust_from: ThrustFromSpec::Desired,
+            swing_rate_filter_s: 0.0,
+            outer_loops: true,
+            max_collective: 25.0,
+            min_collective: 0.5,
+            max_swing_deg: 25.0,
+            max_tilt_deg: 35.0,
+        }
+    }
+}
+
+/// One reference segment.
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceSpec {
+    /// Start of the segment [s].
+    pub t_start: f64,
+    /// Desired load velocity `ξ̇_pd` [m/s], NED.
+    #[serde(default)]
+    pub load_velocity: [f64; 3],
+    /// Desired yaw `ψ_d` [deg].
+    #[serde(default)]
+    pub yaw_deg: f64,
+    /// Desired attitude [deg] (outer loops off).
+    #[serde(default)]
+    pub attitude_deg: [f64; 3],
+    /// Collective thrust [N, up] (outer loops off; default `(m_q+m_p) g`).
+    pub collective_thrust: Option<f64>,
+}
+
+/// A validated closed-loop setup.
+#[derive(Clone, Debug)]
+pub struct ClosedLoop {
+    /// Controller settings as written.
+    pub spec: ControllerSpec,
+    /// The options for the proposed controller.
+    pub options: uosl_controllers::CascadeOptions,
+    /// Reference profile.
+    pub reference: crate::sim::ReferenceProfile,
+}
+
+impl ClosedLoop {
+    /// Plant steps per controller tick at step `dt`.
+    pub fn control_every(&self, dt: f64) -> Result<u64, String> {
+        sample_ratio(1.0 / self.spec.rate_hz, dt).map_err(|e| format!("controller period: {e}"))
+    }
+
+    /// A fresh controller for `params`.
+    pub fn build(&self, params: &Params) -> Box<dyn uosl_controllers::Controller> {
+        match self.spec.kind {
+            ControllerKind::Proposed => Box::new(uosl_controllers::CascadeController::new(
+                params.controller_model(),
+                uosl_controllers::CascadeGains::default(),
+                self.options,
+            )),
+        }
+    }
 }
 
 /// Per-scenario overrides of the vehicle file.
@@ -165,6 +309,8 @@ pub struct Scenario {
     pub initial: State,
     /// Open-loop inputs.
     pub inputs: InputSchedule,
+    /// Closed-loop setup, when the scenario has a `[controller]`.
+    pub closed_loop: Option<ClosedLoop>,
 }
 
 impl Scenario {
@@ -218,13 +364,36 @@ impl Scenario {
         let sample = c.positive("output.sample", spec.output.sample)?;
         sample_ratio(sample, dt).map_err(|e| c.fail("output.sample", e))?;
         let initial = initial_state(&c, &spec.initial)?;
-        let inputs = input_schedule(&c, &spec.inputs, spec.duration, &params, &initial)?;
+        let (inputs, closed_loop) = match &spec.controller {
+            None => {
+                if !spec.reference.is_empty() {
+                    return Err(c.fail("reference", "a reference needs a [controller]"));
+                }
+                (
+                    input_schedule(&c, &spec.inputs, spec.duration, &params, &initial)?,
+                    None,
+                )
+            }
+            Some(ctrl) => {
+                if !spec.inputs.is_empty() {
+                    return Err(c.fail(
+                        "inputs",
+                        "give either open-loop [[inputs]] or a [controller], not both",
+                    ));
+                }
+                let cl = closed_loop(&c, ctrl, &spec.reference, &params)?;
+                cl.control_every(dt)
+                    .map_err(|e| c.fail("controller.rate_hz", e))?;
+                (InputSchedule::default(), Some(cl))
+            }
+        };
         Ok(Self {
             file: file.to_path_buf(),
             spec,
             params,
             initial,
             inputs,
+            closed_loop,
         })
     }
 
@@ -350,4 +519,117 @@ fn input_schedule(
         ));
     }
     Ok(InputSchedule { segments })
+}
+
+fn closed_loop(
+    c: &Checker,
+    s: &ControllerSpec,
+    refs: &[ReferenceSpec],
+    params: &Params,
+) -> Result<ClosedLoop, ConfigError> {
+    use uosl_controllers::cascade::{
+        DesiredRates, Kappa, TensionEstimate, ThrustFrom, VelocityGain,
+    };
+    c.positive("controller.rate_hz", s.rate_hz)?;
+    let tau = c.finite("controller.swing_rate_filter_s", s.swing_rate_filter_s)?;
+    if tau < 0.0 {
+        return Err(c.fail("controller.swing_rate_filter_s", "must be >= 0"));
+    }
+    let f_up = c.positive("controller.max_collective", s.max_collective)?;
+    let f_min = c.positive("controller.min_collective", s.min_collective)?;
+    if f_min >= f_up {
+        return Err(c.fail(
+            "controller.min_collective",
+            format!("{f_min} N is not below max_collective {f_up} N"),
+        ));
+    }
+    c.open_range(
+        "controller.max_swing_deg",
+        s.max_swing_deg,
+        0.0,
+        90.0,
+        "a swing limit must keep away from the ±90° singularity",
+    )?;
+    c.open_range(
+        "controller.max_tilt_deg",
+        s.max_tilt_deg,
+        0.0,
+        90.0,
+        "a tilt limit must keep away from the ±90° singularity",
+    )?;
+    let options = uosl_controllers::CascadeOptions {
+        velocity_gain: match s.velocity_gain {
+            VelocityGainSpec::Literal => VelocityGain::Literal,
+            VelocityGainSpec::PerUnitMass => VelocityGain::PerUnitMass,
+        },
+        kappa: match s.kappa {
+            FormSpec::Paper => Kappa::Paper,
+            FormSpec::Exact => Kappa::Exact,
+        },
+        tension: match s.tension {
+            FormSpec::Paper => TensionEstimate::Paper,
+            FormSpec::Exact => TensionEstimate::Exact,
+        },
+        desired_rates: if tau > 0.0 {
+            DesiredRates::FilteredSwing(tau)
+        } else {
+            DesiredRates::Zero
+        },
+        thrust_from: match s.thrust_from {
+            ThrustFromSpec::Desired => ThrustFrom::Desired,
+            ThrustFromSpec::Actual => ThrustFrom::Actual,
+        },
+        outer_loops: s.outer_loops,
+        max_collective: f_up,
+        min_collective: f_min,
+        max_swing: s.max_swing_deg.to_radians(),
+        max_tilt: s.max_tilt_deg.to_radians(),
+    };
+    let mut segments = Vec::with_capacity(refs.len().max(1));
+    let mut t_prev = f64::NEG_INFINITY;
+    for (i, r) in refs.iter().enumerate() {
+        let f = |name: &str| format!("reference[{i}].{name}");
+        let t0 = c.finite(&f("t_start"), r.t_start)?;
+        if t0 <= t_prev {
+            return Err(c.fail(
+                f("t_start"),
+                format!("{t0} s does not come after the previous segment's start {t_prev} s"),
+            ));
+        }
+        t_prev = t0;
+        c.finite_all(&f("load_velocity"), &r.load_velocity)?;
+        c.finite(&f("yaw_deg"), r.yaw_deg)?;
+        c.finite_all(&f("attitude_deg"), &r.attitude_deg)?;
+        let why = "the Euler coordinates are singular at ±90°";
+        c.open_range(&f("attitude_deg[0]"), r.attitude_deg[0], -90.0, 90.0, why)?;
+        c.open_range(&f("attitude_deg[1]"), r.attitude_deg[1], -90.0, 90.0, why)?;
+        let up = match r.collective_thrust {
+            Some(v) => c.positive(&f("collective_thrust"), v)?,
+            None => params.total_mass() * params.gravity,
+        };
+        segments.push((
+            t0,
+            uosl_controllers::Reference {
+                load_velocity: Vector3::from(r.load_velocity),
+                yaw: r.yaw_deg.to_radians(),
+                attitude: Vector3::from(r.attitude_deg).map(f64::to_radians),
+                collective: -up,
+                ..Default::default()
+            },
+        ));
+    }
+    if segments.is_empty() {
+        segments.push((
+            0.0,
+            uosl_controllers::Reference {
+                collective: -params.total_mass() * params.gravity,
+                ..Default::default()
+            },
+        ));
+    }
+    Ok(ClosedLoop {
+        spec: s.clone(),
+        options,
+        reference: crate::sim::ReferenceProfile { segments },
+    })
 }

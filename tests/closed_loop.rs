@@ -1,0 +1,80 @@
+//! The paper's controller in closed loop on both plants.
+
+use uosl::plant::{AnalyticPlant, Plant, RapierPlant};
+use uosl::scenario::{PlantKind, Scenario};
+use uosl::sim::{run_closed_loop, RunTiming, Trajectory};
+
+fn run(name: &str, kind: PlantKind) -> (Scenario, Trajectory) {
+    let path = format!(
+        "{}/assets/scenarios/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let sc = Scenario::load(std::path::Path::new(&path)).unwrap();
+    let cl = sc.closed_loop.clone().expect("closed-loop scenario");
+    let mut plant: Box<dyn Plant> = match kind {
+        PlantKind::Analytic => Box::new(AnalyticPlant::new(sc.params.clone(), sc.initial)),
+        PlantKind::Rapier => Box::new(RapierPlant::new(
+            sc.params.clone(),
+            sc.initial,
+            sc.spec.plant.rapier,
+        )),
+    };
+    let timing = RunTiming::new(sc.spec.duration, sc.dt(), 0.01).unwrap();
+    let mut c = cl.build(&sc.params);
+    let mut t = Trajectory::default();
+    run_closed_loop(
+        plant.as_mut(),
+        c.as_mut(),
+        &cl.reference,
+        cl.control_every(sc.dt()).unwrap(),
+        &timing,
+        &mut t,
+        &mut |_, _| {},
+    )
+    .unwrap();
+    (sc, t)
+}
+
+#[test]
+fn hover_with_initial_swing_settles_on_both_plants() {
+    for kind in [PlantKind::Analytic, PlantKind::Rapier] {
+        let (sc, t) = run("hover_swing", kind);
+        let p = &sc.params;
+        let mg = p.load_mass * p.gravity;
+        // Issue bound: |σ| < 0.5° from 5 s on (measured 0.12° at 5 s, 0.12° at 6 s).
+        for s in t.samples.iter().filter(|s| s.time >= 5.0) {
+            let sw = s.state.swing_angles().amax().to_degrees();
+            assert!(sw < 0.5, "{kind:?}: |σ| = {sw}° at {} s", s.time);
+        }
+        // In the settled hover the estimate, the plant's true tension and m_p g agree within
+        // 5 % (the acceptance bound; measured < 0.1 %).
+        for s in t.samples.iter().filter(|s| s.time >= 4.0) {
+            let est = s.command.unwrap().tension_scalar(&s.state.swing_angles());
+            let truth = s.tension();
+            assert!(
+                (est - truth).abs() < 0.05 * mg,
+                "{kind:?} t={}: est {est}, true {truth}",
+                s.time
+            );
+            assert!(
+                (est + mg).abs() < 0.05 * mg,
+                "{kind:?} t={}: est {est}",
+                s.time
+            );
+        }
+        // The swing really started at 10°.
+        assert!(t.samples[0].state.swing_angles().amax().to_degrees() > 9.9);
+    }
+}
+
+#[test]
+fn both_plants_agree_in_closed_loop() {
+    let (_, a) = run("hover_swing", PlantKind::Analytic);
+    let (_, r) = run("hover_swing", PlantKind::Rapier);
+    let d = uosl::validate::compare(&a, &r);
+    // The controller damps the plant difference instead of letting it grow: measured ~1e-4.
+    assert!(
+        d.max_angle().to_degrees() < 0.05 && d.max_position() < 5e-3,
+        "{d:?}"
+    );
+}
