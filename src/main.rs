@@ -8,7 +8,6 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use uosl::model::{self, Kinematics, State, Vector8};
-use uosl::plant::{AnalyticPlant, Plant, RapierPlant};
 use uosl::record::{csv::CsvRecorder, ensure_dir, write_atomic};
 use uosl::scenario::{PlantKind, Scenario, VehicleFile};
 use uosl::sim::{run_closed_loop, run_open_loop, RunTiming};
@@ -135,14 +134,7 @@ fn simulate(
         .map_err(|e| anyhow::anyhow!("--sample: {e}"))?;
     let dir = out_dir(out, &sc);
     ensure_dir(&dir)?;
-    let mut plant: Box<dyn Plant> = match kind {
-        PlantKind::Analytic => Box::new(AnalyticPlant::new(sc.params.clone(), sc.initial)),
-        PlantKind::Rapier => Box::new(RapierPlant::new(
-            sc.params.clone(),
-            sc.initial,
-            sc.spec.plant.rapier,
-        )),
-    };
+    let mut plant = uosl::plant::build(kind, &sc.params, sc.initial, &sc.spec.plant.rapier);
     let csv_path = dir.join("trajectory.csv");
     let mut csv = CsvRecorder::create(&csv_path)?;
     let bar = progress_bar(quiet || timing.steps < 20_000, timing.steps);

@@ -158,12 +158,81 @@ pub enum SimError {
     Recorder(anyhow::Error),
 }
 
-/// Runs an open-loop schedule on `plant`, handing samples to `recorder`; `progress(k, n)` is
-/// called every few hundred steps.
-pub fn run_open_loop(
+/// What decides the rotor thrusts: an input schedule or a controller.
+pub trait Driver {
+    /// Rotor thrusts for the step that starts at step `k` (time `t`), and the controller's
+    /// command when one was computed.
+    fn drive(&mut self, k: u64, t: f64, state: &State) -> ([f64; 4], Option<Command>);
+}
+
+/// Open-loop driver: the schedule's thrusts at each step's start.
+pub struct OpenLoop<'a> {
+    /// Vehicle (for the mixer).
+    pub params: &'a Params,
+    /// The schedule.
+    pub inputs: &'a InputSchedule,
+    /// Step [s].
+    pub dt: f64,
+}
+
+impl Driver for OpenLoop<'_> {
+    fn drive(&mut self, _k: u64, t: f64, _state: &State) -> ([f64; 4], Option<Command>) {
+        (self.inputs.rotor_thrusts(self.params, t, self.dt), None)
+    }
+}
+
+/// Closed-loop driver: every `control_every` steps the true state goes through the sensors
+/// (perfect for now) to the controller, whose rotor thrusts are held until its next tick.
+pub struct ClosedLoopDriver<'a> {
+    /// The controller.
+    pub controller: &'a mut dyn Controller,
+    /// The reference.
+    pub reference: &'a ReferenceProfile,
+    /// Plant steps per controller tick.
+    pub control_every: u64,
+    /// Step [s].
+    pub dt: f64,
+    held: Option<Command>,
+}
+
+impl<'a> ClosedLoopDriver<'a> {
+    /// A driver ticking `controller` every `control_every` steps of `dt`.
+    pub fn new(
+        controller: &'a mut dyn Controller,
+        reference: &'a ReferenceProfile,
+        control_every: u64,
+        dt: f64,
+    ) -> Self {
+        Self {
+            controller,
+            reference,
+            control_every: control_every.max(1),
+            dt,
+            held: None,
+        }
+    }
+}
+
+impl Driver for ClosedLoopDriver<'_> {
+    fn drive(&mut self, k: u64, t: f64, state: &State) -> ([f64; 4], Option<Command>) {
+        if k % self.control_every == 0 || self.held.is_none() {
+            let period = self.dt * self.control_every as f64;
+            self.held = Some(self.controller.update(
+                &perfect_estimate(state),
+                &self.reference.at(t),
+                period,
+            ));
+        }
+        let cmd = self.held.expect("set above");
+        (cmd.rotor_thrusts, Some(cmd))
+    }
+}
+
+/// The one loop (DESIGN.md 1): state -> driver -> rotor thrusts -> plant, a sample to the
+/// recorder every `sample_every` steps; `progress(k, n)` is called every few hundred steps.
+pub fn run(
     plant: &mut dyn Plant,
-    params: &Params,
-    inputs: &InputSchedule,
+    driver: &mut dyn Driver,
     timing: &RunTiming,
     recorder: &mut dyn Recorder,
     progress: &mut dyn FnMut(u64, u64),
@@ -172,18 +241,20 @@ pub fn run_open_loop(
     let mut input = PlantInput::default();
     for k in 0..=timing.steps {
         let t = k as f64 * dt;
-        input.rotor_thrusts = inputs.rotor_thrusts(params, t, dt);
+        let state = plant.state();
+        let (thrusts, command) = driver.drive(k, t, &state);
+        input.rotor_thrusts = thrusts;
         if k % timing.sample_every == 0 {
             let balance = plant.energy_balance();
             let sample = Sample {
                 time: t,
-                state: plant.state(),
+                state,
                 load_position: plant.load_position(),
                 cable_force: plant.cable_tension(),
                 energy: balance.energy,
                 input_work: balance.input_work,
                 rotor_thrusts: input.rotor_thrusts,
-                command: None,
+                command,
             };
             recorder.record(&sample).map_err(SimError::Recorder)?;
         }
@@ -197,6 +268,37 @@ pub fn run_open_loop(
     }
     progress(timing.steps, timing.steps);
     Ok(())
+}
+
+/// Runs an open-loop schedule on `plant` (see [`run`]).
+pub fn run_open_loop(
+    plant: &mut dyn Plant,
+    params: &Params,
+    inputs: &InputSchedule,
+    timing: &RunTiming,
+    recorder: &mut dyn Recorder,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<(), SimError> {
+    let mut driver = OpenLoop {
+        params,
+        inputs,
+        dt: timing.dt,
+    };
+    run(plant, &mut driver, timing, recorder, progress)
+}
+
+/// Runs `controller` in closed loop on `plant` (see [`run`], [`ClosedLoopDriver`]).
+pub fn run_closed_loop(
+    plant: &mut dyn Plant,
+    controller: &mut dyn Controller,
+    reference: &ReferenceProfile,
+    control_every: u64,
+    timing: &RunTiming,
+    recorder: &mut dyn Recorder,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<(), SimError> {
+    let mut driver = ClosedLoopDriver::new(controller, reference, control_every, timing.dt);
+    run(plant, &mut driver, timing, recorder, progress)
 }
 
 /// A reference that changes at given times: each segment holds from `t_start` on.
@@ -229,59 +331,4 @@ pub fn perfect_estimate(state: &State) -> Estimate {
         swing_angles: state.swing_angles(),
         swing_rates: state.swing_rates(),
     }
-}
-
-/// Runs `controller` in closed loop on `plant`: at every `control_every`-th step the true state
-/// goes through the sensors (perfect for now) to the controller, whose rotor thrusts are held
-/// until its next tick.
-#[allow(clippy::too_many_arguments)]
-pub fn run_closed_loop(
-    plant: &mut dyn Plant,
-    controller: &mut dyn Controller,
-    reference: &ReferenceProfile,
-    control_every: u64,
-    timing: &RunTiming,
-    recorder: &mut dyn Recorder,
-    progress: &mut dyn FnMut(u64, u64),
-) -> Result<(), SimError> {
-    let dt = timing.dt;
-    let period = control_every.max(1);
-    let mut input = PlantInput::default();
-    let mut command = None;
-    for k in 0..=timing.steps {
-        let t = k as f64 * dt;
-        let state = plant.state();
-        if k % period == 0 {
-            let cmd = controller.update(
-                &perfect_estimate(&state),
-                &reference.at(t),
-                dt * period as f64,
-            );
-            input.rotor_thrusts = cmd.rotor_thrusts;
-            command = Some(cmd);
-        }
-        if k % timing.sample_every == 0 {
-            let balance = plant.energy_balance();
-            let sample = Sample {
-                time: t,
-                state,
-                load_position: plant.load_position(),
-                cable_force: plant.cable_tension(),
-                energy: balance.energy,
-                input_work: balance.input_work,
-                rotor_thrusts: input.rotor_thrusts,
-                command,
-            };
-            recorder.record(&sample).map_err(SimError::Recorder)?;
-        }
-        if k == timing.steps {
-            break;
-        }
-        plant.step(&input, dt)?;
-        if k % 256 == 0 {
-            progress(k, timing.steps);
-        }
-    }
-    progress(timing.steps, timing.steps);
-    Ok(())
 }

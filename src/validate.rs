@@ -6,7 +6,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::model::Params;
-use crate::plant::{AnalyticPlant, Plant, RapierOptions, RapierPlant};
+use crate::plant::RapierOptions;
 use crate::scenario::{PlantKind, Scenario};
 use crate::sim::{run_open_loop, RunTiming, SimError, Trajectory};
 
@@ -148,10 +148,7 @@ pub fn run_plant(
 ) -> Result<TimedRun, SimError> {
     let timing = RunTiming::new(scenario.spec.duration, dt, sample)
         .map_err(|e| SimError::Recorder(anyhow::anyhow!("{}: {e}", scenario.file.display())))?;
-    let mut plant: Box<dyn Plant> = match kind {
-        PlantKind::Analytic => Box::new(AnalyticPlant::new(params.clone(), scenario.initial)),
-        PlantKind::Rapier => Box::new(RapierPlant::new(params.clone(), scenario.initial, *rapier)),
-    };
+    let mut plant = crate::plant::build(kind, params, scenario.initial, rapier);
     let mut traj = Trajectory::default();
     let start = Instant::now();
     run_open_loop(

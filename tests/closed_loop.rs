@@ -1,6 +1,5 @@
 //! The paper's controller in closed loop on both plants.
 
-use uosl::plant::{AnalyticPlant, Plant, RapierPlant};
 use uosl::scenario::{PlantKind, Scenario};
 use uosl::sim::{run_closed_loop, RunTiming, Trajectory};
 
@@ -11,14 +10,7 @@ fn run(name: &str, kind: PlantKind) -> (Scenario, Trajectory) {
     );
     let sc = Scenario::load(std::path::Path::new(&path)).unwrap();
     let cl = sc.closed_loop.clone().expect("closed-loop scenario");
-    let mut plant: Box<dyn Plant> = match kind {
-        PlantKind::Analytic => Box::new(AnalyticPlant::new(sc.params.clone(), sc.initial)),
-        PlantKind::Rapier => Box::new(RapierPlant::new(
-            sc.params.clone(),
-            sc.initial,
-            sc.spec.plant.rapier,
-        )),
-    };
+    let mut plant = uosl::plant::build(kind, &sc.params, sc.initial, &sc.spec.plant.rapier);
     let timing = RunTiming::new(sc.spec.duration, sc.dt(), 0.01).unwrap();
     let mut c = cl.build(&sc.params);
     let mut t = Trajectory::default();

@@ -70,3 +70,20 @@ pub trait Plant {
     /// Energy and the work done by the inputs so far.
     fn energy_balance(&self) -> EnergyBalance;
 }
+
+/// Builds the plant of `kind` at `initial`.
+pub fn build(
+    kind: crate::scenario::PlantKind,
+    params: &crate::model::Params,
+    initial: State,
+    rapier: &RapierOptions,
+) -> Box<dyn Plant> {
+    match kind {
+        crate::scenario::PlantKind::Analytic => {
+            Box::new(AnalyticPlant::new(params.clone(), initial))
+        }
+        crate::scenario::PlantKind::Rapier => {
+            Box::new(RapierPlant::new(params.clone(), initial, *rapier))
+        }
+    }
+}
