@@ -18,6 +18,17 @@ fn tmpdir(name: &str) -> PathBuf {
     d
 }
 
+/// `uosl simulate FILE --out DIR -q`.
+fn simulate_into(file: &Path, out: &Path) -> Output {
+    uosl(&[
+        "simulate",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ])
+}
+
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
@@ -252,13 +263,7 @@ fn invalid_vehicle_fields_are_named_errors() {
             &v,
             "duration = 1.0\n[[inputs]]\nt_end = 1.0\ntrim = true\n",
         );
-        let o = uosl(&[
-            "simulate",
-            s.to_str().unwrap(),
-            "--out",
-            dir.join("o").to_str().unwrap(),
-            "-q",
-        ]);
+        let o = simulate_into(&s, &dir.join("o"));
         assert_eq!(o.status.code(), Some(1), "case {i}");
         assert!(
             stderr(&o).contains(&format!("veh{i}.toml")),
@@ -315,13 +320,7 @@ fn invalid_scenario_fields_are_named_errors() {
     ];
     for (i, (body, field, reason)) in cases.iter().enumerate() {
         let s = scenario_with(&dir, &format!("sc{i}"), &veh, &format!("{body}{ok_inputs}"));
-        let o = uosl(&[
-            "simulate",
-            s.to_str().unwrap(),
-            "--out",
-            dir.join("o").to_str().unwrap(),
-            "-q",
-        ]);
+        let o = simulate_into(&s, &dir.join("o"));
         let e = stderr(&o);
         assert_eq!(o.status.code(), Some(1), "case {i}: {e}");
         assert!(
@@ -364,13 +363,7 @@ fn invalid_scenario_fields_are_named_errors() {
             &veh,
             &format!("duration = 1.0\n{inputs}"),
         );
-        let o = uosl(&[
-            "simulate",
-            s.to_str().unwrap(),
-            "--out",
-            dir.join("o").to_str().unwrap(),
-            "-q",
-        ]);
+        let o = simulate_into(&s, &dir.join("o"));
         let e = stderr(&o);
         assert_eq!(o.status.code(), Some(1), "case {i}: {e}");
         assert!(e.contains(field) && e.contains(reason), "case {i}: {e}");
