@@ -298,31 +298,16 @@ impl ValidationReport {
         );
         let _ = writeln!(s, "| quantity | rapier vs analytic max | RMS | analytic vs reference max | rapier vs reference max |");
         let _ = writeln!(s, "|---|---|---|---|---|");
+        const DEG: f64 = 180.0 / std::f64::consts::PI;
         type Row = (&'static str, fn(&Differences) -> ErrorStats, f64);
         let rows: [Row; 8] = [
             ("UAV position [m]", |d| d.uav_position_m, 1.0),
-            (
-                "Euler angles [deg]",
-                |d| d.attitude_rad,
-                180.0 / std::f64::consts::PI,
-            ),
-            (
-                "swing angles [deg]",
-                |d| d.swing_rad,
-                180.0 / std::f64::consts::PI,
-            ),
+            ("Euler angles [deg]", |d| d.attitude_rad, DEG),
+            ("swing angles [deg]", |d| d.swing_rad, DEG),
             ("load position [m]", |d| d.load_position_m, 1.0),
             ("UAV velocity [m/s]", |d| d.uav_velocity_m_s, 1.0),
-            (
-                "Euler rates [deg/s]",
-                |d| d.attitude_rates_rad_s,
-                180.0 / std::f64::consts::PI,
-            ),
-            (
-                "swing rates [deg/s]",
-                |d| d.swing_rates_rad_s,
-                180.0 / std::f64::consts::PI,
-            ),
+            ("Euler rates [deg/s]", |d| d.attitude_rates_rad_s, DEG),
+            ("swing rates [deg/s]", |d| d.swing_rates_rad_s, DEG),
             ("tension n·F_t [N]", |d| d.tension_n, 1.0),
         ];
         for (name, f, k) in rows {

@@ -198,4 +198,6 @@ fn analytic_plant_refuses_the_euler_singularity() {
         &mut |_, _| {},
     )
     .unwrap();
+    // Through the flip the rigid link holds: the hook-to-anchor gap stays at solver residue.
+    assert!(r.joint_gap() < 1e-5, "gap {}", r.joint_gap());
 }

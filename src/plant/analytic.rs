@@ -12,6 +12,8 @@ pub struct AnalyticPlant {
     state: State,
     input_work: f64,
     tension: Vector3<f64>,
+    /// Load velocity at the current state (for the momentum-balance tension).
+    load_velocity: Vector3<f64>,
     time: f64,
     steps: u64,
 }
@@ -46,6 +48,7 @@ impl AnalyticPlant {
             state: initial,
             input_work: 0.0,
             tension,
+            load_velocity: k.load_velocity,
             time: 0.0,
             steps: 0,
         }
@@ -114,12 +117,12 @@ impl Plant for AnalyticPlant {
             s0.q + (v1 + (v2 + v3) * 2.0 + v4) * h6,
             s0.qdot + (a1 + (a2 + a3) * 2.0 + a4) * h6,
         );
-        let v_load_0 = Kinematics::new(p, &s0).load_velocity;
         let v_load_1 = Kinematics::new(p, &next).load_velocity;
         // Mean cable force over the step, by the load's momentum balance (same rule as rapier).
-        self.tension = (v_load_1 - v_load_0) * (p.load_mass / dt)
+        self.tension = (v_load_1 - self.load_velocity) * (p.load_mass / dt)
             - Vector3::z() * (p.load_mass * p.gravity)
             - input.external.load_force;
+        self.load_velocity = v_load_1;
         self.input_work += (w1 + 2.0 * (w2 + w3) + w4) * h6;
         self.state = next;
         self.steps += 1;

@@ -416,7 +416,7 @@ impl Plant for RapierPlant {
         if self.steps == 0 && self.options.staggered_velocities {
             self.stagger_initial_velocities(input, h);
         }
-        let p = self.params.clone();
+        let (mass, gravity) = (self.params.load_mass, self.params.gravity);
         let ext = &input.external;
         let f_load = to_glam(&ext.load_force);
         let load_v_start = self.velocities().load_lin;
@@ -436,8 +436,8 @@ impl Plant for RapierPlant {
                     + f_load.dot(v0.load_lin + v1.load_lin));
         }
         // Mean cable force on the load over the step, from its momentum balance.
-        self.tension = to_na(v1.load_lin - load_v_start) * (p.load_mass / dt)
-            - Vector3::z() * (p.load_mass * p.gravity)
+        self.tension = to_na(v1.load_lin - load_v_start) * (mass / dt)
+            - Vector3::z() * (mass * gravity)
             - ext.load_force;
         self.steps += 1;
         self.time = self.steps as f64 * dt;
@@ -456,8 +456,8 @@ impl Plant for RapierPlant {
                 time: self.time,
             });
         }
-        let yaw = self.state().q[5];
-        self.last_yaw = yaw;
+        let yaw = euler_from_rotation(&quat_to_rotation(uav.rotation())).z;
+        self.last_yaw += wrap_angle(yaw - self.last_yaw);
         Ok(())
     }
 

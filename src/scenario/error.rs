@@ -73,6 +73,17 @@ impl Checker<'_> {
         Ok(())
     }
 
+    /// Segment times in a schedule must increase: `t` after `prev`.
+    pub fn after(&self, field: &str, t: f64, prev: f64, what: &str) -> Result<(), ConfigError> {
+        if t <= prev {
+            return Err(self.fail(
+                field,
+                format!("{t} s does not come after the previous segment's {what} {prev} s"),
+            ));
+        }
+        Ok(())
+    }
+
     /// Finite and within the open interval (lo, hi).
     pub fn open_range(
         &self,

@@ -473,12 +473,7 @@ fn input_schedule(
     for (i, s) in specs.iter().enumerate() {
         let f = |name: &str| format!("inputs[{i}].{name}");
         let t_end = c.positive(&f("t_end"), s.t_end)?;
-        if t_end <= t_prev {
-            return Err(c.fail(
-                f("t_end"),
-                format!("{t_end} s does not come after the previous segment's end {t_prev} s"),
-            ));
-        }
+        c.after(&f("t_end"), t_end, t_prev, "end")?;
         t_prev = t_end;
         let input = if let Some(th) = s.rotor_thrusts {
             if s.collective_thrust.is_some() || s.body_torque.is_some() || s.trim {
@@ -590,12 +585,7 @@ fn closed_loop(
     for (i, r) in refs.iter().enumerate() {
         let f = |name: &str| format!("reference[{i}].{name}");
         let t0 = c.finite(&f("t_start"), r.t_start)?;
-        if t0 <= t_prev {
-            return Err(c.fail(
-                f("t_start"),
-                format!("{t0} s does not come after the previous segment's start {t_prev} s"),
-            ));
-        }
+        c.after(&f("t_start"), t0, t_prev, "start")?;
         t_prev = t0;
         c.finite_all(&f("load_velocity"), &r.load_velocity)?;
         c.finite(&f("yaw_deg"), r.yaw_deg)?;

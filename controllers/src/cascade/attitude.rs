@@ -1,9 +1,9 @@
 //! Steps 10, 12-14: inner attitude loop (acc_eta), cable torque (tauq, corrected F6) and the
 //! attitude law (taueta), EQUATIONS.md 3.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 
-use super::{CascadeGains, Frame};
+use super::{tracking_law, CascadeGains, Frame};
 use crate::kinematics::wrap_angle;
 use crate::{Estimate, VehicleModel};
 
@@ -14,12 +14,9 @@ pub(crate) fn tracking_accel(
     eta_d: &Vector3<f64>,
     eta_dot_d: &Vector3<f64>,
 ) -> Vector3<f64> {
-    let k = Matrix3::from_diagonal(&g.k_eta);
-    let kp = Matrix3::from_diagonal(&g.kp_eta);
     let mut err = eta_d - e.attitude;
     err.z = wrap_angle(err.z);
-    let ep = eta_dot_d - e.attitude_rates + k * err;
-    (Matrix3::identity() - k * k) * err + (k + kp) * ep
+    tracking_law(&g.k_eta, &g.kp_eta, &err, &(eta_dot_d - e.attitude_rates))
 }
 
 /// Steps 12-14: returns `(τ_Ft, τ_b)`.

@@ -15,7 +15,7 @@ mod tension;
 
 #[allow(unused_imports)] // supplies sin_cos etc. when built without std
 use nalgebra::ComplexField;
-use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
 
 use crate::kinematics::{
     body_to_inertial, cable_direction, euler_rate_matrix, euler_rate_matrix_dot, swing_jacobian,
@@ -287,7 +287,17 @@ impl Controller for CascadeController {
     }
 }
 
-/// `diag(v)` for 2-vectors.
-pub(crate) fn diag2(v: &Vector2<f64>) -> Matrix2<f64> {
-    Matrix2::from_diagonal(v)
+/// The backstepping tracking law shared by the inner and middle loops (EQUATIONS.md 3 steps 4
+/// and 10, Theorems 1-2): with `e_p = ẋ_d − ẋ + K e`, the acceleration
+/// `(I − K²) e + (K + K_p) e_p` gives poles `−k ± j` per axis when `K = K_p`.
+pub(crate) fn tracking_law<const N: usize>(
+    k: &SVector<f64, N>,
+    kp: &SVector<f64, N>,
+    err: &SVector<f64, N>,
+    rate_err: &SVector<f64, N>,
+) -> SVector<f64, N> {
+    let k_m = SMatrix::<f64, N, N>::from_diagonal(k);
+    let kp_m = SMatrix::<f64, N, N>::from_diagonal(kp);
+    let ep = rate_err + k_m * err;
+    (SMatrix::<f64, N, N>::identity() - k_m * k_m) * err + (k_m + kp_m) * ep
 }

@@ -2,9 +2,9 @@
 
 #[allow(unused_imports)] // supplies sin_cos etc. when built without std
 use nalgebra::ComplexField;
-use nalgebra::{Matrix2, Vector2};
+use nalgebra::Vector2;
 
-use super::{diag2, CascadeGains};
+use super::{tracking_law, CascadeGains};
 use crate::{Estimate, VehicleModel};
 
 /// Swing accelerations of one tick.
@@ -22,12 +22,14 @@ pub(crate) fn virtual_input(
     sigma_d: &Vector2<f64>,
     sigma_dot_d: &Vector2<f64>,
 ) -> Swing {
-    let k = diag2(&g.k_sigma);
-    let kp = diag2(&g.kp_sigma);
-    let e_s = sigma_d - e.swing_angles;
-    let e_p = sigma_dot_d - e.swing_rates + k * e_s;
     // σ̈_cmd = σ̈_d + (I − K²) e_σ + (K + K_p) e_pσ, σ̈_d = 0.
-    let accel_cmd = (Matrix2::identity() - k * k) * e_s + (k + kp) * e_p;
+    let e_s = sigma_d - e.swing_angles;
+    let accel_cmd = tracking_law(
+        &g.k_sigma,
+        &g.kp_sigma,
+        &e_s,
+        &(sigma_dot_d - e.swing_rates),
+    );
     let (sa, ca) = e.swing_angles.x.sin_cos();
     let (sb, cb) = e.swing_angles.y.sin_cos();
     let (ad, bd) = (e.swing_rates.x, e.swing_rates.y);
