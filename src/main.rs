@@ -153,10 +153,10 @@ fn simulate(
             let every = cl
                 .control_every(dt)
                 .map_err(|e| anyhow::anyhow!("--dt: {e}"))?;
-            let mut controller = cl.build(&sc.params);
+            let mut controller = cl.build(&sc.params, None);
             run_closed_loop(
                 plant.as_mut(),
-                controller.as_mut(),
+                &mut controller,
                 &cl.reference,
                 every,
                 &timing,

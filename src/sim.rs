@@ -181,11 +181,37 @@ impl Driver for OpenLoop<'_> {
     }
 }
 
+/// Controllers by time: each stage runs from its start time on (the paper's E2 switches from
+/// BS to the proposed controller mid-run).
+pub struct ControllerSchedule {
+    /// `(t_start [s], controller)` in time order; the first runs from t = 0.
+    pub stages: Vec<(f64, Box<dyn Controller>)>,
+}
+
+impl ControllerSchedule {
+    /// One controller for the whole run.
+    pub fn single(c: Box<dyn Controller>) -> Self {
+        Self {
+            stages: vec![(0.0, c)],
+        }
+    }
+
+    /// The controller active at `t`.
+    pub fn active(&mut self, t: f64) -> &mut dyn Controller {
+        let i = self
+            .stages
+            .iter()
+            .rposition(|(t0, _)| *t0 <= t + 1e-12)
+            .unwrap_or(0);
+        self.stages[i].1.as_mut()
+    }
+}
+
 /// Closed-loop driver: every `control_every` steps the true state goes through the sensors
-/// (perfect for now) to the controller, whose rotor thrusts are held until its next tick.
+/// (perfect for now) to the active controller, whose rotor thrusts are held until its next tick.
 pub struct ClosedLoopDriver<'a> {
-    /// The controller.
-    pub controller: &'a mut dyn Controller,
+    /// The controllers.
+    pub controllers: &'a mut ControllerSchedule,
     /// The reference.
     pub reference: &'a ReferenceProfile,
     /// Plant steps per controller tick.
@@ -196,15 +222,15 @@ pub struct ClosedLoopDriver<'a> {
 }
 
 impl<'a> ClosedLoopDriver<'a> {
-    /// A driver ticking `controller` every `control_every` steps of `dt`.
+    /// A driver ticking the scheduled controllers every `control_every` steps of `dt`.
     pub fn new(
-        controller: &'a mut dyn Controller,
+        controllers: &'a mut ControllerSchedule,
         reference: &'a ReferenceProfile,
         control_every: u64,
         dt: f64,
     ) -> Self {
         Self {
-            controller,
+            controllers,
             reference,
             control_every: control_every.max(1),
             dt,
@@ -217,11 +243,8 @@ impl Driver for ClosedLoopDriver<'_> {
     fn drive(&mut self, k: u64, t: f64, state: &State) -> ([f64; 4], Option<Command>) {
         if k % self.control_every == 0 || self.held.is_none() {
             let period = self.dt * self.control_every as f64;
-            self.held = Some(self.controller.update(
-                &perfect_estimate(state),
-                &self.reference.at(t),
-                period,
-            ));
+            let c = self.controllers.active(t);
+            self.held = Some(c.update(&perfect_estimate(state), &self.reference.at(t), period));
         }
         let cmd = self.held.expect("set above");
         (cmd.rotor_thrusts, Some(cmd))
@@ -287,17 +310,17 @@ pub fn run_open_loop(
     run(plant, &mut driver, timing, recorder, progress)
 }
 
-/// Runs `controller` in closed loop on `plant` (see [`run`], [`ClosedLoopDriver`]).
+/// Runs the scheduled controllers in closed loop on `plant` (see [`run`], [`ClosedLoopDriver`]).
 pub fn run_closed_loop(
     plant: &mut dyn Plant,
-    controller: &mut dyn Controller,
+    controllers: &mut ControllerSchedule,
     reference: &ReferenceProfile,
     control_every: u64,
     timing: &RunTiming,
     recorder: &mut dyn Recorder,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<(), SimError> {
-    let mut driver = ClosedLoopDriver::new(controller, reference, control_every, timing.dt);
+    let mut driver = ClosedLoopDriver::new(controllers, reference, control_every, timing.dt);
     run(plant, &mut driver, timing, recorder, progress)
 }
 

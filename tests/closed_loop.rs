@@ -12,11 +12,11 @@ fn run(name: &str, kind: PlantKind) -> (Scenario, Trajectory) {
     let cl = sc.closed_loop.clone().expect("closed-loop scenario");
     let mut plant = uosl::plant::build(kind, &sc.params, sc.initial, &sc.spec.plant.rapier);
     let timing = RunTiming::new(sc.spec.duration, sc.dt(), 0.01).unwrap();
-    let mut c = cl.build(&sc.params);
+    let mut c = cl.build(&sc.params, None);
     let mut t = Trajectory::default();
     run_closed_loop(
         plant.as_mut(),
-        c.as_mut(),
+        &mut c,
         &cl.reference,
         cl.control_every(sc.dt()).unwrap(),
         &timing,

@@ -2,7 +2,7 @@
 //! (EQUATIONS.md 1.2, 2.1). Angles in radians.
 
 #[allow(unused_imports)] // supplies sin_cos etc. when built without std
-use nalgebra::ComplexField;
+use nalgebra::{ComplexField, RealField};
 use nalgebra::{Matrix3, Matrix3x2, Vector2, Vector3};
 
 /// `[v]×`, the skew matrix with `[v]× w = v × w`.
@@ -22,6 +22,14 @@ pub fn body_to_inertial(eta: &Vector3<f64>) -> Matrix3<f64> {
         -st, sf * ct, cf * ct,
     );
     r
+}
+
+/// ZYX Euler angles `[φ, θ, ψ]` of a rotation matrix `R_b^i`, ψ in (−π, π].
+pub fn euler_from_rotation(r: &Matrix3<f64>) -> Vector3<f64> {
+    let theta = (-r[(2, 0)]).clamp(-1.0, 1.0).asin();
+    let phi = r[(2, 1)].atan2(r[(2, 2)]);
+    let psi = r[(1, 0)].atan2(r[(0, 0)]);
+    Vector3::new(phi, theta, psi)
 }
 
 /// Euler-rate matrix `R_v` with `ω_b = R_v η̇` (EQUATIONS.md 1.2).

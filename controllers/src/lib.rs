@@ -6,6 +6,7 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
 
+pub mod baselines;
 pub mod cascade;
 pub mod kinematics;
 pub mod mixer;
@@ -73,6 +74,10 @@ pub struct Reference {
     pub yaw: f64,
     /// Desired attitude `η_d` [rad], used when the outer and middle loops are off (E1).
     pub attitude: Vector3<f64>,
+    /// `η̇_d` [rad/s] of a shaped attitude reference (outer loops off).
+    pub attitude_rates: Vector3<f64>,
+    /// `η̈_d` [rad/s²] of a shaped attitude reference (outer loops off).
+    pub attitude_accel: Vector3<f64>,
     /// Collective thrust `F_l` [N] (negative up), used when the outer loops are off.
     pub collective: f64,
 }

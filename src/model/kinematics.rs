@@ -5,17 +5,9 @@ use nalgebra::{Matrix3, Matrix3x2, Vector2, Vector3};
 use super::{Params, State};
 
 pub use uosl_controllers::kinematics::{
-    body_to_inertial, cable_direction, euler_rate_matrix, euler_rate_matrix_dot, skew,
-    swing_jacobian,
+    body_to_inertial, cable_direction, euler_from_rotation, euler_rate_matrix,
+    euler_rate_matrix_dot, skew, swing_jacobian,
 };
-
-/// ZYX Euler angles `[φ, θ, ψ]` of a rotation matrix `R_b^i`, ψ in (−π, π].
-pub fn euler_from_rotation(r: &Matrix3<f64>) -> Vector3<f64> {
-    let theta = (-r[(2, 0)]).clamp(-1.0, 1.0).asin();
-    let phi = r[(2, 1)].atan2(r[(2, 2)]);
-    let psi = r[(1, 0)].atan2(r[(0, 0)]);
-    Vector3::new(phi, theta, psi)
-}
 
 /// Swing angles `[α, β]` of a cable direction `n` (any length): `α = −asin(n_y)`, `β = atan2(n_x, n_z)`.
 pub fn swing_from_direction(n: &Vector3<f64>) -> Vector2<f64> {

@@ -74,12 +74,30 @@ pub struct ScenarioFile {
 }
 
 /// Which controller runs.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum ControllerKind {
     /// The paper's cascade controller.
     #[default]
     Proposed,
+    /// Offset-agnostic backstepping (BASELINES.md 1).
+    Backstepping,
+    /// Zeng & Sreenath geometric control with Ω̇ ≈ 0 (BASELINES.md 2).
+    Geometric,
+    /// Plain cascaded PID (BASELINES.md 4).
+    Pid,
+}
+
+impl ControllerKind {
+    /// The name used in files and reports.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ControllerKind::Proposed => "proposed",
+            ControllerKind::Backstepping => "backstepping",
+            ControllerKind::Geometric => "geometric",
+            ControllerKind::Pid => "pid",
+        }
+    }
 }
 
 /// `K_ξp` reading (EQUATIONS.md F27).
@@ -121,6 +139,10 @@ pub enum ThrustFromSpec {
 pub struct ControllerSpec {
     /// Which controller.
     pub kind: ControllerKind,
+    /// Switch to this controller at `switch_at` (E2: BS, then the proposed one).
+    pub switch_to: Option<ControllerKind>,
+    /// Time of the switch [s].
+    pub switch_at: Option<f64>,
     /// Tick rate [Hz]; its period must be a whole number of plant steps.
     pub rate_hz: f64,
     /// F27.
@@ -149,6 +171,8 @@ impl Default for ControllerSpec {
     fn default() -> Self {
         Self {
             kind: ControllerKind::Proposed,
+            switch_to: None,
+            switch_at: None,
             rate_hz: 1000.0,
             velocity_gain: VelocityGainSpec::PerUnitMass,
             kappa: FormSpec::Exact,
@@ -200,15 +224,60 @@ impl ClosedLoop {
         sample_ratio(1.0 / self.spec.rate_hz, dt).map_err(|e| format!("controller period: {e}"))
     }
 
-    /// A fresh controller for `params`.
-    pub fn build(&self, params: &Params) -> Box<dyn uosl_controllers::Controller> {
-        match self.spec.kind {
+    /// A fresh controller of `kind` for `params`, with this setup's options and limits.
+    pub fn controller(
+        &self,
+        kind: ControllerKind,
+        params: &Params,
+    ) -> Box<dyn uosl_controllers::Controller> {
+        use uosl_controllers::baselines::{Backstepping, CascadedPid, Geometric, ThrustLimits};
+        let v = params.controller_model();
+        let o = &self.options;
+        let limits = ThrustLimits {
+            max_collective: o.max_collective,
+            min_collective: o.min_collective,
+            max_tilt: o.max_tilt,
+        };
+        match kind {
             ControllerKind::Proposed => Box::new(uosl_controllers::CascadeController::new(
-                params.controller_model(),
+                v,
                 uosl_controllers::CascadeGains::default(),
-                self.options,
+                *o,
             )),
+            ControllerKind::Backstepping => {
+                let mut c = Backstepping::new(v, Default::default());
+                c.limits = limits;
+                c.outer_loops = o.outer_loops;
+                Box::new(c)
+            }
+            ControllerKind::Geometric => {
+                let mut c = Geometric::new(v, Default::default());
+                c.outer_loops = o.outer_loops;
+                c.max_collective = o.max_collective;
+                Box::new(c)
+            }
+            ControllerKind::Pid => {
+                let mut c = CascadedPid::new(v, Default::default());
+                c.limits = limits;
+                c.outer_loops = o.outer_loops;
+                Box::new(c)
+            }
         }
+    }
+
+    /// The scenario's controllers (with the switch, if any), or `kind` alone for the whole run
+    /// when given (what `uosl compare` does).
+    pub fn build(
+        &self,
+        params: &Params,
+        kind: Option<ControllerKind>,
+    ) -> crate::sim::ControllerSchedule {
+        let first = kind.unwrap_or(self.spec.kind);
+        let mut s = crate::sim::ControllerSchedule::single(self.controller(first, params));
+        if let (None, Some(to), Some(at)) = (kind, self.spec.switch_to, self.spec.switch_at) {
+            s.stages.push((at, self.controller(to, params)));
+        }
+        s
     }
 }
 
@@ -526,6 +595,24 @@ fn closed_loop(
         DesiredRates, Kappa, TensionEstimate, ThrustFrom, VelocityGain,
     };
     c.positive("controller.rate_hz", s.rate_hz)?;
+    match (s.switch_to, s.switch_at) {
+        (Some(_), Some(t)) => {
+            c.positive("controller.switch_at", t)?;
+        }
+        (None, None) => {}
+        (Some(_), None) => {
+            return Err(c.fail(
+                "controller.switch_at",
+                "missing: switch_to needs a switch time",
+            ))
+        }
+        (None, Some(_)) => {
+            return Err(c.fail(
+                "controller.switch_to",
+                "missing: switch_at needs a controller to switch to",
+            ))
+        }
+    }
     let tau = c.finite("controller.swing_rate_filter_s", s.swing_rate_filter_s)?;
     if tau < 0.0 {
         return Err(c.fail("controller.swing_rate_filter_s", "must be >= 0"));

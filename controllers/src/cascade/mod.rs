@@ -11,7 +11,7 @@ pub mod decoupler_api {
 }
 mod outer;
 mod swing;
-mod tension;
+pub(crate) mod tension;
 
 #[allow(unused_imports)] // supplies sin_cos etc. when built without std
 use nalgebra::ComplexField;
@@ -233,6 +233,9 @@ impl Controller for CascadeController {
         let v = self.vehicle;
         let f = Frame::new(&v, e);
         let mut cmd = Command::default();
+        // η̇_d, η̈_d: zero behind the decoupler (the paper, F32); the shaped reference's when
+        // the attitude loop runs alone.
+        let (mut eta_dot_d, mut eta_dd_d) = (Vector3::zeros(), Vector3::zeros());
         let (eta_d, collective) = if self.options.outer_loops {
             // Steps 1-2: outer loop and (Ftd:solve).
             let outer = outer::desired_tension(&v, &self.gains, &self.options, &f, reference);
@@ -259,19 +262,23 @@ impl Controller for CascadeController {
             cmd.thrust_vector = dec.thrust_vector;
             (dec.attitude, dec.collective)
         } else {
+            eta_dot_d = reference.attitude_rates;
+            eta_dd_d = reference.attitude_accel;
             (reference.attitude, reference.collective)
         };
         // Steps 9-10: inner loop.
         cmd.attitude_desired = eta_d;
         cmd.collective = collective;
-        let eta_dd_tr = attitude::tracking_accel(&self.gains, e, &eta_d, &Vector3::zeros());
+        let eta_dd_tr = attitude::tracking_accel(&self.gains, e, &eta_d, &eta_dot_d);
         cmd.attitude_accel_tr = eta_dd_tr;
-        let eta_dd_cmd = eta_dd_tr; // η̈_d = 0 (paper)
-                                    // Step 11: tension estimate.
+        // η̈_cmd = η̈_tr + η̈_d (step 10).
+        let eta_dd_cmd = eta_dd_tr + eta_dd_d;
+        // Step 11: tension estimate, with ω̇_cmd = R_v η̈_cmd + Ṙ_v η̇ (F24).
         let sigma_dd = cmd.swing_accel_cmd;
+        let w_dot_cmd = f.rv * eta_dd_cmd + f.rv_dot * e.attitude_rates;
         let ft = match self.options.tension {
-            TensionEstimate::Exact => tension::exact(&v, &f, e, collective, &eta_dd_cmd),
-            TensionEstimate::Paper => tension::paper(&v, &f, e, collective, &eta_dd_cmd, &sigma_dd),
+            TensionEstimate::Exact => tension::exact(&v, &f, e, collective, &w_dot_cmd),
+            TensionEstimate::Paper => tension::paper(&v, &f, e, collective, &w_dot_cmd, &sigma_dd),
         };
         cmd.tension_estimate = ft;
         // Steps 12-14: cable torque and attitude law.

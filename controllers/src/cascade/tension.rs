@@ -7,10 +7,10 @@ use nalgebra::Vector3;
 use super::Frame;
 use crate::{Estimate, VehicleModel};
 
-/// `R̈_b^i L` with the commanded `η̈`: `R (ω̇_cmd × L + ω × (ω × L))`, `ω̇_cmd = R_v η̈ + Ṙ_v η̇`.
-fn hook_accel(v: &VehicleModel, f: &Frame, e: &Estimate, eta_dd: &Vector3<f64>) -> Vector3<f64> {
+/// `R̈_b^i L = R (ω̇ × L + ω × (ω × L))` for a body angular acceleration `ω̇` (F24: the
+/// proposed controller passes `ω̇_cmd = R_v η̈_cmd + Ṙ_v η̇`; the geometric baseline passes 0).
+fn hook_accel(v: &VehicleModel, f: &Frame, w_dot: &Vector3<f64>) -> Vector3<f64> {
     let l = v.suspension_point;
-    let w_dot = f.rv * eta_dd + f.rv_dot * e.attitude_rates;
     f.r * (w_dot.cross(&l) + f.w.cross(&f.w.cross(&l)))
 }
 
@@ -21,7 +21,7 @@ pub(crate) fn exact(
     f: &Frame,
     e: &Estimate,
     collective: f64,
-    eta_dd: &Vector3<f64>,
+    w_dot: &Vector3<f64>,
 ) -> Vector3<f64> {
     let (mq, mp) = (v.uav_mass, v.load_mass);
     let mu = mq * mp / (mq + mp);
@@ -29,7 +29,7 @@ pub(crate) fn exact(
     let (ad, bd) = (e.swing_rates.x, e.swing_rates.y);
     let thrust = f.r.column(2) * collective;
     let scalar = mu
-        * (f.n.dot(&thrust) / mq + f.n.dot(&hook_accel(v, f, e, eta_dd))
+        * (f.n.dot(&thrust) / mq + f.n.dot(&hook_accel(v, f, w_dot))
             - v.cable_length * (ad * ad + ca * ca * bd * bd));
     f.n * scalar
 }
@@ -41,7 +41,7 @@ pub(crate) fn paper(
     f: &Frame,
     e: &Estimate,
     collective: f64,
-    eta_dd: &Vector3<f64>,
+    w_dot: &Vector3<f64>,
     sigma_dd: &nalgebra::Vector2<f64>,
 ) -> Vector3<f64> {
     let (mq, mp, l) = (v.uav_mass, v.load_mass, v.cable_length);
@@ -55,8 +55,8 @@ pub(crate) fn paper(
         -ca * cb * s2 + 2.0 * sa * sb * ad * bd,
     );
     let cable_accel = (f.ns * sigma_dd + a_n) * l;
-    let load_accel =
-        (f.r.column(2) * collective + (hook_accel(v, f, e, eta_dd) + cable_accel) * mq) / (mq + mp)
-            + Vector3::z() * v.gravity;
+    let load_accel = (f.r.column(2) * collective + (hook_accel(v, f, w_dot) + cable_accel) * mq)
+        / (mq + mp)
+        + Vector3::z() * v.gravity;
     load_accel * mp - Vector3::z() * (mp * v.gravity)
 }
