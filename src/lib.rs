@@ -5,6 +5,8 @@
 //! drives them; [`validate`] compares them.
 #![warn(missing_docs)]
 
+pub mod experiment;
+pub mod metrics;
 pub mod model;
 pub mod plant;
 pub mod record;

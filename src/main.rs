@@ -7,10 +7,11 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
+use uosl::experiment::{run_to_dir, write_report, RunOptions, RunOutput};
 use uosl::model::{self, Kinematics, State, Vector8};
-use uosl::record::{csv::CsvRecorder, ensure_dir, write_atomic};
-use uosl::scenario::{PlantKind, Scenario, VehicleFile};
-use uosl::sim::{run_closed_loop, run_open_loop, RunTiming};
+use uosl::record::{ensure_dir, write_atomic};
+use uosl::scenario::{ControllerKind, PlantKind, Scenario, VehicleFile};
+use uosl::sim::RunTiming;
 
 /// Co-simulator for a quadrotor UAV with an off-center slung load: the paper's analytic model
 /// against the rapier3d rigid-body engine.
@@ -26,7 +27,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a scenario on one plant and write DIR/trajectory.csv.
+    /// Run a scenario on one plant and write DIR/trajectory.csv and DIR/metrics.json.
     Simulate {
         /// Scenario file (TOML).
         scenario: PathBuf,
@@ -39,6 +40,21 @@ enum Command {
         /// Sample period of the CSV [s] (default: the scenario's `output.sample`, 0.01).
         #[arg(long)]
         sample: Option<f64>,
+        /// Output directory (default: out/<scenario name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Run a closed-loop scenario once per controller; write report.md (the paper's Table II
+    /// layout, the paper's figures beside ours), metrics.json, and each run under DIR/<name>/.
+    Compare {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Controllers, comma-separated (default: the scenario's own, with its switch).
+        #[arg(long, value_enum, value_delimiter = ',')]
+        controllers: Option<Vec<ControllerKind>>,
+        /// Plant (default: the scenario's `plant.kind`).
+        #[arg(long, value_enum)]
+        plant: Option<PlantKind>,
         /// Output directory (default: out/<scenario name>).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -88,6 +104,12 @@ fn dispatch(cli: Cli) -> Result<()> {
             sample,
             out,
         } => simulate(&scenario, plant, dt, sample, out, cli.quiet),
+        Command::Compare {
+            scenario,
+            controllers,
+            plant,
+            out,
+        } => compare(&scenario, controllers, plant, out, cli.quiet),
         Command::Validate { scenario, out } => validate(&scenario, out, cli.quiet),
         Command::Model {
             vehicle,
@@ -115,6 +137,44 @@ fn progress_bar(quiet: bool, len: u64) -> ProgressBar {
     bar
 }
 
+fn run_options(
+    sc: &Scenario,
+    plant: Option<PlantKind>,
+    dt: Option<f64>,
+    sample: Option<f64>,
+) -> Result<RunOptions> {
+    let mut o = RunOptions::of(sc);
+    if let Some(p) = plant {
+        o.plant = p;
+    }
+    if let Some(dt) = dt {
+        if !(dt > 0.0 && dt <= 0.1) {
+            bail!("--dt: {dt} is outside (0, 0.1] s");
+        }
+        o.dt = dt;
+    }
+    if let Some(s) = sample {
+        o.sample = s;
+    }
+    RunTiming::new(sc.spec.duration, o.dt, o.sample)
+        .map_err(|e| anyhow::anyhow!("--sample: {e}"))?;
+    Ok(o)
+}
+
+fn run_one(sc: &Scenario, o: &RunOptions, dir: &Path, quiet: bool) -> Result<RunOutput> {
+    let steps = (sc.spec.duration / o.dt).round() as u64;
+    let bar = progress_bar(quiet || steps < 20_000, steps);
+    bar.set_message(format!(
+        "{} ({}) on {}",
+        sc.name(),
+        uosl::experiment::label(sc, o.controller),
+        o.plant.name()
+    ));
+    let out = run_to_dir(sc, o, dir, &mut |k, _| bar.set_position(k));
+    bar.finish_and_clear();
+    out
+}
+
 fn simulate(
     file: &Path,
     plant: Option<PlantKind>,
@@ -124,52 +184,48 @@ fn simulate(
     quiet: bool,
 ) -> Result<()> {
     let sc = Scenario::load(file)?;
-    let kind = plant.unwrap_or(sc.spec.plant.kind);
-    let dt = dt.unwrap_or(sc.dt());
-    if !(dt > 0.0 && dt <= 0.1) {
-        bail!("--dt: {dt} is outside (0, 0.1] s");
-    }
-    let sample = sample.unwrap_or(sc.spec.output.sample);
-    let timing = RunTiming::new(sc.spec.duration, dt, sample)
-        .map_err(|e| anyhow::anyhow!("--sample: {e}"))?;
+    let o = run_options(&sc, plant, dt, sample)?;
     let dir = out_dir(out, &sc);
-    ensure_dir(&dir)?;
-    let mut plant = uosl::plant::build(kind, &sc.params, sc.initial, &sc.spec.plant.rapier);
-    let csv_path = dir.join("trajectory.csv");
-    let mut csv = CsvRecorder::create(&csv_path)?;
-    let bar = progress_bar(quiet || timing.steps < 20_000, timing.steps);
-    bar.set_message(format!("{} on {}", sc.name(), kind.name()));
-    let mut on_progress = |k, _| bar.set_position(k);
-    match &sc.closed_loop {
-        None => run_open_loop(
-            plant.as_mut(),
-            &sc.params,
-            &sc.inputs,
-            &timing,
-            &mut csv,
-            &mut on_progress,
-        ),
-        Some(cl) => {
-            let every = cl
-                .control_every(dt)
-                .map_err(|e| anyhow::anyhow!("--dt: {e}"))?;
-            let mut controller = cl.build(&sc.params, None);
-            run_closed_loop(
-                plant.as_mut(),
-                &mut controller,
-                &cl.reference,
-                every,
-                &timing,
-                &mut csv,
-                &mut on_progress,
-            )
-        }
-    }
-    .with_context(|| format!("simulating {}", file.display()))?;
-    bar.finish_and_clear();
-    let path = csv.finish()?;
+    let run = run_one(&sc, &o, &dir, quiet)?;
     if !quiet {
-        println!("wrote {}", path.display());
+        println!(
+            "wrote {}/trajectory.csv and metrics.json",
+            run.dir.display()
+        );
+    }
+    Ok(())
+}
+
+fn compare(
+    file: &Path,
+    controllers: Option<Vec<ControllerKind>>,
+    plant: Option<PlantKind>,
+    out: Option<PathBuf>,
+    quiet: bool,
+) -> Result<()> {
+    let sc = Scenario::load(file)?;
+    if sc.closed_loop.is_none() {
+        bail!(
+            "{}: compare needs a closed-loop scenario (a [controller] table)",
+            file.display()
+        );
+    }
+    let o = run_options(&sc, plant, None, None)?;
+    let dir = out_dir(out, &sc);
+    let kinds: Vec<Option<ControllerKind>> = match controllers {
+        Some(list) => list.into_iter().map(Some).collect(),
+        None => vec![None],
+    };
+    let mut runs = Vec::new();
+    for k in kinds {
+        let ro = RunOptions { controller: k, ..o };
+        let sub = dir.join(uosl::experiment::label(&sc, k));
+        runs.push(run_one(&sc, &ro, &sub, quiet)?);
+    }
+    let md = write_report(&sc, o.plant, &runs, &dir)?;
+    print!("{md}");
+    if !quiet {
+        println!("\nwrote {}/report.md and metrics.json", dir.display());
     }
     Ok(())
 }

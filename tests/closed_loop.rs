@@ -41,7 +41,11 @@ fn hover_with_initial_swing_settles_on_both_plants() {
         // In the settled hover the estimate, the plant's true tension and m_p g agree within
         // 5 % (the acceptance bound; measured < 0.1 %).
         for s in t.samples.iter().filter(|s| s.time >= 4.0) {
-            let est = s.command.unwrap().tension_scalar(&s.state.swing_angles());
+            let est = s
+                .command
+                .unwrap()
+                .tension_scalar(&s.state.swing_angles())
+                .unwrap();
             let truth = s.tension();
             assert!(
                 (est - truth).abs() < 0.05 * mg,

@@ -107,8 +107,8 @@ pub struct Command {
     pub attitude_desired: Vector3<f64>,
     /// Tracking part of the attitude acceleration `η̈_tr` [rad/s²].
     pub attitude_accel_tr: Vector3<f64>,
-    /// Estimated cable force on the load `F_t` [N], inertial.
-    pub tension_estimate: Vector3<f64>,
+    /// Estimated cable force on the load `F_t` [N], inertial (`None`: the controller has none).
+    pub tension_estimate: Option<Vector3<f64>>,
     /// Cable torque in Euler coordinates `τ_Ft` [N·m].
     pub cable_torque: Vector3<f64>,
     /// True when a guard or a limit engaged this tick (P1-P3, P6).
@@ -116,9 +116,10 @@ pub struct Command {
 }
 
 impl Command {
-    /// Signed scalar tension estimate `n·F_t` [N] (negative when taut).
-    pub fn tension_scalar(&self, swing: &Vector2<f64>) -> f64 {
-        kinematics::cable_direction(swing).dot(&self.tension_estimate)
+    /// Signed scalar tension estimate `n·F_t` [N] (negative when taut), if there is one.
+    pub fn tension_scalar(&self, swing: &Vector2<f64>) -> Option<f64> {
+        self.tension_estimate
+            .map(|f| kinematics::cable_direction(swing).dot(&f))
     }
 }
 

@@ -90,12 +90,12 @@ fn section7_controller_tick() {
         "η̈_tr",
     );
     close(
-        cmd.tension_estimate.as_slice(),
+        cmd.tension_estimate.unwrap().as_slice(),
         &[0.060324, 0.040503, -0.399142],
         "F_t",
     );
     close(
-        &[cmd.tension_scalar(&e.swing_angles)],
+        &[cmd.tension_scalar(&e.swing_angles).unwrap()],
         &[-0.405701],
         "F_t scalar",
     );

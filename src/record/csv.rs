@@ -49,6 +49,29 @@ pub const EXTRA_COLUMNS: [&str; 12] = [
     "f4",
 ];
 
+/// Controller internals (closed loop; empty in open loop): desired attitude and swing [rad],
+/// collective `F_l` [N], body torque [N·m], tension estimate (on the load, NED) [N], thrust
+/// vector after the constraint [N], and 1 when a guard or a limit engaged.
+pub const COMMAND_COLUMNS: [&str; 17] = [
+    "phi_d",
+    "theta_d",
+    "psi_d",
+    "alpha_d",
+    "beta_d",
+    "collective",
+    "tau_x",
+    "tau_y",
+    "tau_z",
+    "tension_est_x",
+    "tension_est_y",
+    "tension_est_z",
+    "thrust_x",
+    "thrust_y",
+    "thrust_z",
+    "tension_est",
+    "saturated",
+];
+
 /// Streams samples to `trajectory.csv`, renamed into place by [`CsvRecorder::finish`].
 pub struct CsvRecorder {
     file: AtomicFile,
@@ -62,6 +85,7 @@ impl CsvRecorder {
         let header: Vec<&str> = STATE_COLUMNS
             .iter()
             .chain(EXTRA_COLUMNS.iter())
+            .chain(COMMAND_COLUMNS.iter())
             .copied()
             .collect();
         writeln!(file.writer(), "{}", header.join(","))
@@ -101,6 +125,40 @@ impl Recorder for CsvRecorder {
         );
         for f in &s.rotor_thrusts {
             let _ = write!(row, ",{f}");
+        }
+        match &s.command {
+            Some(c) => {
+                let est = c.tension_estimate;
+                let e = est.unwrap_or_default();
+                let vals = [
+                    c.attitude_desired.x,
+                    c.attitude_desired.y,
+                    c.attitude_desired.z,
+                    c.swing_desired.x,
+                    c.swing_desired.y,
+                    c.collective,
+                    c.body_torque.x,
+                    c.body_torque.y,
+                    c.body_torque.z,
+                    e.x,
+                    e.y,
+                    e.z,
+                    c.thrust_vector.x,
+                    c.thrust_vector.y,
+                    c.thrust_vector.z,
+                ];
+                for v in vals {
+                    let _ = write!(row, ",{v}");
+                }
+                match c.tension_scalar(&s.state.swing_angles()) {
+                    Some(t) => {
+                        let _ = write!(row, ",{t}");
+                    }
+                    None => row.push(','),
+                }
+                let _ = write!(row, ",{}", u8::from(c.saturated));
+            }
+            None => row.push_str(&",".repeat(COMMAND_COLUMNS.len())),
         }
         row.push('\n');
         w.write_all(row.as_bytes())

@@ -71,6 +71,9 @@ pub struct ScenarioFile {
     /// Closed loop: the reference, as segments that each hold from `t_start` on.
     #[serde(default)]
     pub reference: Vec<ReferenceSpec>,
+    /// Metrics to compute over the run (settling, overshoot, RMSE, window statistics).
+    #[serde(default)]
+    pub metrics: Vec<crate::metrics::MetricSpec>,
 }
 
 /// Which controller runs.
@@ -197,10 +200,14 @@ pub struct ReferenceSpec {
     /// Desired load velocity `ξ̇_pd` [m/s], NED.
     #[serde(default)]
     pub load_velocity: [f64; 3],
-    /// Desired yaw `ψ_d` [deg].
+    /// Desired yaw `ψ_d` [deg] (also the yaw of `attitude_deg`).
     #[serde(default)]
     pub yaw_deg: f64,
-    /// Desired attitude [deg] (outer loops off).
+    /// Time to move from the previous segment's values to these [s], along a quintic
+    /// (minimum-jerk) path whose rates and accelerations are fed forward; 0 is a step.
+    #[serde(default)]
+    pub ramp_s: f64,
+    /// Desired roll and pitch [deg] (outer loops off); its yaw entry is ignored for `yaw_deg`.
     #[serde(default)]
     pub attitude_deg: [f64; 3],
     /// Collective thrust [N, up] (outer loops off; default `(m_q+m_p) g`).
@@ -433,6 +440,14 @@ impl Scenario {
         let sample = c.positive("output.sample", spec.output.sample)?;
         sample_ratio(sample, dt).map_err(|e| c.fail("output.sample", e))?;
         let initial = initial_state(&c, &spec.initial)?;
+        for (i, m) in spec.metrics.iter().enumerate() {
+            let f = |name: &str| format!("metrics[{i}].{name}");
+            c.finite(&f("t_start"), m.t_start)?;
+            c.finite(&f("t_end"), m.t_end)?;
+            c.after(&f("t_end"), m.t_end, m.t_start, "start")?;
+            c.finite(&f("target"), m.target)?;
+            c.positive(&f("band"), m.band)?;
+        }
         let (inputs, closed_loop) = match &spec.controller {
             None => {
                 if !spec.reference.is_empty() {
@@ -684,25 +699,32 @@ fn closed_loop(
             Some(v) => c.positive(&f("collective_thrust"), v)?,
             None => params.total_mass() * params.gravity,
         };
-        segments.push((
-            t0,
-            uosl_controllers::Reference {
+        let ramp = c.finite(&f("ramp_s"), r.ramp_s)?;
+        if ramp < 0.0 {
+            return Err(c.fail(f("ramp_s"), "must be >= 0"));
+        }
+        let mut attitude = Vector3::from(r.attitude_deg).map(f64::to_radians);
+        attitude.z = r.yaw_deg.to_radians();
+        segments.push(crate::sim::ReferenceSegment {
+            t_start: t0,
+            ramp,
+            reference: uosl_controllers::Reference {
                 load_velocity: Vector3::from(r.load_velocity),
                 yaw: r.yaw_deg.to_radians(),
-                attitude: Vector3::from(r.attitude_deg).map(f64::to_radians),
+                attitude,
                 collective: -up,
                 ..Default::default()
             },
-        ));
+        });
     }
     if segments.is_empty() {
-        segments.push((
-            0.0,
-            uosl_controllers::Reference {
+        segments.push(crate::sim::ReferenceSegment {
+            reference: uosl_controllers::Reference {
                 collective: -params.total_mass() * params.gravity,
                 ..Default::default()
             },
-        ));
+            ..Default::default()
+        });
     }
     Ok(ClosedLoop {
         spec: s.clone(),

@@ -75,10 +75,10 @@ fn attitude_from_axis(b3: &Vector3<f64>, yaw: f64) -> Matrix3<f64> {
     Matrix3::from_columns(&[b1, b2, *b3])
 }
 
-/// The terms of the coupled model (BASELINES.md 2) at one state.
+/// The terms of the coupled model (BASELINES.md 2) at one state. `A12 = m_Q q q_bᵀ r^` is
+/// left out: it multiplies Ω̇, which the simplification sets to zero.
 struct Coupled {
     a11: Matrix3<f64>,
-    a12: Matrix3<f64>,
     a21: Matrix3<f64>,
     a22: Matrix3<f64>,
     g1: Matrix3<f64>,
@@ -105,7 +105,6 @@ impl Coupled {
         let s = qb.dot(&w.cross(&w.cross(&off))) - l * q_dot.norm_squared();
         Self {
             a11: Matrix3::identity() * (mq + ml),
-            a12: q * (qb.transpose() * rh) * mq,
             a21: -rq * q.transpose() * mq,
             a22: j + rq * rq.transpose() * mq,
             g1: q * q.transpose() * (mq * l),
@@ -172,10 +171,9 @@ impl Controller for Geometric {
                     .gains
                     .k_v
                     .component_mul(&(load_velocity - reference.load_velocity));
-            // The previous tick's attitude stands in for R_d inside W2 (their "approximate
-            // differential flatness"); with Ω_d = 0 this is W2 = −k_Ω Ω.
-            let w2_prev = -self.gains.k_omega.component_mul(&w);
-            let f = c.a11 * w1 + c.a12 * w2_prev - c.d1;
+            // F = A11 W1 + A12 W2 − d1 with W2 ≈ 0: the reference generator's Ω̇ ≈ 0
+            // simplification (BASELINES.md 2), which the paper criticises.
+            let f = c.a11 * w1 - c.d1;
             let u_par = q * (f.dot(&q) / (mq * l));
             let q_d = -f.normalize();
             let e_q = q_hat * q_hat * q_d;

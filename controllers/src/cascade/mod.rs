@@ -280,7 +280,7 @@ impl Controller for CascadeController {
             TensionEstimate::Exact => tension::exact(&v, &f, e, collective, &w_dot_cmd),
             TensionEstimate::Paper => tension::paper(&v, &f, e, collective, &w_dot_cmd, &sigma_dd),
         };
-        cmd.tension_estimate = ft;
+        cmd.tension_estimate = Some(ft);
         // Steps 12-14: cable torque and attitude law.
         let (tau_ft, tau_b) = attitude::body_torque(&v, &f, e, &eta_dd_cmd, &ft);
         cmd.cable_torque = tau_ft;

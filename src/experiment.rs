@@ -1,0 +1,226 @@
+//! Running a scenario end to end: plant + driver + recorders + metrics, into a directory.
+//! `uosl simulate` runs one; `uosl compare` runs one per controller and writes the report.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use serde::Serialize;
+
+use crate::metrics::{run_metrics, RunMetrics};
+use crate::record::{csv::CsvRecorder, ensure_dir, write_atomic};
+use crate::scenario::{ControllerKind, PlantKind, Scenario};
+use crate::sim::{run_closed_loop, run_open_loop, Recorder, RunTiming, Sample, Trajectory};
+
+/// How to run a scenario.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunOptions {
+    /// Plant.
+    pub plant: PlantKind,
+    /// Controller for the whole run instead of the scenario's (and its switch).
+    pub controller: Option<ControllerKind>,
+    /// Step [s].
+    pub dt: f64,
+    /// Sample period [s].
+    pub sample: f64,
+}
+
+impl RunOptions {
+    /// The scenario's own settings.
+    pub fn of(sc: &Scenario) -> Self {
+        Self {
+            plant: sc.spec.plant.kind,
+            controller: None,
+            dt: sc.dt(),
+            sample: sc.spec.output.sample,
+        }
+    }
+}
+
+/// A finished run.
+pub struct RunOutput {
+    /// Who drove it: a controller name, `a_then_b` for a switch, `open_loop`.
+    pub label: String,
+    /// Every sample.
+    pub trajectory: Trajectory,
+    /// Its metrics.
+    pub metrics: RunMetrics,
+    /// The directory it was written to.
+    pub dir: PathBuf,
+}
+
+/// Sends each sample to two recorders.
+struct Tee<'a>(&'a mut dyn Recorder, &'a mut dyn Recorder);
+
+impl Recorder for Tee<'_> {
+    fn record(&mut self, s: &Sample) -> anyhow::Result<()> {
+        self.0.record(s)?;
+        self.1.record(s)
+    }
+}
+
+/// The label of what drives a run.
+pub fn label(sc: &Scenario, controller: Option<ControllerKind>) -> String {
+    match (&sc.closed_loop, controller) {
+        (None, _) => "open_loop".into(),
+        (Some(_), Some(k)) => k.name().into(),
+        (Some(cl), None) => match cl.spec.switch_to {
+            Some(to) => format!("{}_then_{}", cl.spec.kind.name(), to.name()),
+            None => cl.spec.kind.name().into(),
+        },
+    }
+}
+
+/// Runs `sc` and writes `dir/trajectory.csv` and `dir/metrics.json`.
+pub fn run_to_dir(
+    sc: &Scenario,
+    o: &RunOptions,
+    dir: &Path,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<RunOutput> {
+    let timing = RunTiming::new(sc.spec.duration, o.dt, o.sample)
+        .map_err(|e| anyhow::anyhow!("sample period: {e}"))?;
+    ensure_dir(dir)?;
+    let mut plant = crate::plant::build(o.plant, &sc.params, sc.initial, &sc.spec.plant.rapier);
+    let mut csv = CsvRecorder::create(&dir.join("trajectory.csv"))?;
+    let mut traj = Trajectory::default();
+    let mut tee = Tee(&mut csv, &mut traj);
+    let label = label(sc, o.controller);
+    let what = || {
+        format!(
+            "simulating {} ({label} on {})",
+            sc.file.display(),
+            o.plant.name()
+        )
+    };
+    match &sc.closed_loop {
+        None => {
+            if o.controller.is_some() {
+                anyhow::bail!(
+                    "{}: an open-loop scenario has no controller to replace",
+                    sc.file.display()
+                );
+            }
+            run_open_loop(
+                plant.as_mut(),
+                &sc.params,
+                &sc.inputs,
+                &timing,
+                &mut tee,
+                progress,
+            )
+        }
+        Some(cl) => {
+            let every = cl
+                .control_every(o.dt)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", sc.file.display()))?;
+            let mut controllers = cl.build(&sc.params, o.controller);
+            run_closed_loop(
+                plant.as_mut(),
+                &mut controllers,
+                &cl.reference,
+                every,
+                &timing,
+                &mut tee,
+                progress,
+            )
+        }
+    }
+    .with_context(what)?;
+    csv.finish()?;
+    let metrics = run_metrics(
+        &sc.params,
+        &traj.samples,
+        &sc.spec.metrics,
+        &label,
+        o.plant.name(),
+    );
+    write_atomic(
+        &dir.join("metrics.json"),
+        serde_json::to_string_pretty(&metrics)?.as_bytes(),
+    )?;
+    Ok(RunOutput {
+        label,
+        trajectory: traj,
+        metrics,
+        dir: dir.to_path_buf(),
+    })
+}
+
+/// `metrics.json` of a comparison.
+#[derive(Serialize)]
+struct CompareJson<'a> {
+    scenario: &'a str,
+    plant: &'a str,
+    runs: Vec<&'a RunMetrics>,
+}
+
+/// Writes `report.md` (a table in the layout of the paper's Table II, the paper's figures
+/// beside ours) and `metrics.json` for several runs of one scenario.
+pub fn write_report(
+    sc: &Scenario,
+    plant: PlantKind,
+    runs: &[RunOutput],
+    dir: &Path,
+) -> Result<String> {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(s, "# {}: {}\n", sc.name(), sc.spec.description);
+    let _ = writeln!(
+        s,
+        "Plant: {}, dt = {} ms, {} s. Paper figures (where the paper reports one) beside ours.\n",
+        plant.name(),
+        sc.dt() * 1e3,
+        sc.spec.duration
+    );
+    let mut header = String::from("| metric | value |");
+    let mut rule = String::from("|---|---|");
+    for r in runs {
+        let _ = write!(header, " {} (ours) | {} (paper) |", r.label, r.label);
+        rule.push_str("---|---|");
+    }
+    let _ = writeln!(s, "{header}\n{rule}");
+    let fmt = |v: Option<f64>| match v {
+        Some(x) if x.is_finite() => format!("{x:.4}"),
+        Some(_) => "n/a".to_string(),
+        None => "".to_string(),
+    };
+    for (i, spec) in sc.spec.metrics.iter().enumerate() {
+        let names: Vec<&'static str> = runs
+            .first()
+            .map(|r| r.metrics.metrics[i].values.keys().copied().collect())
+            .unwrap_or_default();
+        for name in names {
+            let _ = write!(s, "| {} [{}] | {name} |", spec.name, spec.signal.unit());
+            for r in runs {
+                let ours = r.metrics.metrics[i].values.get(name).copied();
+                let paper = spec.paper.get(&r.label).and_then(|m| m.get(name)).copied();
+                let _ = write!(s, " {} | {} |", fmt(ours), fmt(paper));
+            }
+            s.push('\n');
+        }
+    }
+    type Row = (&'static str, fn(&RunMetrics) -> f64);
+    let rows: [Row; 3] = [
+        ("swing RMS α [deg]", |m| m.swing_rms_alpha_deg),
+        ("swing RMS β [deg]", |m| m.swing_rms_beta_deg),
+        ("max tilt [deg]", |m| m.max_tilt_deg),
+    ];
+    for (name, f) in rows {
+        let _ = write!(s, "| {name} | whole run |");
+        for r in runs {
+            let _ = write!(s, " {} | |", fmt(Some(f(&r.metrics))));
+        }
+        s.push('\n');
+    }
+    write_atomic(&dir.join("report.md"), s.as_bytes())?;
+    let json = CompareJson {
+        scenario: sc.name(),
+        plant: plant.name(),
+        runs: runs.iter().map(|r| &r.metrics).collect(),
+    };
+    write_atomic(
+        &dir.join("metrics.json"),
+        serde_json::to_string_pretty(&json)?.as_bytes(),
+    )?;
+    Ok(s)
+}

@@ -1,0 +1,250 @@
+//! The paper's metrics: settling time, overshoot, RMSE, mean, std, max oscillation about the
+//! mean, tension-estimate error. Computed from recorded samples over time windows.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::model::{Kinematics, Params};
+use crate::sim::Sample;
+
+/// A signal that metrics are computed on (units: m/s, deg, N).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Signal {
+    /// Load velocity, north [m/s].
+    LoadVx,
+    /// Load velocity, east [m/s].
+    LoadVy,
+    /// Load velocity, down [m/s].
+    LoadVz,
+    /// Roll [deg].
+    Phi,
+    /// Pitch [deg].
+    Theta,
+    /// Yaw [deg].
+    Psi,
+    /// Roll minus the controller's desired roll [deg].
+    PhiErr,
+    /// Pitch error [deg].
+    ThetaErr,
+    /// Yaw error, wrapped [deg].
+    PsiErr,
+    /// Swing α [deg].
+    Alpha,
+    /// Swing β [deg].
+    Beta,
+    /// True tension magnitude `−n·F_t` [N] (positive when taut).
+    TensionTrue,
+    /// The controller's tension estimate `−n·F_t,est` [N].
+    TensionEst,
+    /// Estimate minus truth [N].
+    TensionEstErr,
+}
+
+impl Signal {
+    /// Unit for reports.
+    pub fn unit(&self) -> &'static str {
+        use Signal::*;
+        match self {
+            LoadVx | LoadVy | LoadVz => "m/s",
+            TensionTrue | TensionEst | TensionEstErr => "N",
+            _ => "deg",
+        }
+    }
+
+    /// The value in one sample; `None` when it needs a controller command that is absent.
+    pub fn value(&self, p: &Params, s: &Sample) -> Option<f64> {
+        use Signal::*;
+        let q = &s.state.q;
+        let deg = f64::to_degrees;
+        let desired = s.command.map(|c| c.attitude_desired);
+        let est = s
+            .command
+            .and_then(|c| c.tension_scalar(&s.state.swing_angles()))
+            .map(|t| -t);
+        Some(match self {
+            LoadVx | LoadVy | LoadVz => {
+                let v = Kinematics::new(p, &s.state).load_velocity;
+                v[*self as usize - LoadVx as usize]
+            }
+            Phi => deg(q[3]),
+            Theta => deg(q[4]),
+            Psi => deg(q[5]),
+            PhiErr => deg(q[3] - desired?.x),
+            ThetaErr => deg(q[4] - desired?.y),
+            PsiErr => deg(uosl_controllers::kinematics::wrap_angle(q[5] - desired?.z)),
+            Alpha => deg(q[6]),
+            Beta => deg(q[7]),
+            TensionTrue => -s.tension(),
+            TensionEst => est?,
+            TensionEstErr => est? + s.tension(),
+        })
+    }
+}
+
+/// What a metric computes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MetricKind {
+    /// A step response: `settling_s` (inside ±band·|target| for the rest of the window),
+    /// `overshoot_pct`, `rmse` (about the target, transient included), `final_error`.
+    Step,
+    /// Statistics over a window: `mean`, `std`, `max_osc` (max |x − mean|), `rms`.
+    Window,
+}
+
+/// A metric as written in a scenario (`[[metrics]]`).
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MetricSpec {
+    /// Name in reports.
+    pub name: String,
+    /// Kind.
+    pub kind: MetricKind,
+    /// Signal.
+    pub signal: Signal,
+    /// Window start [s].
+    pub t_start: f64,
+    /// Window end [s].
+    pub t_end: f64,
+    /// Step target (step metrics).
+    #[serde(default)]
+    pub target: f64,
+    /// Settling band, relative to |target| (default 0.1, the paper's ±10 %).
+    #[serde(default = "default_band")]
+    pub band: f64,
+    /// The paper's figures, by controller name, then by value name.
+    #[serde(default)]
+    pub paper: BTreeMap<String, BTreeMap<String, f64>>,
+}
+
+fn default_band() -> f64 {
+    0.1
+}
+
+/// One computed metric.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct MetricValue {
+    /// Name.
+    pub name: String,
+    /// Signal unit.
+    pub unit: &'static str,
+    /// Values by name (NaN, written as null, when undefined, e.g. never settled).
+    pub values: BTreeMap<&'static str, f64>,
+}
+
+/// Samples of `signal` in `[t0, t1]`.
+fn series(p: &Params, samples: &[Sample], signal: Signal, t0: f64, t1: f64) -> Vec<(f64, f64)> {
+    samples
+        .iter()
+        .filter(|s| s.time >= t0 - 1e-9 && s.time <= t1 + 1e-9)
+        .filter_map(|s| signal.value(p, s).map(|v| (s.time, v)))
+        .collect()
+}
+
+/// Computes one metric.
+pub fn compute(p: &Params, samples: &[Sample], m: &MetricSpec) -> MetricValue {
+    let xs = series(p, samples, m.signal, m.t_start, m.t_end);
+    let mut values = BTreeMap::new();
+    let n = xs.len() as f64;
+    match m.kind {
+        MetricKind::Step => {
+            let x0 = xs.first().map(|x| x.1).unwrap_or(f64::NAN);
+            let band = m.band * m.target.abs();
+            // Last sample outside the band; settled just after it.
+            let last_out = xs.iter().rposition(|(_, x)| (x - m.target).abs() > band);
+            let settling = match last_out {
+                None => 0.0,
+                Some(i) if i + 1 < xs.len() => xs[i + 1].0 - m.t_start,
+                Some(_) => f64::NAN,
+            };
+            let dir = (m.target - x0).signum();
+            let step = (m.target - x0).abs();
+            let peak = xs
+                .iter()
+                .map(|(_, x)| (x - m.target) * dir)
+                .fold(0.0f64, f64::max);
+            let rmse = (xs.iter().map(|(_, x)| (x - m.target).powi(2)).sum::<f64>() / n).sqrt();
+            values.insert("settling_s", settling);
+            values.insert(
+                "overshoot_pct",
+                if step > 0.0 {
+                    100.0 * peak / step
+                } else {
+                    f64::NAN
+                },
+            );
+            values.insert("rmse", rmse);
+            values.insert(
+                "final_error",
+                xs.last().map(|x| x.1 - m.target).unwrap_or(f64::NAN),
+            );
+        }
+        MetricKind::Window => {
+            let mean = xs.iter().map(|x| x.1).sum::<f64>() / n;
+            let var = xs.iter().map(|x| (x.1 - mean).powi(2)).sum::<f64>() / n;
+            values.insert("mean", mean);
+            values.insert("std", var.sqrt());
+            values.insert(
+                "max_osc",
+                xs.iter().map(|x| (x.1 - mean).abs()).fold(0.0, f64::max),
+            );
+            values.insert(
+                "rms",
+                (xs.iter().map(|x| x.1 * x.1).sum::<f64>() / n).sqrt(),
+            );
+        }
+    }
+    MetricValue {
+        name: m.name.clone(),
+        unit: m.signal.unit(),
+        values,
+    }
+}
+
+/// Metrics of one run: every scenario metric, plus swing RMSE over the whole run.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct RunMetrics {
+    /// Controller (or schedule) name.
+    pub controller: String,
+    /// Plant name.
+    pub plant: String,
+    /// The scenario's metrics.
+    pub metrics: Vec<MetricValue>,
+    /// RMS of α over the run [deg].
+    pub swing_rms_alpha_deg: f64,
+    /// RMS of β over the run [deg].
+    pub swing_rms_beta_deg: f64,
+    /// Largest |φ|, |θ| over the run [deg].
+    pub max_tilt_deg: f64,
+}
+
+/// Computes a run's metrics.
+pub fn run_metrics(
+    p: &Params,
+    samples: &[Sample],
+    specs: &[MetricSpec],
+    controller: &str,
+    plant: &str,
+) -> RunMetrics {
+    let rms = |k: usize| {
+        (samples
+            .iter()
+            .map(|s| s.state.q[k].to_degrees().powi(2))
+            .sum::<f64>()
+            / samples.len().max(1) as f64)
+            .sqrt()
+    };
+    RunMetrics {
+        controller: controller.to_string(),
+        plant: plant.to_string(),
+        metrics: specs.iter().map(|m| compute(p, samples, m)).collect(),
+        swing_rms_alpha_deg: rms(6),
+        swing_rms_beta_deg: rms(7),
+        max_tilt_deg: samples
+            .iter()
+            .map(|s| s.state.q[3].abs().max(s.state.q[4].abs()).to_degrees())
+            .fold(0.0, f64::max),
+    }
+}
