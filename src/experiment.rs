@@ -9,7 +9,7 @@ use serde::Serialize;
 use crate::metrics::{run_metrics, RunMetrics};
 use crate::record::{csv::CsvRecorder, ensure_dir, write_atomic};
 use crate::scenario::{ControllerKind, PlantKind, Scenario};
-use crate::sim::{run_closed_loop, run_open_loop, Recorder, RunTiming, Sample, Trajectory};
+use crate::sim::{run, ClosedLoopDriver, OpenLoop, Recorder, RunTiming, Sample, Trajectory};
 
 /// How to run a scenario.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -80,7 +80,7 @@ pub fn run_to_dir(
     let timing = RunTiming::new(sc.spec.duration, o.dt, o.sample)
         .map_err(|e| anyhow::anyhow!("sample period: {e}"))?;
     ensure_dir(dir)?;
-    let mut plant = crate::plant::build(o.plant, &sc.params, sc.initial, &sc.spec.plant.rapier);
+    let mut plant = sc.build_plant(o.plant)?;
     let mut csv = CsvRecorder::create(&dir.join("trajectory.csv"))?;
     let mut traj = Trajectory::default();
     let mut tee = Tee(&mut csv, &mut traj);
@@ -92,7 +92,10 @@ pub fn run_to_dir(
             o.plant.name()
         )
     };
-    match &sc.closed_loop {
+    let mut controllers;
+    let mut open;
+    let mut closed;
+    let driver: &mut dyn crate::sim::Driver = match &sc.closed_loop {
         None => {
             if o.controller.is_some() {
                 anyhow::bail!(
@@ -100,31 +103,30 @@ pub fn run_to_dir(
                     sc.file.display()
                 );
             }
-            run_open_loop(
-                plant.as_mut(),
-                &sc.params,
-                &sc.inputs,
-                &timing,
-                &mut tee,
-                progress,
-            )
+            open = OpenLoop {
+                params: &sc.params,
+                inputs: &sc.inputs,
+                dt: o.dt,
+            };
+            &mut open
         }
         Some(cl) => {
             let every = cl
                 .control_every(o.dt)
                 .map_err(|e| anyhow::anyhow!("{}: {e}", sc.file.display()))?;
-            let mut controllers = cl.build(&sc.params, o.controller);
-            run_closed_loop(
-                plant.as_mut(),
-                &mut controllers,
-                &cl.reference,
-                every,
-                &timing,
-                &mut tee,
-                progress,
-            )
+            controllers = cl.build(&sc.params, o.controller);
+            closed = ClosedLoopDriver::new(&mut controllers, &cl.reference, every, o.dt);
+            &mut closed
         }
-    }
+    };
+    run(
+        plant.as_mut(),
+        driver,
+        &sc.disturbances,
+        &timing,
+        &mut tee,
+        progress,
+    )
     .with_context(what)?;
     csv.finish()?;
     let metrics = run_metrics(

@@ -5,6 +5,7 @@
 //! drives them; [`validate`] compares them.
 #![warn(missing_docs)]
 
+pub mod disturbance;
 pub mod experiment;
 pub mod metrics;
 pub mod model;

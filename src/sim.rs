@@ -5,6 +5,7 @@
 use nalgebra::Vector3;
 use thiserror::Error;
 
+use crate::disturbance::Disturbances;
 use crate::model::{kinematics::body_to_inertial, Energy, Params, State};
 use crate::plant::{Plant, PlantError, PlantInput};
 use uosl_controllers::{Command, Controller, Estimate, Reference, Wrench};
@@ -256,6 +257,7 @@ impl Driver for ClosedLoopDriver<'_> {
 pub fn run(
     plant: &mut dyn Plant,
     driver: &mut dyn Driver,
+    disturbances: &Disturbances,
     timing: &RunTiming,
     recorder: &mut dyn Recorder,
     progress: &mut dyn FnMut(u64, u64),
@@ -267,6 +269,7 @@ pub fn run(
         let state = plant.state();
         let (thrusts, command) = driver.drive(k, t, &state);
         input.rotor_thrusts = thrusts;
+        input.external = disturbances.wrench(t, dt);
         if k % timing.sample_every == 0 {
             let balance = plant.energy_balance();
             let sample = Sample {
@@ -293,7 +296,7 @@ pub fn run(
     Ok(())
 }
 
-/// Runs an open-loop schedule on `plant` (see [`run`]).
+/// Runs an open-loop schedule on `plant`, undisturbed (see [`run`]).
 pub fn run_open_loop(
     plant: &mut dyn Plant,
     params: &Params,
@@ -307,10 +310,18 @@ pub fn run_open_loop(
         inputs,
         dt: timing.dt,
     };
-    run(plant, &mut driver, timing, recorder, progress)
+    run(
+        plant,
+        &mut driver,
+        &Disturbances::default(),
+        timing,
+        recorder,
+        progress,
+    )
 }
 
-/// Runs the scheduled controllers in closed loop on `plant` (see [`run`], [`ClosedLoopDriver`]).
+/// Runs the scheduled controllers in closed loop on `plant`, undisturbed (see [`run`],
+/// [`ClosedLoopDriver`]).
 pub fn run_closed_loop(
     plant: &mut dyn Plant,
     controllers: &mut ControllerSchedule,
@@ -321,7 +332,14 @@ pub fn run_closed_loop(
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<(), SimError> {
     let mut driver = ClosedLoopDriver::new(controllers, reference, control_every, timing.dt);
-    run(plant, &mut driver, timing, recorder, progress)
+    run(
+        plant,
+        &mut driver,
+        &Disturbances::default(),
+        timing,
+        recorder,
+        progress,
+    )
 }
 
 /// One reference segment: from `t_start` it moves from the previous segment's values to its

@@ -5,10 +5,10 @@
 //! tension at t = 0, before any step exists to measure it, comes from the model.
 
 use nalgebra::{Matrix3, Vector2, Vector3};
-use rapier3d_f64::math::{Matrix as DMat3, Rotation as DQuat, Vector as DVec3};
+use rapier3d_f64::math::{Matrix as DMat3, Pose, Rotation as DQuat, Vector as DVec3};
 use rapier3d_f64::prelude::{
-    ImpulseJointHandle, MassProperties, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
-    RopeJointBuilder, SphericalJointBuilder,
+    ImpulseJointHandle, MassProperties, PhysicsWorld, RevoluteJointBuilder, RigidBodyBuilder,
+    RigidBodyHandle, RopeJointBuilder, SphericalJointBuilder,
 };
 use serde::{Deserialize, Serialize};
 
@@ -91,6 +91,8 @@ pub struct RapierPlant {
     time: f64,
     /// Raw rapier velocities before the last step, and that step's length.
     previous: Option<(BodyVelocities, f64)>,
+    /// While the load is not yet hung: the time it will be [s].
+    attach_at: Option<f64>,
 }
 
 /// Linear and angular (world) velocities of both bodies as rapier holds them.
@@ -221,7 +223,74 @@ impl RapierPlant {
             steps: 0,
             time: 0.0,
             previous: None,
+            attach_at: None,
         }
+    }
+
+    /// Mounts the UAV on a revolute joint to the ground about its body x axis through the CoM
+    /// (the paper's roll test bench, E2). The UAV's initial pose is the bench's frame.
+    pub fn with_roll_bench(mut self) -> Self {
+        let pose = *self.world.bodies[self.uav].position();
+        let ground = self
+            .world
+            .bodies
+            .insert(RigidBodyBuilder::fixed().pose(pose).build());
+        let joint = RevoluteJointBuilder::new(DVec3::X)
+            .local_anchor1(DVec3::ZERO)
+            .local_anchor2(DVec3::ZERO)
+            .contacts_enabled(false);
+        self.world
+            .impulse_joints
+            .insert(ground, self.uav, joint, true);
+        self
+    }
+
+    /// Keeps the load off the UAV until `t` [s], then hangs it plumb below the hook at rest
+    /// relative to it (E2: "load hung at 5 s without swing"). Before then the state reports
+    /// σ = 0 and a virtual load position `ξ + l e3`.
+    pub fn with_load_attached_at(mut self, t: f64) -> Self {
+        if t > 0.0 {
+            self.attach_at = Some(t);
+            self.world.bodies[self.load].set_enabled(false);
+            if let Some(j) = self.world.impulse_joints.get_mut(self.cable, false) {
+                j.data.set_enabled(false);
+            }
+        }
+        self
+    }
+
+    /// Hook position and velocity (world) from the raw body state.
+    fn hook(&self) -> (Vector3<f64>, Vector3<f64>) {
+        let uav = &self.world.bodies[self.uav];
+        let arm = quat_to_rotation(uav.rotation()) * self.params.suspension_point;
+        let w = to_na(self.velocities().uav_ang);
+        (
+            to_na(uav.translation()) + arm,
+            to_na(self.velocities().uav_lin) + w.cross(&arm),
+        )
+    }
+
+    /// Hangs the load (see [`Self::with_load_attached_at`]).
+    fn attach_load(&mut self) {
+        let (hook, hook_vel) = self.hook();
+        let l = self.params.cable_length;
+        let load = &mut self.world.bodies[self.load];
+        load.set_enabled(true);
+        load.set_position(
+            Pose::from_parts(to_glam(&(hook + Vector3::z() * l)), DQuat::IDENTITY),
+            true,
+        );
+        load.set_linvel(to_glam(&hook_vel), true);
+        load.set_angvel(DVec3::ZERO, true);
+        if let Some(j) = self.world.impulse_joints.get_mut(self.cable, true) {
+            j.data.set_enabled(true);
+            if self.options.cable == CableKind::Spherical {
+                j.data.set_local_anchor2(DVec3::new(0.0, 0.0, -l));
+            }
+        }
+        // The raw-velocity history belongs to the UAV alone; restart it.
+        self.previous = None;
+        self.attach_at = None;
     }
 
     fn raw_velocities(&self) -> BodyVelocities {
@@ -385,10 +454,18 @@ impl Plant for RapierPlant {
         let hook_arm = r * self.params.suspension_point;
         let hook = x_q + hook_arm;
         let hook_vel = v_q + w_world.cross(&hook_arm);
-        let d = to_na(load.translation()) - hook;
+        let load_pos = match self.attach_at {
+            None => to_na(load.translation()),
+            Some(_) => hook + Vector3::z() * self.params.cable_length,
+        };
+        let load_vel = match self.attach_at {
+            None => to_na(vel.load_lin),
+            Some(_) => hook_vel,
+        };
+        let d = load_pos - hook;
         let sigma = swing_from_direction(&d);
         let n = d.normalize();
-        let v_rel = to_na(vel.load_lin) - hook_vel;
+        let v_rel = load_vel - hook_vel;
         let n_dot = (v_rel - n * v_rel.dot(&n)) / d.norm();
         // ṅ = N_σ σ̇ with orthogonal columns of norms 1 and cos α (EQUATIONS.md 2.1).
         let ns = swing_jacobian(&sigma);
@@ -413,6 +490,9 @@ impl Plant for RapierPlant {
         let n = self.options.engine_steps.max(1);
         let h = dt / n as f64;
         self.world.integration_parameters.dt = h;
+        if self.attach_at.is_some_and(|t| self.time >= t - 1e-9) {
+            self.attach_load();
+        }
         if self.steps == 0 && self.options.staggered_velocities {
             self.stagger_initial_velocities(input, h);
         }
@@ -436,9 +516,14 @@ impl Plant for RapierPlant {
                     + f_load.dot(v0.load_lin + v1.load_lin));
         }
         // Mean cable force on the load over the step, from its momentum balance.
-        self.tension = to_na(v1.load_lin - load_v_start) * (mass / dt)
-            - Vector3::z() * (mass * gravity)
-            - ext.load_force;
+        self.tension = match self.attach_at {
+            Some(_) => Vector3::zeros(), // not hung yet
+            None => {
+                to_na(v1.load_lin - load_v_start) * (mass / dt)
+                    - Vector3::z() * (mass * gravity)
+                    - ext.load_force
+            }
+        };
         self.steps += 1;
         self.time = self.steps as f64 * dt;
 
@@ -466,7 +551,10 @@ impl Plant for RapierPlant {
     }
 
     fn load_position(&self) -> Vector3<f64> {
-        to_na(self.world.bodies[self.load].translation())
+        match self.attach_at {
+            None => to_na(self.world.bodies[self.load].translation()),
+            Some(_) => self.hook().0 + Vector3::z() * self.params.cable_length,
+        }
     }
 
     fn energy_balance(&self) -> EnergyBalance {
@@ -477,12 +565,15 @@ impl Plant for RapierPlant {
         let r = quat_to_rotation(uav.rotation());
         let w = r.transpose() * to_na(vel.uav_ang);
         let wp = to_na(vel.load_ang);
+        // A load not yet hung is not part of the system.
+        let m_load = if self.attach_at.is_some() { 0.0 } else { 1.0 };
         let kinetic = 0.5 * p.uav_mass * to_na(vel.uav_lin).norm_squared()
             + 0.5 * w.dot(&p.uav_inertia.component_mul(&w))
-            + 0.5 * p.load_mass * to_na(vel.load_lin).norm_squared()
-            + 0.5 * p.load_inertia * wp.norm_squared();
-        let potential =
-            -p.gravity * (p.uav_mass * uav.translation().z + p.load_mass * load.translation().z);
+            + m_load
+                * (0.5 * p.load_mass * to_na(vel.load_lin).norm_squared()
+                    + 0.5 * p.load_inertia * wp.norm_squared());
+        let potential = -p.gravity
+            * (p.uav_mass * uav.translation().z + m_load * p.load_mass * load.translation().z);
         EnergyBalance {
             energy: Energy { kinetic, potential },
             input_work: self.input_work,

@@ -74,6 +74,25 @@ pub struct ScenarioFile {
     /// Metrics to compute over the run (settling, overshoot, RMSE, window statistics).
     #[serde(default)]
     pub metrics: Vec<crate::metrics::MetricSpec>,
+    /// Pushes on the load or the UAV.
+    #[serde(default)]
+    pub pushes: Vec<PushSpec>,
+}
+
+/// A push as written (`[[pushes]]`).
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PushSpec {
+    /// Start [s].
+    pub t: f64,
+    /// Impulse [N·s], NED.
+    pub impulse: [f64; 3],
+    /// Pulse length [s]; 0 (default) is one plant step.
+    #[serde(default)]
+    pub duration_s: f64,
+    /// `"load"` (default) or `"uav"`.
+    #[serde(default)]
+    pub body: crate::disturbance::PushTarget,
 }
 
 /// Which controller runs.
@@ -328,6 +347,10 @@ pub struct PlantSpec {
     pub dt: f64,
     /// rapier solver settings.
     pub rapier: RapierOptions,
+    /// Mount the UAV on the roll test bench (a revolute joint about body x; rapier only, E2).
+    pub roll_bench: bool,
+    /// Hang the load at this time [s] instead of at t = 0 (rapier only, E2).
+    pub load_attached_at: f64,
 }
 
 impl Default for PlantSpec {
@@ -336,6 +359,8 @@ impl Default for PlantSpec {
             kind: PlantKind::Rapier,
             dt: 1e-3,
             rapier: RapierOptions::default(),
+            roll_bench: false,
+            load_attached_at: 0.0,
         }
     }
 }
@@ -387,6 +412,8 @@ pub struct Scenario {
     pub inputs: InputSchedule,
     /// Closed-loop setup, when the scenario has a `[controller]`.
     pub closed_loop: Option<ClosedLoop>,
+    /// Disturbances.
+    pub disturbances: crate::disturbance::Disturbances,
 }
 
 impl Scenario {
@@ -448,6 +475,29 @@ impl Scenario {
             c.finite(&f("target"), m.target)?;
             c.positive(&f("band"), m.band)?;
         }
+        let mut disturbances = crate::disturbance::Disturbances::default();
+        for (i, p) in spec.pushes.iter().enumerate() {
+            let f = |name: &str| format!("pushes[{i}].{name}");
+            c.finite(&f("t"), p.t)?;
+            c.finite_all(&f("impulse"), &p.impulse)?;
+            let d = c.finite(&f("duration_s"), p.duration_s)?;
+            if d < 0.0 {
+                return Err(c.fail(f("duration_s"), "must be >= 0"));
+            }
+            disturbances.pushes.push(crate::disturbance::Push {
+                time: p.t,
+                duration: d,
+                impulse: Vector3::from(p.impulse),
+                target: p.body,
+            });
+        }
+        let attach = c.finite("plant.load_attached_at", spec.plant.load_attached_at)?;
+        if attach < 0.0 || attach >= spec.duration {
+            return Err(c.fail(
+                "plant.load_attached_at",
+                format!("{attach} s is outside [0, duration)"),
+            ));
+        }
         let (inputs, closed_loop) = match &spec.controller {
             None => {
                 if !spec.reference.is_empty() {
@@ -478,7 +528,37 @@ impl Scenario {
             initial,
             inputs,
             closed_loop,
+            disturbances,
         })
+    }
+
+    /// The plant of `kind` for this scenario, with the roll bench and delayed load when asked.
+    /// The analytic model has neither (its q has all 8 degrees of freedom and a load from t = 0).
+    pub fn build_plant(
+        &self,
+        kind: PlantKind,
+    ) -> Result<Box<dyn crate::plant::Plant>, ConfigError> {
+        let c = Checker { file: &self.file };
+        let p = &self.spec.plant;
+        match kind {
+            PlantKind::Analytic if p.roll_bench => Err(c.fail(
+                "plant.roll_bench",
+                "the analytic model has no roll bench (it is the free 8-DOF system): run it with --plant rapier",
+            )),
+            PlantKind::Analytic if p.load_attached_at > 0.0 => Err(c.fail(
+                "plant.load_attached_at",
+                "the analytic model carries its load from t = 0: run it with --plant rapier",
+            )),
+            PlantKind::Analytic => Ok(crate::plant::build(kind, &self.params, self.initial, &p.rapier)),
+            PlantKind::Rapier => {
+                let mut r = crate::plant::RapierPlant::new(self.params.clone(), self.initial, p.rapier)
+                    .with_load_attached_at(p.load_attached_at);
+                if p.roll_bench {
+                    r = r.with_roll_bench();
+                }
+                Ok(Box::new(r))
+            }
+        }
     }
 
     /// Step [s].
