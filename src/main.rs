@@ -232,7 +232,11 @@ fn compare(
 
 fn validate(file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<()> {
     let sc = Scenario::load(file)?;
-    if sc.closed_loop.is_some() || sc.spec.plant.roll_bench || sc.spec.plant.load_attached_at > 0.0 || !sc.spec.pushes.is_empty() {
+    if sc.closed_loop.is_some()
+        || sc.spec.plant.roll_bench
+        || sc.spec.plant.load_attached_at > 0.0
+        || !sc.spec.pushes.is_empty()
+    {
         bail!(
             "{}: validate compares the two plants on an open-loop input schedule; this scenario has a controller, a bench, a delayed load or pushes (use simulate or compare)",
             file.display()

@@ -119,7 +119,7 @@ fn section7_controller_tick() {
 
 #[test]
 fn section7_unit_checks() {
-    use uosl_controllers::cascade::decoupler_api::attitude_from_thrust;
+    use uosl_controllers::cascade::inversions::attitude_from_thrust;
     // (solveFld1)([1, −2, −13], ψ = 0.3) → φ_d = −0.168041, θ_d = −0.028015, F_l = −13.190906.
     let fr = Vector3::new(1.0, -2.0, -13.0);
     let (phi, theta) = attitude_from_thrust(&fr, 0.3);

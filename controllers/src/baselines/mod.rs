@@ -12,7 +12,7 @@ pub use pid::{CascadedPid, PidGains};
 
 use nalgebra::Vector3;
 
-use crate::cascade::decoupler_api::{attitude_from_thrust, thrust_constraint};
+use crate::cascade::inversions::{attitude_from_thrust, thrust_constraint};
 use crate::{Estimate, Reference};
 
 /// Limits shared by the point-mass outer loops.

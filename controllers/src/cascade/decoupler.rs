@@ -48,6 +48,18 @@ pub fn attitude_from_thrust(fr: &Vector3<f64>, psi: f64) -> (f64, f64) {
     (phi, theta)
 }
 
+/// (Solveddxi): the hook acceleration that gives the swing acceleration `σ̈_v` and the cable
+/// acceleration `κ`: `ξ̈_d = R_p^i [−l cα β̈_v, l α̈_v, κ]ᵀ` (F15).
+pub fn hook_acceleration(
+    sigma: &Vector2<f64>,
+    l: f64,
+    sigma_dd_v: &Vector2<f64>,
+    kappa: f64,
+) -> Vector3<f64> {
+    let ca = sigma.x.cos();
+    swing_rotation(sigma) * Vector3::new(-l * ca * sigma_dd_v.y, l * sigma_dd_v.x, kappa)
+}
+
 pub(crate) fn attitude_and_thrust(
     v: &VehicleModel,
     o: &CascadeOptions,
@@ -65,9 +77,7 @@ pub(crate) fn attitude_and_thrust(
         let (ad, bd) = (e.swing_rates.x, e.swing_rates.y);
         kappa += l * (ad * ad + ca * ca * bd * bd);
     }
-    // (Solveddxi): ξ̈_d = R_p^i [−l cα β̈_v, l α̈_v, κ] (F15).
-    let hook_accel = swing_rotation(&e.swing_angles)
-        * Vector3::new(-l * ca * sigma_dd_v.y, l * sigma_dd_v.x, kappa);
+    let hook_accel = hook_acceleration(&e.swing_angles, l, sigma_dd_v, kappa);
     // (Fld), corrected (F16): the hook is offset, so subtract the velocity part of R̈_b^i L (P7).
     let fld = (hook_accel - f.hook_accel_vel) * mq + f.n * f_td - Vector3::z() * (mq * v.gravity);
     let (fr, mut limited) = thrust_constraint(&fld, o.min_collective, o.max_collective);

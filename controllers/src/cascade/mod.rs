@@ -5,9 +5,10 @@
 
 mod attitude;
 mod decoupler;
-/// The decoupler's pure inversions, for tests and users checking them.
-pub mod decoupler_api {
-    pub use super::decoupler::{attitude_from_thrust, thrust_constraint};
+/// The controller's pure inversions, for tests and users checking them.
+pub mod inversions {
+    pub use super::decoupler::{attitude_from_thrust, hook_acceleration, thrust_constraint};
+    pub use super::outer::swing_from_tension;
 }
 mod outer;
 mod swing;
@@ -247,6 +248,7 @@ impl Controller for CascadeController {
             let sw = swing::virtual_input(&v, &self.gains, e, &outer.swing, &sigma_dot_d);
             cmd.swing_accel_cmd = sw.accel_cmd;
             cmd.swing_accel_virtual = sw.accel_virtual;
+            cmd.saturated |= sw.guarded;
             // Steps 5-8: decoupler.
             let dec = decoupler::attitude_and_thrust(
                 &v,

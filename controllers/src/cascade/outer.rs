@@ -19,6 +19,18 @@ pub(crate) struct Outer {
     pub guarded: bool,
 }
 
+/// (Ftd:solve): desired swing angles and scalar tension from the desired tension vector,
+/// `β_d = atan(F_x/F_z)`, `α_d = −atan(F_y cos β_d / F_z)`, `F_td = F_z/(cα_d cβ_d)` (< 0).
+/// `atan`, not `atan2`: the sign is carried by `F_td < 0` (F20, P3). Needs `F_z < 0` (P2).
+pub fn swing_from_tension(ftd: &Vector3<f64>) -> (Vector2<f64>, f64) {
+    let beta = (ftd.x / ftd.z).atan();
+    let alpha = -(ftd.y * beta.cos() / ftd.z).atan();
+    (
+        Vector2::new(alpha, beta),
+        ftd.z / (alpha.cos() * beta.cos()),
+    )
+}
+
 pub(crate) fn desired_tension(
     v: &VehicleModel,
     g: &CascadeGains,
@@ -41,10 +53,8 @@ pub(crate) fn desired_tension(
         ftd.z = -eps;
         guarded = true;
     }
-    // (Ftd:solve): atan, not atan2, the sign is carried by F_td < 0 (F20, P3).
-    let mut beta = (ftd.x / ftd.z).atan();
-    let mut alpha = -(ftd.y * beta.cos() / ftd.z).atan();
-    let scalar = ftd.z / (alpha.cos() * beta.cos());
+    let (sigma, scalar) = swing_from_tension(&ftd);
+    let (mut alpha, mut beta) = (sigma.x, sigma.y);
     let lim = o.max_swing;
     if alpha.abs() > lim || beta.abs() > lim {
         alpha = alpha.clamp(-lim, lim);

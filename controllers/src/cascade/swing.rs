@@ -7,12 +7,17 @@ use nalgebra::Vector2;
 use super::{tracking_law, CascadeGains};
 use crate::{Estimate, VehicleModel};
 
+/// Smallest cos α the β row divides by (EQUATIONS.md P1).
+pub(crate) const MIN_COS: f64 = 0.05;
+
 /// Swing accelerations of one tick.
 pub(crate) struct Swing {
     /// `σ̈_cmd` [rad/s²]: what the loop imposes.
     pub accel_cmd: Vector2<f64>,
     /// `σ̈_v` [rad/s²]: the virtual input handed to the decoupler.
     pub accel_virtual: Vector2<f64>,
+    /// The cos α guard engaged.
+    pub guarded: bool,
 }
 
 pub(crate) fn virtual_input(
@@ -31,6 +36,8 @@ pub(crate) fn virtual_input(
         &(sigma_dot_d - e.swing_rates),
     );
     let (sa, ca) = e.swing_angles.x.sin_cos();
+    // P1: the β row divides by cos α; keep it at least 0.05 (|α| ≤ 87°).
+    let ca_g = ca.max(MIN_COS);
     let (sb, cb) = e.swing_angles.y.sin_cos();
     let (ad, bd) = (e.swing_rates.x, e.swing_rates.y);
     let gl = v.gravity / v.cable_length;
@@ -38,7 +45,7 @@ pub(crate) fn virtual_input(
     let accel_virtual = accel_cmd
         + Vector2::new(
             sa * ca * bd * bd + gl * sa * cb,
-            -2.0 * (sa / ca) * ad * bd + gl * sb / ca,
+            -2.0 * (sa / ca_g) * ad * bd + gl * sb / ca_g,
         );
     Swing {
         accel_cmd,
