@@ -50,5 +50,6 @@ pub(crate) fn virtual_input(
     Swing {
         accel_cmd,
         accel_virtual,
+        guarded: ca < MIN_COS,
     }
 }
