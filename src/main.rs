@@ -40,6 +40,10 @@ enum Command {
         /// Sample period of the CSV [s] (default: the scenario's `output.sample`, 0.01).
         #[arg(long)]
         sample: Option<f64>,
+        /// Set a scenario field before running, `KEY=VALUE` with a dotted key, e.g.
+        /// `--set controller.velocity_gain=literal` (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_set)]
+        set: Vec<(String, String)>,
         /// Output directory (default: out/<scenario name>).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -55,6 +59,10 @@ enum Command {
         /// Plant (default: the scenario's `plant.kind`).
         #[arg(long, value_enum)]
         plant: Option<PlantKind>,
+        /// Set a scenario field before running, `KEY=VALUE` with a dotted key, e.g.
+        /// `--set controller.velocity_gain=literal` (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_set)]
+        set: Vec<(String, String)>,
         /// Output directory (default: out/<scenario name>).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -102,14 +110,29 @@ fn dispatch(cli: Cli) -> Result<()> {
             plant,
             dt,
             sample,
+            set,
             out,
-        } => simulate(&scenario, plant, dt, sample, out, cli.quiet),
+        } => simulate(
+            &Scenario::load_with(&scenario, &set)?,
+            plant,
+            dt,
+            sample,
+            out,
+            cli.quiet,
+        ),
         Command::Compare {
             scenario,
             controllers,
             plant,
+            set,
             out,
-        } => compare(&scenario, controllers, plant, out, cli.quiet),
+        } => compare(
+            &Scenario::load_with(&scenario, &set)?,
+            controllers,
+            plant,
+            out,
+            cli.quiet,
+        ),
         Command::Validate { scenario, out } => validate(&scenario, out, cli.quiet),
         Command::Model {
             vehicle,
@@ -176,17 +199,16 @@ fn run_one(sc: &Scenario, o: &RunOptions, dir: &Path, quiet: bool) -> Result<Run
 }
 
 fn simulate(
-    file: &Path,
+    sc: &Scenario,
     plant: Option<PlantKind>,
     dt: Option<f64>,
     sample: Option<f64>,
     out: Option<PathBuf>,
     quiet: bool,
 ) -> Result<()> {
-    let sc = Scenario::load(file)?;
-    let o = run_options(&sc, plant, dt, sample)?;
-    let dir = out_dir(out, &sc);
-    let run = run_one(&sc, &o, &dir, quiet)?;
+    let o = run_options(sc, plant, dt, sample)?;
+    let dir = out_dir(out, sc);
+    let run = run_one(sc, &o, &dir, quiet)?;
     if !quiet {
         println!(
             "wrote {}/trajectory.csv and metrics.json",
@@ -197,21 +219,20 @@ fn simulate(
 }
 
 fn compare(
-    file: &Path,
+    sc: &Scenario,
     controllers: Option<Vec<ControllerKind>>,
     plant: Option<PlantKind>,
     out: Option<PathBuf>,
     quiet: bool,
 ) -> Result<()> {
-    let sc = Scenario::load(file)?;
     if sc.closed_loop.is_none() {
         bail!(
             "{}: compare needs a closed-loop scenario (a [controller] table)",
-            file.display()
+            sc.file.display()
         );
     }
-    let o = run_options(&sc, plant, None, None)?;
-    let dir = out_dir(out, &sc);
+    let o = run_options(sc, plant, None, None)?;
+    let dir = out_dir(out, sc);
     let kinds: Vec<Option<ControllerKind>> = match controllers {
         Some(list) => list.into_iter().map(Some).collect(),
         None => vec![None],
@@ -219,10 +240,10 @@ fn compare(
     let mut runs = Vec::new();
     for k in kinds {
         let ro = RunOptions { controller: k, ..o };
-        let sub = dir.join(uosl::experiment::label(&sc, k));
-        runs.push(run_one(&sc, &ro, &sub, quiet)?);
+        let sub = dir.join(uosl::experiment::label(sc, k));
+        runs.push(run_one(sc, &ro, &sub, quiet)?);
     }
-    let md = write_report(&sc, o.plant, &runs, &dir)?;
+    let md = write_report(sc, o.plant, &runs, &dir)?;
     print!("{md}");
     if !quiet {
         println!("\nwrote {}/report.md and metrics.json", dir.display());
@@ -264,6 +285,14 @@ fn validate(file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// `KEY=VALUE` for `--set`.
+fn parse_set(s: &str) -> Result<(String, String), String> {
+    let (k, v) = s
+        .split_once('=')
+        .ok_or_else(|| format!("`{s}`: expected KEY=VALUE"))?;
+    Ok((k.trim().to_string(), v.trim().to_string()))
 }
 
 fn parse_vec8(what: &str, s: &str) -> Result<Vector8> {

@@ -415,3 +415,86 @@ fn diverging_analytic_run_is_an_error_and_leaves_no_csv() {
     assert!(!out.join("trajectory.csv").exists());
     assert!(!out.join(".trajectory.csv.partial").exists());
 }
+
+#[test]
+fn set_overrides_scenario_fields_and_is_validated() {
+    let out = tmpdir("set");
+    let o = uosl(&[
+        "simulate",
+        "assets/scenarios/hover_swing.toml",
+        "--plant",
+        "analytic",
+        "--set",
+        "duration=0.5",
+        "--set",
+        "controller.velocity_gain=literal",
+        "--set",
+        "vehicle_overrides.suspension_point=[-0.18, 0.0, -0.05]",
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 51);
+    // A bad value is named like a bad file field.
+    let o = uosl(&[
+        "simulate",
+        "assets/scenarios/hover_swing.toml",
+        "--set",
+        "controller.velocity_gain=loose",
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("hover_swing.toml") && stderr(&o).contains("loose"),
+        "{}",
+        stderr(&o)
+    );
+    let o = uosl(&[
+        "simulate",
+        "assets/scenarios/hover_swing.toml",
+        "--set",
+        "reference.7.t_start=1",
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("reference.7.t_start") && stderr(&o).contains("past the array"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn compare_writes_report_and_metrics() {
+    let out = tmpdir("compare");
+    let o = uosl(&[
+        "compare",
+        "assets/scenarios/attitude_step.toml",
+        "--controllers",
+        "proposed,geometric",
+        "--set",
+        "duration=2.0",
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        report.contains("proposed (ours)")
+            && report.contains("geometric (paper)")
+            && report.contains("0.1395")
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(json["runs"].as_array().unwrap().len(), 2);
+    assert!(
+        out.join("proposed/trajectory.csv").exists() && out.join("geometric/metrics.json").exists()
+    );
+    // An open-loop scenario cannot be compared.
+    let o = uosl(&["compare", "assets/scenarios/hover_trim.toml", "-q"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("closed-loop"));
+}

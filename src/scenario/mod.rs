@@ -9,8 +9,8 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
-pub use error::ConfigError;
-use error::{read_toml, Checker};
+use error::Checker;
+pub use error::{set_path, ConfigError};
 pub use vehicle::{LoadSpec, UavSpec, VehicleFile};
 
 use crate::model::{Params, State, Vector8};
@@ -419,7 +419,23 @@ pub struct Scenario {
 impl Scenario {
     /// Reads the scenario file, its vehicle file, applies overrides and validates everything.
     pub fn load(file: &Path) -> Result<Self, ConfigError> {
-        let spec: ScenarioFile = read_toml(file)?;
+        Self::load_with(file, &[])
+    }
+
+    /// Like [`Scenario::load`], with fields set first (`("controller.velocity_gain",
+    /// "literal")`, see [`set_path`]); what is set is validated like the rest of the file.
+    pub fn load_with(file: &Path, sets: &[(String, String)]) -> Result<Self, ConfigError> {
+        let mut table = error::read_table(file)?;
+        for (k, v) in sets {
+            set_path(file, &mut table, k, v)?;
+        }
+        let spec: ScenarioFile =
+            ScenarioFile::deserialize(toml::Value::Table(table)).map_err(|e| {
+                ConfigError::Parse {
+                    file: file.to_path_buf(),
+                    message: e.to_string().trim_end().to_string(),
+                }
+            })?;
         let vehicle_path = file.parent().unwrap_or(Path::new(".")).join(&spec.vehicle);
         let (_, mut params) = VehicleFile::load(&vehicle_path)?;
         let c = Checker { file };
