@@ -177,6 +177,11 @@ pub struct ControllerSpec {
     pub thrust_from: ThrustFromSpec,
     /// F32: time constant of the dirty derivative giving σ̇_d [s]; 0 means σ̇_d = 0.
     pub swing_rate_filter_s: f64,
+    /// F32: time constant of the dirty derivative giving η̇_d [s]; 0 means η̇_d = 0. Not with
+    /// `swing_rate_filter_s` (P8: differentiating both diverged).
+    pub attitude_rate_filter_s: f64,
+    /// Rate of the outer and middle loops [Hz] (default: `rate_hz`); must divide `rate_hz`.
+    pub outer_rate_hz: Option<f64>,
     /// Outer and middle loops on (off: attitude loop alone, the paper's E1).
     pub outer_loops: bool,
     /// `F_up` [N].
@@ -201,6 +206,8 @@ impl Default for ControllerSpec {
             tension: FormSpec::Exact,
             thrust_from: ThrustFromSpec::Desired,
             swing_rate_filter_s: 0.0,
+            attitude_rate_filter_s: 0.0,
+            outer_rate_hz: None,
             outer_loops: true,
             max_collective: 25.0,
             min_collective: 0.5,
@@ -728,6 +735,25 @@ fn closed_loop(
     if tau < 0.0 {
         return Err(c.fail("controller.swing_rate_filter_s", "must be >= 0"));
     }
+    let tau_eta = c.finite(
+        "controller.attitude_rate_filter_s",
+        s.attitude_rate_filter_s,
+    )?;
+    if tau_eta < 0.0 {
+        return Err(c.fail("controller.attitude_rate_filter_s", "must be >= 0"));
+    }
+    let outer_every = match s.outer_rate_hz {
+        None => 1,
+        Some(hz) => {
+            c.positive("controller.outer_rate_hz", hz)?;
+            sample_ratio(1.0 / hz, 1.0 / s.rate_hz).map_err(|_| {
+                c.fail(
+                    "controller.outer_rate_hz",
+                    format!("{hz} Hz does not divide rate_hz = {} Hz", s.rate_hz),
+                )
+            })? as u32
+        }
+    };
     let f_up = c.positive("controller.max_collective", s.max_collective)?;
     let f_min = c.positive("controller.min_collective", s.min_collective)?;
     if f_min >= f_up {
@@ -763,10 +789,16 @@ fn closed_loop(
             FormSpec::Paper => TensionEstimate::Paper,
             FormSpec::Exact => TensionEstimate::Exact,
         },
-        desired_rates: if tau > 0.0 {
-            DesiredRates::FilteredSwing(tau)
-        } else {
-            DesiredRates::Zero
+        desired_rates: match (tau > 0.0, tau_eta > 0.0) {
+            (true, true) => {
+                return Err(c.fail(
+                    "controller.attitude_rate_filter_s",
+                    "differentiate σ_d or η_d, not both: the chain amplifies steps and diverged in SIM (EQUATIONS.md P8)",
+                ))
+            }
+            (true, false) => DesiredRates::FilteredSwing(tau),
+            (false, true) => DesiredRates::FilteredAttitude(tau_eta),
+            (false, false) => DesiredRates::Zero,
         },
         thrust_from: match s.thrust_from {
             ThrustFromSpec::Desired => ThrustFrom::Desired,
@@ -777,6 +809,7 @@ fn closed_loop(
         min_collective: f_min,
         max_swing: s.max_swing_deg.to_radians(),
         max_tilt: s.max_tilt_deg.to_radians(),
+        outer_every,
     };
     let mut segments = Vec::with_capacity(refs.len().max(1));
     let mut t_prev = f64::NEG_INFINITY;

@@ -78,13 +78,16 @@ pub enum TensionEstimate {
     Exact,
 }
 
-/// Desired-rate signals the paper leaves unspecified (EQUATIONS.md F32, P8).
+/// Desired-rate signals the paper leaves unspecified (EQUATIONS.md F32). Only one of the two
+/// may be differentiated: chaining both amplifies steps and diverged in SIM (P8).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum DesiredRates {
     /// `σ̇_d = η̇_d = 0` (default).
     Zero,
     /// `σ̇_d` by a dirty derivative of σ_d with time constant τ [s]; `η̇_d = 0`.
     FilteredSwing(f64),
+    /// `η̇_d` by a dirty derivative of η_d with time constant τ [s]; `σ̇_d = 0`.
+    FilteredAttitude(f64),
 }
 
 /// Which angles `F_l` is computed from in (solveFld1) (EQUATIONS.md F18).
@@ -120,6 +123,9 @@ pub struct CascadeOptions {
     pub max_swing: f64,
     /// Limit of |φ_d|, |θ_d| [rad] (35°).
     pub max_tilt: f64,
+    /// Run the outer and middle loops and the decoupler every this many ticks (the paper's
+    /// inner loop may run faster than the outer ones, EQUATIONS.md 5.4); 1 = every tick.
+    pub outer_every: u32,
 }
 
 impl Default for CascadeOptions {
@@ -135,6 +141,7 @@ impl Default for CascadeOptions {
             min_collective: 0.5,
             max_swing: 25f64.to_radians(),
             max_tilt: 35f64.to_radians(),
+            outer_every: 1,
         }
     }
 }
@@ -148,8 +155,41 @@ pub struct CascadeController {
     pub gains: CascadeGains,
     /// Options.
     pub options: CascadeOptions,
-    /// Dirty-derivative state of σ_d: (previous σ_d, filtered σ̇_d).
-    swing_filter: Option<(Vector2<f64>, Vector2<f64>)>,
+    swing_rate: DirtyDerivative<2>,
+    attitude_rate: DirtyDerivative<3>,
+    /// The outer loops' last output and the ticks since it was computed.
+    held: Option<(Outputs, u32)>,
+}
+
+/// A first-order filtered ("dirty") derivative `τ ẏ + y = ẋ`, started at rest.
+#[derive(Clone, Copy, Debug, Default)]
+struct DirtyDerivative<const N: usize> {
+    state: Option<(SVector<f64, N>, SVector<f64, N>)>,
+}
+
+impl<const N: usize> DirtyDerivative<N> {
+    fn update(&mut self, x: &SVector<f64, N>, dt: f64, tau: f64) -> SVector<f64, N> {
+        let (prev, rate) = self.state.unwrap_or((*x, SVector::zeros()));
+        let raw = if dt > 0.0 {
+            (x - prev) / dt
+        } else {
+            SVector::zeros()
+        };
+        let a = if tau > 0.0 { dt / (tau + dt) } else { 1.0 };
+        let rate = rate + (raw - rate) * a;
+        self.state = Some((*x, rate));
+        rate
+    }
+}
+
+/// What the outer loops and the decoupler hand the inner loop.
+#[derive(Clone, Copy, Debug, Default)]
+struct Outputs {
+    command: Command,
+    attitude: Vector3<f64>,
+    attitude_rates: Vector3<f64>,
+    attitude_accel: Vector3<f64>,
+    collective: f64,
 }
 
 /// Quantities of step 0 shared by every later step.
@@ -197,26 +237,68 @@ impl CascadeController {
             vehicle,
             gains,
             options,
-            swing_filter: None,
+            swing_rate: DirtyDerivative::default(),
+            attitude_rate: DirtyDerivative::default(),
+            held: None,
         }
     }
 
-    /// σ̇_d per [`DesiredRates`] (step 3).
-    fn desired_swing_rate(&mut self, sigma_d: &Vector2<f64>, dt: f64) -> Vector2<f64> {
-        match self.options.desired_rates {
-            DesiredRates::Zero => Vector2::zeros(),
-            DesiredRates::FilteredSwing(tau) => {
-                let (prev, rate) = self.swing_filter.unwrap_or((*sigma_d, Vector2::zeros()));
-                let raw = if dt > 0.0 {
-                    (sigma_d - prev) / dt
-                } else {
-                    Vector2::zeros()
-                };
-                let a = if tau > 0.0 { dt / (tau + dt) } else { 1.0 };
-                let rate = rate + (raw - rate) * a;
-                self.swing_filter = Some((*sigma_d, rate));
-                rate
+    /// Steps 1-9: outer loop, middle loop, decoupler (or the reference attitude when the outer
+    /// loops are off). `dt` is the time since they last ran.
+    fn outer(&mut self, e: &Estimate, f: &Frame, reference: &Reference, dt: f64) -> Outputs {
+        let v = self.vehicle;
+        let mut cmd = Command::default();
+        if !self.options.outer_loops {
+            // The attitude loop alone follows the (shaped) reference, with its feedforward.
+            return Outputs {
+                command: cmd,
+                attitude: reference.attitude,
+                attitude_rates: reference.attitude_rates,
+                attitude_accel: reference.attitude_accel,
+                collective: reference.collective,
+            };
+        }
+        // Steps 1-2: outer loop and (Ftd:solve).
+        let outer = outer::desired_tension(&v, &self.gains, &self.options, f, reference);
+        cmd.saturated |= outer.guarded;
+        cmd.tension_desired = outer.vector;
+        cmd.swing_desired = outer.swing;
+        // Step 3: σ̇_d (F32).
+        let sigma_dot_d = match self.options.desired_rates {
+            DesiredRates::FilteredSwing(tau) => self.swing_rate.update(&outer.swing, dt, tau),
+            _ => Vector2::zeros(),
+        };
+        // Step 4: middle loop.
+        let sw = swing::virtual_input(&v, &self.gains, e, &outer.swing, &sigma_dot_d);
+        cmd.swing_accel_cmd = sw.accel_cmd;
+        cmd.swing_accel_virtual = sw.accel_virtual;
+        cmd.saturated |= sw.guarded;
+        // Steps 5-8: decoupler.
+        let dec = decoupler::attitude_and_thrust(
+            &v,
+            &self.options,
+            f,
+            e,
+            outer.scalar,
+            &sw.accel_virtual,
+            reference.yaw,
+        );
+        cmd.saturated |= dec.limited;
+        cmd.hook_accel_desired = dec.hook_accel;
+        cmd.thrust_vector = dec.thrust_vector;
+        // Step 9: η_d, η̇_d (F32), η̈_d = 0.
+        let attitude_rates = match self.options.desired_rates {
+            DesiredRates::FilteredAttitude(tau) => {
+                self.attitude_rate.update(&dec.attitude, dt, tau)
             }
+            _ => Vector3::zeros(),
+        };
+        Outputs {
+            command: cmd,
+            attitude: dec.attitude,
+            attitude_rates,
+            attitude_accel: Vector3::zeros(),
+            collective: dec.collective,
         }
     }
 }
@@ -227,47 +309,29 @@ impl Controller for CascadeController {
     }
 
     fn reset(&mut self) {
-        self.swing_filter = None;
+        self.swing_rate = DirtyDerivative::default();
+        self.attitude_rate = DirtyDerivative::default();
+        self.held = None;
     }
 
     fn update(&mut self, e: &Estimate, reference: &Reference, dt: f64) -> Command {
         let v = self.vehicle;
         let f = Frame::new(&v, e);
-        let mut cmd = Command::default();
-        // η̇_d, η̈_d: zero behind the decoupler (the paper, F32); the shaped reference's when
-        // the attitude loop runs alone.
-        let (mut eta_dot_d, mut eta_dd_d) = (Vector3::zeros(), Vector3::zeros());
-        let (eta_d, collective) = if self.options.outer_loops {
-            // Steps 1-2: outer loop and (Ftd:solve).
-            let outer = outer::desired_tension(&v, &self.gains, &self.options, &f, reference);
-            cmd.saturated |= outer.guarded;
-            cmd.tension_desired = outer.vector;
-            cmd.swing_desired = outer.swing;
-            // Steps 3-4: middle loop.
-            let sigma_dot_d = self.desired_swing_rate(&outer.swing, dt);
-            let sw = swing::virtual_input(&v, &self.gains, e, &outer.swing, &sigma_dot_d);
-            cmd.swing_accel_cmd = sw.accel_cmd;
-            cmd.swing_accel_virtual = sw.accel_virtual;
-            cmd.saturated |= sw.guarded;
-            // Steps 5-8: decoupler.
-            let dec = decoupler::attitude_and_thrust(
-                &v,
-                &self.options,
-                &f,
-                e,
-                outer.scalar,
-                &sw.accel_virtual,
-                reference.yaw,
-            );
-            cmd.saturated |= dec.limited;
-            cmd.hook_accel_desired = dec.hook_accel;
-            cmd.thrust_vector = dec.thrust_vector;
-            (dec.attitude, dec.collective)
-        } else {
-            eta_dot_d = reference.attitude_rates;
-            eta_dd_d = reference.attitude_accel;
-            (reference.attitude, reference.collective)
+        let every = self.options.outer_every.max(1);
+        let out = match self.held {
+            Some((o, n)) if n < every => {
+                self.held = Some((o, n + 1));
+                o
+            }
+            _ => {
+                let o = self.outer(e, &f, reference, dt * every as f64);
+                self.held = Some((o, 1));
+                o
+            }
         };
+        let mut cmd = out.command;
+        let (eta_d, collective) = (out.attitude, out.collective);
+        let (eta_dot_d, eta_dd_d) = (out.attitude_rates, out.attitude_accel);
         // Steps 9-10: inner loop.
         cmd.attitude_desired = eta_d;
         cmd.collective = collective;
