@@ -320,28 +320,6 @@ pub fn run_open_loop(
     )
 }
 
-/// Runs the scheduled controllers in closed loop on `plant`, undisturbed (see [`run`],
-/// [`ClosedLoopDriver`]).
-pub fn run_closed_loop(
-    plant: &mut dyn Plant,
-    controllers: &mut ControllerSchedule,
-    reference: &ReferenceProfile,
-    control_every: u64,
-    timing: &RunTiming,
-    recorder: &mut dyn Recorder,
-    progress: &mut dyn FnMut(u64, u64),
-) -> Result<(), SimError> {
-    let mut driver = ClosedLoopDriver::new(controllers, reference, control_every, timing.dt);
-    run(
-        plant,
-        &mut driver,
-        &Disturbances::default(),
-        timing,
-        recorder,
-        progress,
-    )
-}
-
 /// One reference segment: from `t_start` it moves from the previous segment's values to its
 /// own over `ramp` seconds along a quintic (minimum-jerk) path, then holds.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

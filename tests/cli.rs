@@ -56,7 +56,11 @@ fn simulate_writes_the_trajectory_with_the_contract_columns() {
         // 3 s at the default 0.01 s sample period: 301 rows.
         assert_eq!(lines.count(), 301);
         // No partial file is left behind.
-        assert!(!dir.join(".trajectory.csv.partial").exists());
+        assert!(!std::fs::read_dir(&dir).unwrap().any(|e| e
+            .unwrap()
+            .file_name()
+            .to_string_lossy()
+            .ends_with(".partial")));
     }
     // --sample and --dt are honoured.
     let dir = out.join("coarse");
@@ -413,7 +417,14 @@ fn diverging_analytic_run_is_an_error_and_leaves_no_csv() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("domain"), "{}", stderr(&o));
     assert!(!out.join("trajectory.csv").exists());
-    assert!(!out.join(".trajectory.csv.partial").exists());
+    assert!(
+        !out.exists()
+            || !std::fs::read_dir(&out).unwrap().any(|e| e
+                .unwrap()
+                .file_name()
+                .to_string_lossy()
+                .ends_with(".partial"))
+    );
 }
 
 #[test]

@@ -1,7 +1,8 @@
 //! The paper's controller in closed loop on both plants.
 
+use uosl::experiment::{run_to_dir, RunOptions};
 use uosl::scenario::{PlantKind, Scenario};
-use uosl::sim::{run_closed_loop, RunTiming, Trajectory};
+use uosl::sim::Trajectory;
 
 fn run(name: &str, kind: PlantKind) -> (Scenario, Trajectory) {
     let path = format!(
@@ -9,22 +10,15 @@ fn run(name: &str, kind: PlantKind) -> (Scenario, Trajectory) {
         env!("CARGO_MANIFEST_DIR")
     );
     let sc = Scenario::load(std::path::Path::new(&path)).unwrap();
-    let cl = sc.closed_loop.clone().expect("closed-loop scenario");
-    let mut plant = uosl::plant::build(kind, &sc.params, sc.initial, &sc.spec.plant.rapier);
-    let timing = RunTiming::new(sc.spec.duration, sc.dt(), 0.01).unwrap();
-    let mut c = cl.build(&sc.params, None);
-    let mut t = Trajectory::default();
-    run_closed_loop(
-        plant.as_mut(),
-        &mut c,
-        &cl.reference,
-        cl.control_every(sc.dt()).unwrap(),
-        &timing,
-        &mut t,
-        &mut |_, _| {},
-    )
-    .unwrap();
-    (sc, t)
+    static RUN: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = RUN.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("uosl-cl-{}-{n}", std::process::id()));
+    let o = RunOptions {
+        plant: kind,
+        ..RunOptions::of(&sc)
+    };
+    let out = run_to_dir(&sc, &o, &dir, &mut |_, _| {}).unwrap();
+    (sc, out.trajectory)
 }
 
 #[test]

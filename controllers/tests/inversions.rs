@@ -2,6 +2,8 @@
 //! with its guards engaged near the singularities (EQUATIONS.md P1-P3). Tolerances are
 //! 1e-9 relative: each inversion is a few trigonometric identities in double precision.
 
+mod common;
+
 use nalgebra::{Vector2, Vector3};
 use proptest::prelude::*;
 use uosl_controllers::cascade::inversions::{
@@ -89,17 +91,7 @@ fn guards_near_singularities() {
         CascadeController, CascadeGains, CascadeOptions, Controller, Estimate, Reference,
         VehicleModel,
     };
-    let v = VehicleModel {
-        gravity: 9.81,
-        uav_mass: 1.32,
-        uav_inertia: Vector3::new(12.71e-3, 12.71e-3, 2.37e-3),
-        load_mass: 0.066,
-        cable_length: 1.0,
-        suspension_point: Vector3::new(-0.12, 0.0, -0.05),
-        arm_length: 0.225,
-        torque_ratio: 0.016,
-        max_rotor_thrust: 8.0,
-    };
+    let v = common::paper_vehicle(8.0);
     let mut c = CascadeController::new(v, CascadeGains::default(), CascadeOptions::default());
     // A cable nearly horizontal (α → 90°), the UAV pitched near 90°, absurd references: the
     // command stays finite, the thrusts in range, and a guard reports it.

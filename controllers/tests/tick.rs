@@ -1,6 +1,8 @@
 //! One tick of the proposed controller against the EQUATIONS.md §7 vector (tolerance 1e-6:
 //! the sheet rounds to 6-7 significant digits), and the unit checks of §7.
 
+mod common;
+
 use nalgebra::{Vector2, Vector3};
 use uosl_controllers::cascade::{CascadeOptions, Kappa, TensionEstimate, VelocityGain};
 use uosl_controllers::{
@@ -8,17 +10,7 @@ use uosl_controllers::{
 };
 
 fn vehicle() -> VehicleModel {
-    VehicleModel {
-        gravity: 9.81,
-        uav_mass: 1.32,
-        uav_inertia: Vector3::new(12.71e-3, 12.71e-3, 2.37e-3),
-        load_mass: 0.066,
-        cable_length: 1.0,
-        suspension_point: Vector3::new(-0.12, 0.0, -0.05),
-        arm_length: 0.225,
-        torque_ratio: 0.016,
-        max_rotor_thrust: 1e3,
-    }
+    common::paper_vehicle(1e3)
 }
 
 fn close(got: &[f64], want: &[f64], what: &str) {

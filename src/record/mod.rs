@@ -17,14 +17,15 @@ pub struct AtomicFile {
 }
 
 impl AtomicFile {
-    /// Starts writing `dest` (through `.<name>.partial` beside it).
+    /// Starts writing `dest` (through `.<name>.<pid>.partial` beside it).
     pub fn create(dest: &Path) -> anyhow::Result<Self> {
         let name = dest
             .file_name()
             .with_context(|| format!("{}: not a file name", dest.display()))?
             .to_string_lossy()
             .into_owned();
-        let tmp = dest.with_file_name(format!(".{name}.partial"));
+        // One partial name per process, so concurrent runs into one directory cannot collide.
+        let tmp = dest.with_file_name(format!(".{name}.{}.partial", std::process::id()));
         let file =
             File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
         Ok(Self {
