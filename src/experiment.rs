@@ -7,6 +7,7 @@ use anyhow::{Context, Result};
 use serde::Serialize;
 
 use crate::metrics::{run_metrics, RunMetrics};
+use crate::record::rrd::{RrdFile, RrdRecorder, RrdSettings};
 use crate::record::{csv::CsvRecorder, ensure_dir, write_atomic};
 use crate::scenario::{ControllerKind, PlantKind, Scenario};
 use crate::sim::{run, ClosedLoopDriver, OpenLoop, Recorder, RunTiming, Sample, Trajectory};
@@ -48,14 +49,30 @@ pub struct RunOutput {
     pub dir: PathBuf,
 }
 
-/// Sends each sample to two recorders.
-struct Tee<'a>(&'a mut dyn Recorder, &'a mut dyn Recorder);
+/// Sends each sample to several recorders.
+struct Tee<'a>(Vec<&'a mut dyn Recorder>);
 
 impl Recorder for Tee<'_> {
     fn record(&mut self, s: &Sample) -> anyhow::Result<()> {
-        self.0.record(s)?;
-        self.1.record(s)
+        for r in self.0.iter_mut() {
+            r.record(s)?;
+        }
+        Ok(())
     }
+
+    fn wants(&self, step: u64, time: f64) -> bool {
+        self.0.iter().any(|r| r.wants(step, time))
+    }
+}
+
+/// Where a run is also recorded for the rerun viewer.
+pub struct RrdTarget<'a> {
+    /// The file.
+    pub file: &'a RrdFile,
+    /// The run's root entity path.
+    pub root: String,
+    /// Rates.
+    pub settings: RrdSettings,
 }
 
 /// The label of what drives a run.
@@ -77,13 +94,29 @@ pub fn run_to_dir(
     dir: &Path,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<RunOutput> {
+    run_recorded(sc, o, dir, None, progress)
+}
+
+/// [`run_to_dir`], also recording into an `.rrd` when `rrd` is given.
+pub fn run_recorded(
+    sc: &Scenario,
+    o: &RunOptions,
+    dir: &Path,
+    rrd: Option<RrdTarget<'_>>,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<RunOutput> {
     let timing = RunTiming::new(sc.spec.duration, o.dt, o.sample)
         .map_err(|e| anyhow::anyhow!("sample period: {e}"))?;
     ensure_dir(dir)?;
     let mut plant = sc.build_plant(o.plant)?;
     let mut csv = CsvRecorder::create(&dir.join("trajectory.csv"))?;
     let mut traj = Trajectory::default();
-    let mut tee = Tee(&mut csv, &mut traj);
+    let mut rrd_rec = rrd.map(|r| RrdRecorder::new(r.file, &r.root, &sc.params, r.settings));
+    let mut recorders: Vec<&mut dyn Recorder> = vec![&mut csv, &mut traj];
+    if let Some(r) = rrd_rec.as_mut() {
+        recorders.push(r);
+    }
+    let mut tee = Tee(recorders);
     let label = label(sc, o.controller);
     let what = || {
         format!(
@@ -128,14 +161,12 @@ pub fn run_to_dir(
         progress,
     )
     .with_context(what)?;
+    drop(tee);
     csv.finish()?;
-    let metrics = run_metrics(
-        &sc.params,
-        &traj.samples,
-        &sc.spec.metrics,
-        &label,
-        o.plant.name(),
-    );
+    if let Some(r) = rrd_rec {
+        r.finish().context("recording the .rrd")?;
+    }
+    let metrics = run_metrics(&traj.samples, &sc.spec.metrics, &label, o.plant.name());
     write_atomic(
         &dir.join("metrics.json"),
         serde_json::to_string_pretty(&metrics)?.as_bytes(),

@@ -7,8 +7,9 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use uosl::experiment::{run_to_dir, write_report, RunOptions, RunOutput};
+use uosl::experiment::{run_recorded, write_report, RrdTarget, RunOptions, RunOutput};
 use uosl::model::{self, Kinematics, State, Vector8};
+use uosl::record::rrd::RrdFile;
 use uosl::record::{ensure_dir, write_atomic};
 use uosl::scenario::{ControllerKind, PlantKind, Scenario, VehicleFile};
 use uosl::sim::RunTiming;
@@ -44,6 +45,9 @@ enum Command {
         /// `--set controller.velocity_gain=literal` (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_set)]
         set: Vec<(String, String)>,
+        /// Also record the run(s) to FILE for the rerun viewer (or `[record] rrd = true`: DIR/run.rrd).
+        #[arg(long, value_name = "FILE")]
+        rrd: Option<PathBuf>,
         /// Output directory (default: out/<scenario name>).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -63,6 +67,9 @@ enum Command {
         /// `--set controller.velocity_gain=literal` (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_set)]
         set: Vec<(String, String)>,
+        /// Also record the run(s) to FILE for the rerun viewer (or `[record] rrd = true`: DIR/run.rrd).
+        #[arg(long, value_name = "FILE")]
+        rrd: Option<PathBuf>,
         /// Output directory (default: out/<scenario name>).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -111,12 +118,14 @@ fn dispatch(cli: Cli) -> Result<()> {
             dt,
             sample,
             set,
+            rrd,
             out,
         } => simulate(
             &Scenario::load_with(&scenario, &set)?,
             plant,
             dt,
             sample,
+            rrd,
             out,
             cli.quiet,
         ),
@@ -125,11 +134,13 @@ fn dispatch(cli: Cli) -> Result<()> {
             controllers,
             plant,
             set,
+            rrd,
             out,
         } => compare(
             &Scenario::load_with(&scenario, &set)?,
             controllers,
             plant,
+            rrd,
             out,
             cli.quiet,
         ),
@@ -184,7 +195,13 @@ fn run_options(
     Ok(o)
 }
 
-fn run_one(sc: &Scenario, o: &RunOptions, dir: &Path, quiet: bool) -> Result<RunOutput> {
+fn run_one(
+    sc: &Scenario,
+    o: &RunOptions,
+    dir: &Path,
+    rrd: Option<RrdTarget<'_>>,
+    quiet: bool,
+) -> Result<RunOutput> {
     let steps = (sc.spec.duration / o.dt).round() as u64;
     let bar = progress_bar(quiet || steps < 20_000, steps);
     bar.set_message(format!(
@@ -193,27 +210,53 @@ fn run_one(sc: &Scenario, o: &RunOptions, dir: &Path, quiet: bool) -> Result<Run
         uosl::experiment::label(sc, o.controller),
         o.plant.name()
     ));
-    let out = run_to_dir(sc, o, dir, &mut |k, _| bar.set_position(k));
+    let out = run_recorded(sc, o, dir, rrd, &mut |k, _| bar.set_position(k));
     bar.finish_and_clear();
     out
 }
 
+/// The `.rrd` path: `--rrd FILE`, else `DIR/run.rrd` when the scenario asks for one.
+fn rrd_path(sc: &Scenario, rrd: Option<PathBuf>, dir: &Path) -> Option<PathBuf> {
+    rrd.or_else(|| sc.spec.record.rrd.then(|| dir.join("run.rrd")))
+}
+
+#[allow(clippy::too_many_arguments)]
 fn simulate(
     sc: &Scenario,
     plant: Option<PlantKind>,
     dt: Option<f64>,
     sample: Option<f64>,
+    rrd: Option<PathBuf>,
     out: Option<PathBuf>,
     quiet: bool,
 ) -> Result<()> {
     let o = run_options(sc, plant, dt, sample)?;
     let dir = out_dir(out, sc);
-    let run = run_one(sc, &o, &dir, quiet)?;
+    ensure_dir(&dir)?;
+    let root = uosl::experiment::label(sc, o.controller);
+    let file = match rrd_path(sc, rrd, &dir) {
+        Some(p) => Some(RrdFile::create(
+            &p,
+            &format!("uosl-{}", sc.name()),
+            std::slice::from_ref(&root),
+        )?),
+        None => None,
+    };
+    let target = file.as_ref().map(|f| RrdTarget {
+        file: f,
+        root: root.clone(),
+        settings: sc.rrd_settings(),
+    });
+    let run = run_one(sc, &o, &dir, target, quiet)?;
+    if sc.spec.record.plots {
+        uosl::record::plots::write_run_plots(&dir.join("plots"), &[&run])?;
+    }
+    let rrd_written = file.map(|f| f.finish()).transpose()?;
     if !quiet {
-        println!(
-            "wrote {}/trajectory.csv and metrics.json",
-            run.dir.display()
-        );
+        println!("wrote {}/trajectory.csv, metrics.json", run.dir.display());
+        if let Some(p) = rrd_written {
+            println!("wrote {}", p.display());
+        }
     }
     Ok(())
 }
@@ -222,6 +265,7 @@ fn compare(
     sc: &Scenario,
     controllers: Option<Vec<ControllerKind>>,
     plant: Option<PlantKind>,
+    rrd: Option<PathBuf>,
     out: Option<PathBuf>,
     quiet: bool,
 ) -> Result<()> {
@@ -233,20 +277,48 @@ fn compare(
     }
     let o = run_options(sc, plant, None, None)?;
     let dir = out_dir(out, sc);
+    ensure_dir(&dir)?;
     let kinds: Vec<Option<ControllerKind>> = match controllers {
         Some(list) => list.into_iter().map(Some).collect(),
         None => vec![None],
     };
+    let roots: Vec<String> = kinds
+        .iter()
+        .map(|k| uosl::experiment::label(sc, *k))
+        .collect();
+    let file = match rrd_path(sc, rrd, &dir) {
+        Some(p) => Some(RrdFile::create(
+            &p,
+            &format!("uosl-{}-compare", sc.name()),
+            &roots,
+        )?),
+        None => None,
+    };
     let mut runs = Vec::new();
-    for k in kinds {
-        let ro = RunOptions { controller: k, ..o };
-        let sub = dir.join(uosl::experiment::label(sc, k));
-        runs.push(run_one(sc, &ro, &sub, quiet)?);
+    for (k, root) in kinds.iter().zip(&roots) {
+        let ro = RunOptions {
+            controller: *k,
+            ..o
+        };
+        let target = file.as_ref().map(|f| RrdTarget {
+            file: f,
+            root: root.clone(),
+            settings: sc.rrd_settings(),
+        });
+        runs.push(run_one(sc, &ro, &dir.join(root), target, quiet)?);
     }
     let md = write_report(sc, o.plant, &runs, &dir)?;
+    if sc.spec.record.plots {
+        let refs: Vec<&RunOutput> = runs.iter().collect();
+        uosl::record::plots::write_run_plots(&dir.join("plots"), &refs)?;
+    }
+    let rrd_written = file.map(|f| f.finish()).transpose()?;
     print!("{md}");
     if !quiet {
         println!("\nwrote {}/report.md and metrics.json", dir.display());
+        if let Some(p) = rrd_written {
+            println!("wrote {}", p.display());
+        }
     }
     Ok(())
 }

@@ -5,7 +5,6 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::model::{Kinematics, Params};
 use crate::sim::Sample;
 
 /// A signal that metrics are computed on (units: m/s, deg, N).
@@ -54,7 +53,7 @@ impl Signal {
     }
 
     /// The value in one sample; `None` when it needs a controller command that is absent.
-    pub fn value(&self, p: &Params, s: &Sample) -> Option<f64> {
+    pub fn value(&self, s: &Sample) -> Option<f64> {
         use Signal::*;
         let q = &s.state.q;
         let deg = f64::to_degrees;
@@ -64,10 +63,7 @@ impl Signal {
             .and_then(|c| c.tension_scalar(&s.state.swing_angles()))
             .map(|t| -t);
         Some(match self {
-            LoadVx | LoadVy | LoadVz => {
-                let v = Kinematics::new(p, &s.state).load_velocity;
-                v[*self as usize - LoadVx as usize]
-            }
+            LoadVx | LoadVy | LoadVz => s.load_velocity[*self as usize - LoadVx as usize],
             Phi => deg(q[3]),
             Theta => deg(q[4]),
             Psi => deg(q[5]),
@@ -135,17 +131,17 @@ pub struct MetricValue {
 }
 
 /// Samples of `signal` in `[t0, t1]`.
-fn series(p: &Params, samples: &[Sample], signal: Signal, t0: f64, t1: f64) -> Vec<(f64, f64)> {
+fn series(samples: &[Sample], signal: Signal, t0: f64, t1: f64) -> Vec<(f64, f64)> {
     samples
         .iter()
         .filter(|s| s.time >= t0 - 1e-9 && s.time <= t1 + 1e-9)
-        .filter_map(|s| signal.value(p, s).map(|v| (s.time, v)))
+        .filter_map(|s| signal.value(s).map(|v| (s.time, v)))
         .collect()
 }
 
 /// Computes one metric.
-pub fn compute(p: &Params, samples: &[Sample], m: &MetricSpec) -> MetricValue {
-    let xs = series(p, samples, m.signal, m.t_start, m.t_end);
+pub fn compute(samples: &[Sample], m: &MetricSpec) -> MetricValue {
+    let xs = series(samples, m.signal, m.t_start, m.t_end);
     let mut values = BTreeMap::new();
     let n = xs.len() as f64;
     match m.kind {
@@ -222,7 +218,6 @@ pub struct RunMetrics {
 
 /// Computes a run's metrics.
 pub fn run_metrics(
-    p: &Params,
     samples: &[Sample],
     specs: &[MetricSpec],
     controller: &str,
@@ -239,7 +234,7 @@ pub fn run_metrics(
     RunMetrics {
         controller: controller.to_string(),
         plant: plant.to_string(),
-        metrics: specs.iter().map(|m| compute(p, samples, m)).collect(),
+        metrics: specs.iter().map(|m| compute(samples, m)).collect(),
         swing_rms_alpha_deg: rms(6),
         swing_rms_beta_deg: rms(7),
         max_tilt_deg: samples

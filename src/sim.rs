@@ -79,12 +79,19 @@ pub fn hover_trim(p: &Params, state: &State) -> (f64, Vector3<f64>) {
 /// What recorders see at each sample time.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sample {
+    /// Step index.
+    pub step: u64,
     /// Simulated time [s] (`step_index · dt`).
     pub time: f64,
+    /// On the run's sample grid (every `sample_every` steps). Samples off the grid exist only
+    /// because a recorder asked for them ([`Recorder::wants`]).
+    pub on_grid: bool,
     /// True state.
     pub state: State,
     /// Load position as the plant holds it [m].
     pub load_position: Vector3<f64>,
+    /// Load velocity as the plant holds it [m/s].
+    pub load_velocity: Vector3<f64>,
     /// Force of the cable on the load [N], inertial, mean over the last step.
     pub cable_force: Vector3<f64>,
     /// Energy now.
@@ -95,6 +102,8 @@ pub struct Sample {
     pub rotor_thrusts: [f64; 4],
     /// The controller's last command with its loop internals (closed loop only).
     pub command: Option<Command>,
+    /// The reference at this time (closed loop only).
+    pub reference: Option<Reference>,
 }
 
 impl Sample {
@@ -107,8 +116,14 @@ impl Sample {
 
 /// Something that listens to samples (csv writer, in-memory trajectory, ...).
 pub trait Recorder {
-    /// Called at every sample time, in order.
+    /// Called with every sample built, in order: those on the run's grid, and those off it that
+    /// some recorder asked for (check [`Sample::on_grid`]).
     fn record(&mut self, sample: &Sample) -> anyhow::Result<()>;
+    /// Whether this recorder wants a sample at step `step` (time `time`) off the grid, e.g. a
+    /// 60 Hz scene (default: no).
+    fn wants(&self, _step: u64, _time: f64) -> bool {
+        false
+    }
 }
 
 /// Keeps every sample in memory.
@@ -120,7 +135,9 @@ pub struct Trajectory {
 
 impl Recorder for Trajectory {
     fn record(&mut self, sample: &Sample) -> anyhow::Result<()> {
-        self.samples.push(*sample);
+        if sample.on_grid {
+            self.samples.push(*sample);
+        }
         Ok(())
     }
 }
@@ -164,6 +181,10 @@ pub trait Driver {
     /// Rotor thrusts for the step that starts at step `k` (time `t`), and the controller's
     /// command when one was computed.
     fn drive(&mut self, k: u64, t: f64, state: &State) -> ([f64; 4], Option<Command>);
+    /// The reference at `t`, when there is one.
+    fn reference(&self, _t: f64) -> Option<Reference> {
+        None
+    }
 }
 
 /// Open-loop driver: the schedule's thrusts at each step's start.
@@ -250,6 +271,10 @@ impl Driver for ClosedLoopDriver<'_> {
         let cmd = self.held.expect("set above");
         (cmd.rotor_thrusts, Some(cmd))
     }
+
+    fn reference(&self, t: f64) -> Option<Reference> {
+        Some(self.reference.at(t))
+    }
 }
 
 /// The one loop (DESIGN.md 1): state -> driver -> rotor thrusts -> plant, a sample to the
@@ -270,17 +295,22 @@ pub fn run(
         let (thrusts, command) = driver.drive(k, t, &state);
         input.rotor_thrusts = thrusts;
         input.external = disturbances.wrench(t, dt);
-        if k % timing.sample_every == 0 {
+        let on_grid = k % timing.sample_every == 0;
+        if on_grid || recorder.wants(k, t) {
             let balance = plant.energy_balance();
             let sample = Sample {
+                step: k,
                 time: t,
+                on_grid,
                 state,
                 load_position: plant.load_position(),
+                load_velocity: plant.load_velocity(),
                 cable_force: plant.cable_tension(),
                 energy: balance.energy,
                 input_work: balance.input_work,
                 rotor_thrusts: input.rotor_thrusts,
                 command,
+                reference: driver.reference(t),
             };
             recorder.record(&sample).map_err(SimError::Recorder)?;
         }

@@ -138,6 +138,10 @@ impl Plant for AnalyticPlant {
         Kinematics::new(&self.params, &self.state).load_position
     }
 
+    fn load_velocity(&self) -> Vector3<f64> {
+        self.load_velocity
+    }
+
     fn energy_balance(&self) -> EnergyBalance {
         let k = Kinematics::new(&self.params, &self.state);
         EnergyBalance {

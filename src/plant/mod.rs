@@ -67,6 +67,8 @@ pub trait Plant {
     fn cable_tension(&self) -> Vector3<f64>;
     /// Load (CoM) position [m], NED, as the plant holds it.
     fn load_position(&self) -> Vector3<f64>;
+    /// Load velocity [m/s], NED, as the plant holds it.
+    fn load_velocity(&self) -> Vector3<f64>;
     /// Energy and the work done by the inputs so far.
     fn energy_balance(&self) -> EnergyBalance;
 }

@@ -557,6 +557,13 @@ impl Plant for RapierPlant {
         }
     }
 
+    fn load_velocity(&self) -> Vector3<f64> {
+        match self.attach_at {
+            None => to_na(self.velocities().load_lin),
+            Some(_) => self.hook().1,
+        }
+    }
+
     fn energy_balance(&self) -> EnergyBalance {
         let p = &self.params;
         let uav = &self.world.bodies[self.uav];

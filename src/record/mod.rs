@@ -1,6 +1,9 @@
 //! Recorders: they listen to samples and write files; they never change the run.
 
+pub mod columns;
 pub mod csv;
+pub mod plots;
+pub mod rrd;
 
 use std::fs::File;
 use std::io::{BufWriter, Write};

@@ -77,6 +77,34 @@ pub struct ScenarioFile {
     /// Pushes on the load or the UAV.
     #[serde(default)]
     pub pushes: Vec<PushSpec>,
+    /// Recording: `.rrd` playback and plots.
+    #[serde(default)]
+    pub record: RecordSpec,
+}
+
+/// `[record]`: what a run writes besides `trajectory.csv` and `metrics.json`.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RecordSpec {
+    /// Write `DIR/run.rrd` (also with `--rrd FILE`).
+    pub rrd: bool,
+    /// Rate of the 3-D scene in the `.rrd` [Hz].
+    pub scene_hz: f64,
+    /// Time series in the `.rrd` every this many samples.
+    pub scalar_every: u64,
+    /// Write `DIR/plots/*.png`.
+    pub plots: bool,
+}
+
+impl Default for RecordSpec {
+    fn default() -> Self {
+        Self {
+            rrd: false,
+            scene_hz: 60.0,
+            scalar_every: 1,
+            plots: true,
+        }
+    }
 }
 
 /// A push as written (`[[pushes]]`).
@@ -514,6 +542,10 @@ impl Scenario {
                 target: p.body,
             });
         }
+        c.positive("record.scene_hz", spec.record.scene_hz)?;
+        if spec.record.scalar_every == 0 {
+            return Err(c.fail("record.scalar_every", "must be at least 1"));
+        }
         let attach = c.finite("plant.load_attached_at", spec.plant.load_attached_at)?;
         if attach < 0.0 || attach >= spec.duration {
             return Err(c.fail(
@@ -581,6 +613,14 @@ impl Scenario {
                 }
                 Ok(Box::new(r))
             }
+        }
+    }
+
+    /// The `.rrd` rates of this scenario.
+    pub fn rrd_settings(&self) -> crate::record::rrd::RrdSettings {
+        crate::record::rrd::RrdSettings {
+            scene_hz: self.spec.record.scene_hz,
+            scalar_every: self.spec.record.scalar_every,
         }
     }
 

@@ -1,0 +1,217 @@
+//! The recorded signals, once: each has its `trajectory.csv` column name and its `.rrd`
+//! time-series path, so the CSV and the recording never disagree. SI units, radians.
+
+use crate::sim::Sample;
+
+/// One recorded signal.
+pub struct Column {
+    /// Column name in `trajectory.csv` (EQUATIONS.md names).
+    pub csv: &'static str,
+    /// Entity path of its time series in the `.rrd`, under the run's root.
+    pub rrd: &'static str,
+    /// Its value in a sample (`None`: not defined, e.g. a controller internal in open loop).
+    pub value: fn(&Sample) -> Option<f64>,
+}
+
+macro_rules! col {
+    ($csv:literal, $rrd:literal, |$s:ident| $e:expr) => {
+        Column {
+            csv: $csv,
+            rrd: $rrd,
+            value: |$s: &Sample| $e,
+        }
+    };
+}
+
+/// Every column, in `trajectory.csv` order after `t`. The first 19 are the CLI contract.
+pub const COLUMNS: &[Column] = &[
+    col!("x_q", "plots/position/x_q", |s| Some(s.state.q[0])),
+    col!("y_q", "plots/position/y_q", |s| Some(s.state.q[1])),
+    col!("z_q", "plots/position/z_q", |s| Some(s.state.q[2])),
+    col!("phi", "plots/attitude/phi", |s| Some(s.state.q[3])),
+    col!("theta", "plots/attitude/theta", |s| Some(s.state.q[4])),
+    col!("psi", "plots/attitude/psi", |s| Some(s.state.q[5])),
+    col!("alpha", "plots/swing/alpha", |s| Some(s.state.q[6])),
+    col!("beta", "plots/swing/beta", |s| Some(s.state.q[7])),
+    col!("x_q_dot", "plots/velocity/x_q_dot", |s| Some(
+        s.state.qdot[0]
+    )),
+    col!("y_q_dot", "plots/velocity/y_q_dot", |s| Some(
+        s.state.qdot[1]
+    )),
+    col!("z_q_dot", "plots/velocity/z_q_dot", |s| Some(
+        s.state.qdot[2]
+    )),
+    col!("phi_dot", "plots/attitude_rates/phi_dot", |s| Some(
+        s.state.qdot[3]
+    )),
+    col!("theta_dot", "plots/attitude_rates/theta_dot", |s| Some(
+        s.state.qdot[4]
+    )),
+    col!("psi_dot", "plots/attitude_rates/psi_dot", |s| Some(
+        s.state.qdot[5]
+    )),
+    col!("alpha_dot", "plots/swing_rates/alpha_dot", |s| Some(
+        s.state.qdot[6]
+    )),
+    col!("beta_dot", "plots/swing_rates/beta_dot", |s| Some(
+        s.state.qdot[7]
+    )),
+    col!("xp_x", "plots/load_position/xp_x", |s| Some(
+        s.load_position.x
+    )),
+    col!("xp_y", "plots/load_position/xp_y", |s| Some(
+        s.load_position.y
+    )),
+    col!("xp_z", "plots/load_position/xp_z", |s| Some(
+        s.load_position.z
+    )),
+    // Further columns.
+    col!("xp_x_dot", "plots/load_velocity/x", |s| Some(
+        s.load_velocity.x
+    )),
+    col!("xp_y_dot", "plots/load_velocity/y", |s| Some(
+        s.load_velocity.y
+    )),
+    col!("xp_z_dot", "plots/load_velocity/z", |s| Some(
+        s.load_velocity.z
+    )),
+    col!("xp_x_dot_d", "plots/load_velocity/x_d", |s| s
+        .reference
+        .map(|r| r.load_velocity.x)),
+    col!("xp_y_dot_d", "plots/load_velocity/y_d", |s| s
+        .reference
+        .map(|r| r.load_velocity.y)),
+    col!("xp_z_dot_d", "plots/load_velocity/z_d", |s| s
+        .reference
+        .map(|r| r.load_velocity.z)),
+    col!("tension_x", "plots/tension/true_x", |s| Some(
+        s.cable_force.x
+    )),
+    col!("tension_y", "plots/tension/true_y", |s| Some(
+        s.cable_force.y
+    )),
+    col!("tension_z", "plots/tension/true_z", |s| Some(
+        s.cable_force.z
+    )),
+    col!("tension", "plots/tension/true", |s| Some(s.tension())),
+    col!("energy_kinetic", "plots/energy/kinetic", |s| Some(
+        s.energy.kinetic
+    )),
+    col!("energy_potential", "plots/energy/potential", |s| Some(
+        s.energy.potential
+    )),
+    col!("energy_total", "plots/energy/total", |s| Some(
+        s.energy.total()
+    )),
+    col!("input_work", "plots/energy/input_work", |s| Some(
+        s.input_work
+    )),
+    col!("f1", "plots/rotors/f1", |s| Some(s.rotor_thrusts[0])),
+    col!("f2", "plots/rotors/f2", |s| Some(s.rotor_thrusts[1])),
+    col!("f3", "plots/rotors/f3", |s| Some(s.rotor_thrusts[2])),
+    col!("f4", "plots/rotors/f4", |s| Some(s.rotor_thrusts[3])),
+    // Controller internals (closed loop).
+    col!("phi_d", "plots/attitude/phi_d", |s| s
+        .command
+        .map(|c| c.attitude_desired.x)),
+    col!("theta_d", "plots/attitude/theta_d", |s| s
+        .command
+        .map(|c| c.attitude_desired.y)),
+    col!("psi_d", "plots/attitude/psi_d", |s| s
+        .command
+        .map(|c| c.attitude_desired.z)),
+    col!("alpha_d", "plots/swing/alpha_d", |s| s
+        .command
+        .map(|c| c.swing_desired.x)),
+    col!("beta_d", "plots/swing/beta_d", |s| s
+        .command
+        .map(|c| c.swing_desired.y)),
+    col!("alpha_ddot_cmd", "plots/swing_accel/alpha_cmd", |s| s
+        .command
+        .map(|c| c.swing_accel_cmd.x)),
+    col!("beta_ddot_cmd", "plots/swing_accel/beta_cmd", |s| s
+        .command
+        .map(|c| c.swing_accel_cmd.y)),
+    col!("alpha_ddot_v", "plots/swing_accel/alpha_v", |s| s
+        .command
+        .map(|c| c.swing_accel_virtual.x)),
+    col!("beta_ddot_v", "plots/swing_accel/beta_v", |s| s
+        .command
+        .map(|c| c.swing_accel_virtual.y)),
+    col!("hook_accel_x_d", "plots/hook_accel/x_d", |s| s
+        .command
+        .map(|c| c.hook_accel_desired.x)),
+    col!("hook_accel_y_d", "plots/hook_accel/y_d", |s| s
+        .command
+        .map(|c| c.hook_accel_desired.y)),
+    col!("hook_accel_z_d", "plots/hook_accel/z_d", |s| s
+        .command
+        .map(|c| c.hook_accel_desired.z)),
+    col!("phi_ddot_tr", "plots/attitude_accel/phi_tr", |s| s
+        .command
+        .map(|c| c.attitude_accel_tr.x)),
+    col!("theta_ddot_tr", "plots/attitude_accel/theta_tr", |s| s
+        .command
+        .map(|c| c.attitude_accel_tr.y)),
+    col!("psi_ddot_tr", "plots/attitude_accel/psi_tr", |s| s
+        .command
+        .map(|c| c.attitude_accel_tr.z)),
+    col!("collective", "plots/thrust/collective", |s| s
+        .command
+        .map(|c| c.collective)),
+    col!("thrust_x", "plots/thrust/x", |s| s
+        .command
+        .map(|c| c.thrust_vector.x)),
+    col!("thrust_y", "plots/thrust/y", |s| s
+        .command
+        .map(|c| c.thrust_vector.y)),
+    col!("thrust_z", "plots/thrust/z", |s| s
+        .command
+        .map(|c| c.thrust_vector.z)),
+    col!("tau_x", "plots/torque/tau_x", |s| s
+        .command
+        .map(|c| c.body_torque.x)),
+    col!("tau_y", "plots/torque/tau_y", |s| s
+        .command
+        .map(|c| c.body_torque.y)),
+    col!("tau_z", "plots/torque/tau_z", |s| s
+        .command
+        .map(|c| c.body_torque.z)),
+    col!("tau_ft_x", "plots/torque/cable_x", |s| s
+        .command
+        .map(|c| c.cable_torque.x)),
+    col!("tau_ft_y", "plots/torque/cable_y", |s| s
+        .command
+        .map(|c| c.cable_torque.y)),
+    col!("tau_ft_z", "plots/torque/cable_z", |s| s
+        .command
+        .map(|c| c.cable_torque.z)),
+    col!("tension_d_x", "plots/tension/desired_x", |s| s
+        .command
+        .map(|c| c.tension_desired.x)),
+    col!("tension_d_y", "plots/tension/desired_y", |s| s
+        .command
+        .map(|c| c.tension_desired.y)),
+    col!("tension_d_z", "plots/tension/desired_z", |s| s
+        .command
+        .map(|c| c.tension_desired.z)),
+    col!("tension_est_x", "plots/tension/estimate_x", |s| s
+        .command
+        .and_then(|c| c.tension_estimate)
+        .map(|f| f.x)),
+    col!("tension_est_y", "plots/tension/estimate_y", |s| s
+        .command
+        .and_then(|c| c.tension_estimate)
+        .map(|f| f.y)),
+    col!("tension_est_z", "plots/tension/estimate_z", |s| s
+        .command
+        .and_then(|c| c.tension_estimate)
+        .map(|f| f.z)),
+    col!("tension_est", "plots/tension/estimate", |s| s
+        .command
+        .and_then(|c| c.tension_scalar(&s.state.swing_angles()))),
+    col!("saturated", "plots/guards/saturated", |s| s
+        .command
+        .map(|c| f64::from(u8::from(c.saturated)))),
+];

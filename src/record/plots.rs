@@ -1,0 +1,259 @@
+//! Paper-style figures as PNG (plotters, bitmap backend, a bundled font: no system libraries):
+//! load velocity, altitude, swing angles, attitude, tension estimate vs truth, rotor thrusts.
+//! Desired signals beside the actual ones; several runs overlay (`compare`).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{anyhow, Context, Result};
+use plotters::prelude::*;
+
+use crate::experiment::RunOutput;
+use crate::sim::Sample;
+
+/// Width and height of every figure [px].
+pub const SIZE: (u32, u32) = (1000, 560);
+
+static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+
+fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // The bundled file is a valid TTF; a failure here would be a packaging error.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(23, 190, 207),
+    RGBColor(140, 86, 75),
+    RGBColor(127, 127, 127),
+];
+
+/// One line of a figure.
+struct Line {
+    label: String,
+    points: Vec<(f64, f64)>,
+    color: RGBColor,
+    desired: bool,
+}
+
+/// A signal of a figure: its name, and how to read it (`None` when undefined).
+type Signal = (&'static str, fn(&Sample) -> Option<f64>, bool);
+
+fn lines(runs: &[&RunOutput], signals: &[Signal]) -> Vec<Line> {
+    let mut out = Vec::new();
+    for (ri, run) in runs.iter().enumerate() {
+        for (si, (name, f, desired)) in signals.iter().enumerate() {
+            let points: Vec<(f64, f64)> = run
+                .trajectory
+                .samples
+                .iter()
+                .filter_map(|s| f(s).map(|v| (s.time, v)))
+                .filter(|p| p.1.is_finite())
+                .collect();
+            if points.is_empty() {
+                continue;
+            }
+            let label = if runs.len() > 1 {
+                format!("{} {name}", run.label)
+            } else {
+                name.to_string()
+            };
+            // Colours by signal; with several runs, by run and signal.
+            let color = PALETTE[(ri * signals.len() + si) % PALETTE.len()];
+            out.push(Line {
+                label,
+                points,
+                color,
+                desired: *desired,
+            });
+        }
+    }
+    out
+}
+
+/// Draws one figure into `path`.
+fn figure(path: &Path, title: &str, y_label: &str, lines: &[Line]) -> Result<()> {
+    register_font();
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for l in lines {
+        for &(x, y) in &l.points {
+            x0 = x0.min(x);
+            x1 = x1.max(x);
+            y0 = y0.min(y);
+            y1 = y1.max(y);
+        }
+    }
+    if !x0.is_finite() {
+        (x0, x1, y0, y1) = (0.0, 1.0, -1.0, 1.0);
+    }
+    let pad = ((y1 - y0) * 0.08).max(1e-6);
+    let (y0, y1) = (y0 - pad, y1 + pad);
+    let x1 = if x1 > x0 { x1 } else { x0 + 1.0 };
+    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
+    let err = |e: &dyn std::fmt::Display| anyhow!("{}: {e}", path.display());
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 24))
+        .margin(12)
+        .x_label_area_size(44)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| err(&e))?;
+    chart
+        .configure_mesh()
+        .x_desc("time [s]")
+        .y_desc(y_label)
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 17))
+        .draw()
+        .map_err(|e| err(&e))?;
+    for l in lines {
+        let style = if l.desired {
+            l.color.mix(0.6).stroke_width(1)
+        } else {
+            l.color.stroke_width(2)
+        };
+        let legend_style = style;
+        chart
+            .draw_series(LineSeries::new(l.points.iter().copied(), style))
+            .map_err(|e| err(&e))?
+            .label(&l.label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], legend_style));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+/// Writes the paper-style figures of one or more runs of a scenario into `dir`; returns the
+/// files written.
+pub fn write_run_plots(dir: &Path, runs: &[&RunOutput]) -> Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create plot directory {}", dir.display()))?;
+    let figures: Vec<(&str, &str, &str, Vec<Signal>)> = vec![
+        (
+            "load_velocity",
+            "Load velocity",
+            "load velocity [m/s]",
+            vec![
+                ("ẋ_p", |s| Some(s.load_velocity.x), false),
+                ("ẏ_p", |s| Some(s.load_velocity.y), false),
+                ("ẋ_pd", |s| s.reference.map(|r| r.load_velocity.x), true),
+                ("ẏ_pd", |s| s.reference.map(|r| r.load_velocity.y), true),
+            ],
+        ),
+        (
+            "altitude",
+            "Altitude",
+            "altitude above z = 0 [m]",
+            vec![
+                ("UAV", |s| Some(-s.state.q[2]), false),
+                ("load", |s| Some(-s.load_position.z), false),
+            ],
+        ),
+        (
+            "swing",
+            "Swing angles",
+            "swing angle [deg]",
+            vec![
+                ("α", |s| Some(s.state.q[6].to_degrees()), false),
+                ("β", |s| Some(s.state.q[7].to_degrees()), false),
+                (
+                    "α_d",
+                    |s| {
+                        s.command
+                            .filter(|c| c.tension_desired.z < 0.0)
+                            .map(|c| c.swing_desired.x.to_degrees())
+                    },
+                    true,
+                ),
+                (
+                    "β_d",
+                    |s| {
+                        s.command
+                            .filter(|c| c.tension_desired.z < 0.0)
+                            .map(|c| c.swing_desired.y.to_degrees())
+                    },
+                    true,
+                ),
+            ],
+        ),
+        (
+            "attitude",
+            "UAV attitude",
+            "Euler angle [deg]",
+            vec![
+                ("φ", |s| Some(s.state.q[3].to_degrees()), false),
+                ("θ", |s| Some(s.state.q[4].to_degrees()), false),
+                ("ψ", |s| Some(s.state.q[5].to_degrees()), false),
+                (
+                    "φ_d",
+                    |s| s.command.map(|c| c.attitude_desired.x.to_degrees()),
+                    true,
+                ),
+                (
+                    "θ_d",
+                    |s| s.command.map(|c| c.attitude_desired.y.to_degrees()),
+                    true,
+                ),
+            ],
+        ),
+        (
+            "tension",
+            "Cable tension: estimate vs truth",
+            "tension |n·F_t| [N]",
+            vec![
+                ("true", |s| Some(-s.tension()), false),
+                (
+                    "estimate",
+                    |s| {
+                        s.command
+                            .and_then(|c| c.tension_scalar(&s.state.swing_angles()))
+                            .map(|t| -t)
+                    },
+                    true,
+                ),
+            ],
+        ),
+        (
+            "rotors",
+            "Rotor thrusts",
+            "thrust [N]",
+            vec![
+                ("F1", |s| Some(s.rotor_thrusts[0]), false),
+                ("F2", |s| Some(s.rotor_thrusts[1]), false),
+                ("F3", |s| Some(s.rotor_thrusts[2]), false),
+                ("F4", |s| Some(s.rotor_thrusts[3]), false),
+            ],
+        ),
+    ];
+    let mut written = Vec::new();
+    for (file, title, y_label, signals) in figures {
+        let path = dir.join(format!("{file}.png"));
+        // Rendered under a temporary name, renamed when complete.
+        let tmp = dir.join(format!(".{file}.{}.partial.png", std::process::id()));
+        figure(&tmp, title, y_label, &lines(runs, &signals))?;
+        std::fs::rename(&tmp, &path)
+            .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))?;
+        written.push(path);
+    }
+    Ok(written)
+}

@@ -1,0 +1,378 @@
+//! The `.rrd` recording for the rerun viewer, made headlessly (no window, no network).
+//!
+//! The recorder only listens: it keeps what it needs of each sample in memory and writes it
+//! at the end as columns (`send_columns`), which is what keeps recording cheap. World axes are
+//! NED, declared as `ViewCoordinates::FRD` (x north/forward, y east/right, z down): no flips
+//! in the data. Timeline `sim_time` [s]. 3-D entities at a scene rate (60 Hz by default),
+//! time series at every sample (or every n-th).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use rerun::{RecordingStream, TimeColumn};
+use serde::{Deserialize, Serialize};
+
+use super::columns::COLUMNS;
+use crate::model::Params;
+use crate::sim::{Recorder, Sample};
+
+/// Recording rates.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RrdSettings {
+    /// Rate of the 3-D scene [Hz].
+    pub scene_hz: f64,
+    /// Time series every this many samples (1 = every sample).
+    pub scalar_every: u64,
+}
+
+impl Default for RrdSettings {
+    fn default() -> Self {
+        Self {
+            scene_hz: 60.0,
+            scalar_every: 1,
+        }
+    }
+}
+
+/// The timeline every entity is logged on.
+pub const TIMELINE: &str = "sim_time";
+
+/// An `.rrd` file being written: one recording, one or more runs under their own roots.
+pub struct RrdFile {
+    stream: RecordingStream,
+    tmp: PathBuf,
+    dest: PathBuf,
+}
+
+impl RrdFile {
+    /// Opens `dest` (written as `.<name>.<pid>.partial` and renamed by [`RrdFile::finish`]),
+    /// with a fixed recording id and no wall-clock log time, and sends the default blueprint
+    /// for the given run roots.
+    pub fn create(dest: &Path, recording_id: &str, roots: &[String]) -> Result<Self> {
+        let name = dest
+            .file_name()
+            .with_context(|| format!("{}: not a file name", dest.display()))?;
+        let tmp = dest.with_file_name(format!(
+            ".{}.{}.partial",
+            name.to_string_lossy(),
+            std::process::id()
+        ));
+        // Fail early, with the path, if the directory is not writable.
+        std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+        let stream = rerun::RecordingStreamBuilder::new("uosl")
+            .recording_id(recording_id.to_string())
+            .save(&tmp)
+            .with_context(|| format!("cannot record to {}", tmp.display()))?;
+        stream.set_log_time_enabled(false);
+        blueprint(roots).send(
+            &stream,
+            rerun::blueprint::BlueprintActivation {
+                make_active: true,
+                make_default: true,
+            },
+        )?;
+        Ok(Self {
+            stream,
+            tmp,
+            dest: dest.to_path_buf(),
+        })
+    }
+
+    /// The stream, for [`RrdRecorder::new`].
+    pub fn stream(&self) -> &RecordingStream {
+        &self.stream
+    }
+
+    /// Flushes everything and renames the file into place.
+    pub fn finish(self) -> Result<PathBuf> {
+        self.stream
+            .flush_blocking()
+            .with_context(|| format!("cannot write {}", self.tmp.display()))?;
+        drop(self.stream);
+        std::fs::rename(&self.tmp, &self.dest).with_context(|| {
+            format!(
+                "cannot rename {} to {}",
+                self.tmp.display(),
+                self.dest.display()
+            )
+        })?;
+        Ok(self.dest)
+    }
+}
+
+/// The default layout: the 3-D view beside grouped time-series panels, one set per run.
+fn blueprint(roots: &[String]) -> rerun::blueprint::Blueprint {
+    use rerun::blueprint::{
+        Blueprint, ContainerLike, Horizontal, Spatial3DView, Tabs, TimeSeriesView, Vertical,
+    };
+    let panels = [
+        ("load velocity [m/s]", "plots/load_velocity"),
+        ("altitude & position [m]", "plots/position"),
+        ("swing [rad]", "plots/swing"),
+        ("attitude [rad]", "plots/attitude"),
+        ("tension [N]", "plots/tension"),
+        ("rotor thrusts [N]", "plots/rotors"),
+    ];
+    let scene: Vec<ContainerLike> = roots
+        .iter()
+        .map(|r| {
+            Spatial3DView::new(format!("{r}: 3-D"))
+                .with_origin(format!("{r}/world"))
+                .into()
+        })
+        .collect();
+    let plots: Vec<ContainerLike> = panels
+        .iter()
+        .map(|(title, path)| {
+            let contents: Vec<String> = roots.iter().map(|r| format!("{r}/{path}/**")).collect();
+            TimeSeriesView::new(*title).with_contents(contents).into()
+        })
+        .collect();
+    Blueprint::new(Horizontal::new([
+        Tabs::new(scene).into(),
+        Vertical::new(plots).into(),
+    ]))
+}
+
+/// What the scene needs of one frame (f32: rerun's precision).
+struct Frame {
+    t: f64,
+    uav: [f32; 3],
+    quat: [f32; 4],
+    hook: [f32; 3],
+    load: [f32; 3],
+    thrusts: [f32; 4],
+    tension: [f32; 3],
+    velocity_d: Option<[f32; 3]>,
+}
+
+fn f32s(v: &nalgebra::Vector3<f64>) -> [f32; 3] {
+    [v.x as f32, v.y as f32, v.z as f32]
+}
+
+/// Records one run under `root` into an [`RrdFile`]'s stream.
+pub struct RrdRecorder {
+    stream: RecordingStream,
+    root: String,
+    params: Params,
+    settings: RrdSettings,
+    next_scene: f64,
+    grid_count: u64,
+    scalars: Vec<(Vec<f64>, Vec<f64>)>,
+    frames: Vec<Frame>,
+}
+
+/// Newtons to metres for the force arrows.
+const ARROW_M_PER_N: f32 = 0.05;
+
+impl RrdRecorder {
+    /// A recorder for one run.
+    pub fn new(file: &RrdFile, root: &str, params: &Params, settings: RrdSettings) -> Self {
+        Self {
+            stream: file.stream().clone(),
+            root: root.to_string(),
+            params: params.clone(),
+            settings,
+            next_scene: 0.0,
+            grid_count: 0,
+            scalars: COLUMNS.iter().map(|_| (Vec::new(), Vec::new())).collect(),
+            frames: Vec::new(),
+        }
+    }
+
+    fn path(&self, p: &str) -> String {
+        format!("{}/{p}", self.root)
+    }
+
+    /// Sends everything recorded.
+    pub fn finish(self) -> Result<()> {
+        let rec = &self.stream;
+        let world = self.path("world");
+        rec.log_static(world.as_str(), &rerun::ViewCoordinates::FRD())?;
+        self.log_static_geometry()?;
+        // Time series.
+        for (col, (t, v)) in COLUMNS.iter().zip(&self.scalars) {
+            if t.is_empty() {
+                continue;
+            }
+            let times = TimeColumn::new_duration_secs(TIMELINE, t.iter().copied());
+            rec.send_columns(
+                self.path(col.rrd),
+                [times],
+                rerun::Scalars::new(v.iter().copied()).columns_of_unit_batches()?,
+            )?;
+            rec.log_static(
+                self.path(col.rrd),
+                &rerun::SeriesLines::new().with_names([col.csv]),
+            )?;
+        }
+        // Scene.
+        let f = &self.frames;
+        if f.is_empty() {
+            return Ok(());
+        }
+        let times = || TimeColumn::new_duration_secs(TIMELINE, f.iter().map(|x| x.t));
+        let n = f.len();
+        rec.send_columns(
+            self.path("world/uav"),
+            [times()],
+            rerun::Transform3D::update_fields()
+                .with_many_translation(f.iter().map(|x| x.uav))
+                .with_many_quaternion(f.iter().map(|x| rerun::Quaternion::from_xyzw(x.quat)))
+                .columns_of_unit_batches()?,
+        )?;
+        rec.send_columns(
+            self.path("world/hook"),
+            [times()],
+            rerun::Points3D::new(f.iter().map(|x| x.hook)).columns_of_unit_batches()?,
+        )?;
+        rec.send_columns(
+            self.path("world/cable"),
+            [times()],
+            rerun::LineStrips3D::new(f.iter().map(|x| [x.hook, x.load]))
+                .columns_of_unit_batches()?,
+        )?;
+        let r = 0.04f32;
+        rec.send_columns(
+            self.path("world/load"),
+            [times()],
+            rerun::Ellipsoids3D::from_centers_and_radii(
+                f.iter().map(|x| x.load),
+                std::iter::repeat_n(r, n),
+            )
+            .columns_of_unit_batches()?,
+        )?;
+        rec.send_columns(
+            self.path("world/tension"),
+            [times()],
+            rerun::Arrows3D::from_vectors(f.iter().map(|x| x.tension.map(|c| c * ARROW_M_PER_N)))
+                .with_origins(f.iter().map(|x| x.load))
+                .columns_of_unit_batches()?,
+        )?;
+        // Rotor thrust arrows in the body frame: 4 per frame.
+        let rotors: Vec<[f32; 3]> = self
+            .params
+            .mixer()
+            .rotor_positions()
+            .iter()
+            .map(f32s)
+            .collect();
+        rec.send_columns(
+            self.path("world/uav/thrust"),
+            [times()],
+            rerun::Arrows3D::from_vectors(
+                f.iter()
+                    .flat_map(|x| x.thrusts.map(|ti| [0.0, 0.0, -ti * ARROW_M_PER_N])),
+            )
+            .with_origins(f.iter().flat_map(|_| rotors.iter().copied()))
+            .columns(std::iter::repeat_n(4, n))?,
+        )?;
+        let with_d: Vec<&Frame> = f.iter().filter(|x| x.velocity_d.is_some()).collect();
+        if !with_d.is_empty() {
+            rec.send_columns(
+                self.path("world/desired_load_velocity"),
+                [TimeColumn::new_duration_secs(
+                    TIMELINE,
+                    with_d.iter().map(|x| x.t),
+                )],
+                rerun::Arrows3D::from_vectors(
+                    with_d.iter().map(|x| x.velocity_d.unwrap_or_default()),
+                )
+                .with_origins(with_d.iter().map(|x| x.load))
+                .columns_of_unit_batches()?,
+            )?;
+        }
+        // Trails: the whole path of UAV and load, static.
+        rec.log_static(
+            self.path("world/trail/uav"),
+            &rerun::LineStrips3D::new([f.iter().map(|x| x.uav).collect::<Vec<_>>()]),
+        )?;
+        rec.log_static(
+            self.path("world/trail/load"),
+            &rerun::LineStrips3D::new([f.iter().map(|x| x.load).collect::<Vec<_>>()]),
+        )?;
+        Ok(())
+    }
+
+    /// Airframe (in the UAV's frame) and the ground grid, static.
+    fn log_static_geometry(&self) -> Result<()> {
+        let rec = &self.stream;
+        let rotors: Vec<[f32; 3]> = self
+            .params
+            .mixer()
+            .rotor_positions()
+            .iter()
+            .map(f32s)
+            .collect();
+        rec.log_static(
+            self.path("world/uav/frame"),
+            &rerun::Boxes3D::from_half_sizes([[0.08, 0.08, 0.03]]),
+        )?;
+        rec.log_static(
+            self.path("world/uav/arms"),
+            &rerun::LineStrips3D::new(rotors.iter().map(|r| [[0.0, 0.0, 0.0], *r])),
+        )?;
+        let rr = (self.params.arm_length * 0.55) as f32;
+        rec.log_static(
+            self.path("world/uav/rotors"),
+            &rerun::Ellipsoids3D::from_centers_and_half_sizes(
+                rotors.iter().copied(),
+                std::iter::repeat_n([rr, rr, 0.004], 4),
+            ),
+        )?;
+        let (half, step) = (20.0f32, 1.0f32);
+        let k = (half / step) as i32;
+        let mut lines = Vec::new();
+        for i in -k..=k {
+            let c = i as f32 * step;
+            lines.push([[c, -half, 0.0], [c, half, 0.0]]);
+            lines.push([[-half, c, 0.0], [half, c, 0.0]]);
+        }
+        rec.log_static(
+            self.path("world/ground"),
+            &rerun::LineStrips3D::new(lines).with_colors([rerun::Color::from_rgb(90, 90, 90)]),
+        )?;
+        Ok(())
+    }
+}
+
+impl Recorder for RrdRecorder {
+    fn record(&mut self, s: &Sample) -> Result<()> {
+        if s.on_grid {
+            if self.grid_count % self.settings.scalar_every.max(1) == 0 {
+                for (col, (t, v)) in COLUMNS.iter().zip(self.scalars.iter_mut()) {
+                    if let Some(x) = (col.value)(s) {
+                        t.push(s.time);
+                        v.push(x);
+                    }
+                }
+            }
+            self.grid_count += 1;
+        }
+        if self.wants(s.step, s.time) {
+            let r = crate::model::kinematics::body_to_inertial(&s.state.attitude());
+            let q = nalgebra::UnitQuaternion::from_matrix(&r);
+            let hook = s.state.uav_position() + r * self.params.suspension_point;
+            self.frames.push(Frame {
+                t: s.time,
+                uav: f32s(&s.state.uav_position()),
+                quat: [q.i as f32, q.j as f32, q.k as f32, q.w as f32],
+                hook: f32s(&hook),
+                load: f32s(&s.load_position),
+                thrusts: s.rotor_thrusts.map(|x| x as f32),
+                tension: f32s(&s.cable_force),
+                velocity_d: s.reference.map(|r| f32s(&r.load_velocity)),
+            });
+            // Frames on the fixed grid k / scene_hz (at the first sample at or after each), so
+            // the rate does not drift with the step size.
+            let k = (s.time * self.settings.scene_hz + 1e-9).floor() + 1.0;
+            self.next_scene = k / self.settings.scene_hz - 1e-9;
+        }
+        Ok(())
+    }
+
+    fn wants(&self, _step: u64, time: f64) -> bool {
+        time >= self.next_scene
+    }
+}
