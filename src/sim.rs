@@ -100,6 +100,8 @@ pub struct Sample {
     pub input_work: f64,
     /// Rotor thrusts applied from this time on [N].
     pub rotor_thrusts: [f64; 4],
+    /// Disturbance wrench applied from this time on (pushes, ...).
+    pub external: crate::model::ExternalWrench,
     /// The controller's last command with its loop internals (closed loop only).
     pub command: Option<Command>,
     /// The reference at this time (closed loop only).
@@ -296,7 +298,9 @@ pub fn run(
         input.rotor_thrusts = thrusts;
         input.external = disturbances.wrench(t, dt);
         let on_grid = k % timing.sample_every == 0;
-        if on_grid || recorder.wants(k, t) {
+        // A disturbance pulse may be shorter than any grid: offer its steps to the recorders.
+        let disturbed = input.external != crate::model::ExternalWrench::default();
+        if on_grid || disturbed || recorder.wants(k, t) {
             let balance = plant.energy_balance();
             let sample = Sample {
                 step: k,
@@ -309,6 +313,7 @@ pub fn run(
                 energy: balance.energy,
                 input_work: balance.input_work,
                 rotor_thrusts: input.rotor_thrusts,
+                external: input.external,
                 command,
                 reference: driver.reference(t),
             };

@@ -230,3 +230,34 @@ fn unwritable_recording_path_is_a_clear_error() {
         "{e}"
     );
 }
+
+#[test]
+fn pushes_are_visible_in_the_recording() {
+    let out = tmpdir("push");
+    let rrd = out.join("rb.rrd");
+    let o = uosl(&[
+        "simulate",
+        "assets/scenarios/roll_bench.toml",
+        "--set",
+        "duration=12.0",
+        "--set",
+        "record.plots=false",
+        "--rrd",
+        rrd.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows = rows_by_entity(&rrd);
+    let root = "/backstepping_then_proposed";
+    // The one-step push at 11.66 s adds a frame of its own, off the 60 Hz grid.
+    assert_eq!(
+        rows.get(&format!("{root}/world/disturbance/load_force")),
+        rows.get(&format!("{root}/world/uav"))
+    );
+    assert_eq!(
+        rows.get(&format!("{root}/world/uav")),
+        Some(&(12 * 60 + 1 + 1))
+    );
+}

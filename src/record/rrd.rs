@@ -145,6 +145,8 @@ struct Frame {
     thrusts: [f32; 4],
     tension: [f32; 3],
     velocity_d: Option<[f32; 3]>,
+    load_force: [f32; 3],
+    uav_force: [f32; 3],
 }
 
 fn f32s(v: &nalgebra::Vector3<f64>) -> [f32; 3] {
@@ -283,6 +285,29 @@ impl RrdRecorder {
                 .columns_of_unit_batches()?,
             )?;
         }
+        // Disturbance forces (pushes, ...) as arrows at the body they act on.
+        if f.iter()
+            .any(|x| x.load_force != [0.0; 3] || x.uav_force != [0.0; 3])
+        {
+            rec.send_columns(
+                self.path("world/disturbance/load_force"),
+                [times()],
+                rerun::Arrows3D::from_vectors(
+                    f.iter().map(|x| x.load_force.map(|c| c * ARROW_M_PER_N)),
+                )
+                .with_origins(f.iter().map(|x| x.load))
+                .columns_of_unit_batches()?,
+            )?;
+            rec.send_columns(
+                self.path("world/disturbance/uav_force"),
+                [times()],
+                rerun::Arrows3D::from_vectors(
+                    f.iter().map(|x| x.uav_force.map(|c| c * ARROW_M_PER_N)),
+                )
+                .with_origins(f.iter().map(|x| x.uav))
+                .columns_of_unit_batches()?,
+            )?;
+        }
         // Trails: the whole path of UAV and load, static.
         rec.log_static(
             self.path("world/trail/uav"),
@@ -350,7 +375,8 @@ impl Recorder for RrdRecorder {
             }
             self.grid_count += 1;
         }
-        if self.wants(s.step, s.time) {
+        let disturbed = s.external != crate::model::ExternalWrench::default();
+        if self.wants(s.step, s.time) || disturbed {
             let r = crate::model::kinematics::body_to_inertial(&s.state.attitude());
             let q = nalgebra::UnitQuaternion::from_matrix(&r);
             let hook = s.state.uav_position() + r * self.params.suspension_point;
@@ -363,6 +389,8 @@ impl Recorder for RrdRecorder {
                 thrusts: s.rotor_thrusts.map(|x| x as f32),
                 tension: f32s(&s.cable_force),
                 velocity_d: s.reference.map(|r| f32s(&r.load_velocity)),
+                load_force: f32s(&s.external.load_force),
+                uav_force: f32s(&s.external.uav_force),
             });
             // Frames on the fixed grid k / scene_hz (at the first sample at or after each), so
             // the rate does not drift with the step size.
