@@ -153,17 +153,44 @@ fn f32s(v: &nalgebra::Vector3<f64>) -> [f32; 3] {
     [v.x as f32, v.y as f32, v.z as f32]
 }
 
-/// Records one run under `root` into an [`RrdFile`]'s stream.
-pub struct RrdRecorder {
+/// Builds and sends the columns of one run, on its own thread (see [`RrdRecorder`]).
+struct Writer {
     stream: RecordingStream,
     root: String,
     params: Params,
+    scalars: Vec<(Vec<f64>, Vec<f64>)>,
+    frames: Vec<Frame>,
+    trail_uav: Vec<[f32; 3]>,
+    trail_load: Vec<[f32; 3]>,
+}
+
+/// What the recorder hands its writer thread, in batches (one wake-up per batch).
+enum Msg {
+    /// Samples' time series values (`None`: undefined), each with its time [s].
+    Scalars(Vec<(f64, Vec<Option<f64>>)>),
+    /// Scene frames.
+    Frames(Vec<Frame>),
+}
+
+/// Rows per message to the writer thread.
+const BATCH: usize = 256;
+
+/// Records one run under `root` into an [`RrdFile`]'s stream. The simulation thread only
+/// copies what it needs; building the columns and sending them happens on a writer thread, so
+/// recording costs the run little wall time on a machine with a second core.
+pub struct RrdRecorder {
+    tx: Option<std::sync::mpsc::Sender<Msg>>,
+    worker: Option<std::thread::JoinHandle<Result<()>>>,
+    suspension_point: nalgebra::Vector3<f64>,
     settings: RrdSettings,
     next_scene: f64,
     grid_count: u64,
-    scalars: Vec<(Vec<f64>, Vec<f64>)>,
-    frames: Vec<Frame>,
+    pending_scalars: Vec<(f64, Vec<Option<f64>>)>,
+    pending_frames: Vec<Frame>,
 }
+
+/// Samples (and frames) buffered before a block is sent.
+const BLOCK: usize = 1500;
 
 /// Newtons to metres for the force arrows.
 const ARROW_M_PER_N: f32 = 0.05;
@@ -171,49 +198,155 @@ const ARROW_M_PER_N: f32 = 0.05;
 impl RrdRecorder {
     /// A recorder for one run.
     pub fn new(file: &RrdFile, root: &str, params: &Params, settings: RrdSettings) -> Self {
-        Self {
+        let mut writer = Writer {
             stream: file.stream().clone(),
             root: root.to_string(),
             params: params.clone(),
+            scalars: COLUMNS.iter().map(|_| (Vec::new(), Vec::new())).collect(),
+            frames: Vec::new(),
+            trail_uav: Vec::new(),
+            trail_load: Vec::new(),
+        };
+        let (tx, rx) = std::sync::mpsc::channel::<Msg>();
+        let worker = std::thread::spawn(move || -> Result<()> {
+            for msg in rx {
+                match msg {
+                    Msg::Scalars(rows) => {
+                        for (t, values) in rows {
+                            writer.push_scalars(t, &values)?;
+                        }
+                    }
+                    Msg::Frames(frames) => {
+                        for f in frames {
+                            writer.push_frame(f)?;
+                        }
+                    }
+                }
+            }
+            writer.finish()
+        });
+        Self {
+            tx: Some(tx),
+            worker: Some(worker),
+            suspension_point: params.suspension_point,
             settings,
             next_scene: 0.0,
             grid_count: 0,
-            scalars: COLUMNS.iter().map(|_| (Vec::new(), Vec::new())).collect(),
-            frames: Vec::new(),
+            pending_scalars: Vec::with_capacity(BATCH),
+            pending_frames: Vec::with_capacity(BATCH),
         }
+    }
+
+    fn send_pending(&mut self) -> Result<()> {
+        if !self.pending_scalars.is_empty() {
+            let rows = std::mem::replace(&mut self.pending_scalars, Vec::with_capacity(BATCH));
+            self.send(Msg::Scalars(rows))?;
+        }
+        if !self.pending_frames.is_empty() {
+            let frames = std::mem::replace(&mut self.pending_frames, Vec::with_capacity(BATCH));
+            self.send(Msg::Frames(frames))?;
+        }
+        Ok(())
+    }
+
+    /// Waits for the writer to send everything (the static geometry and trails last).
+    pub fn finish(mut self) -> Result<()> {
+        self.send_pending()?;
+        drop(self.tx.take());
+        match self.worker.take().map(|w| w.join()) {
+            Some(Ok(r)) => r,
+            Some(Err(_)) => Err(anyhow::anyhow!("the .rrd writer thread panicked")),
+            None => Ok(()),
+        }
+    }
+
+    fn send(&self, m: Msg) -> Result<()> {
+        self.tx
+            .as_ref()
+            .and_then(|tx| tx.send(m).ok())
+            .ok_or_else(|| anyhow::anyhow!("the .rrd writer stopped early"))
+    }
+}
+
+impl Writer {
+    fn push_scalars(&mut self, t: f64, values: &[Option<f64>]) -> Result<()> {
+        for (v, (ts, vs)) in values.iter().zip(self.scalars.iter_mut()) {
+            if let Some(x) = v {
+                ts.push(t);
+                vs.push(*x);
+            }
+        }
+        if self.scalars.first().is_some_and(|(t, _)| t.len() >= BLOCK) {
+            self.flush_scalars()?;
+        }
+        Ok(())
+    }
+
+    fn push_frame(&mut self, f: Frame) -> Result<()> {
+        self.trail_uav.push(f.uav);
+        self.trail_load.push(f.load);
+        self.frames.push(f);
+        if self.frames.len() >= BLOCK {
+            self.flush_frames()?;
+        }
+        Ok(())
     }
 
     fn path(&self, p: &str) -> String {
         format!("{}/{p}", self.root)
     }
 
-    /// Sends everything recorded.
-    pub fn finish(self) -> Result<()> {
+    /// Sends everything still buffered, the static geometry and the trails.
+    fn finish(mut self) -> Result<()> {
+        self.flush_scalars()?;
+        self.flush_frames()?;
         let rec = &self.stream;
-        let world = self.path("world");
-        rec.log_static(world.as_str(), &rerun::ViewCoordinates::FRD())?;
+        rec.log_static(self.path("world").as_str(), &rerun::ViewCoordinates::FRD())?;
         self.log_static_geometry()?;
-        // Time series.
-        for (col, (t, v)) in COLUMNS.iter().zip(&self.scalars) {
-            if t.is_empty() {
-                continue;
-            }
-            let times = TimeColumn::new_duration_secs(TIMELINE, t.iter().copied());
-            rec.send_columns(
-                self.path(col.rrd),
-                [times],
-                rerun::Scalars::new(v.iter().copied()).columns_of_unit_batches()?,
-            )?;
+        for col in COLUMNS {
             rec.log_static(
                 self.path(col.rrd),
                 &rerun::SeriesLines::new().with_names([col.csv]),
             )?;
         }
-        // Scene.
-        let f = &self.frames;
-        if f.is_empty() {
+        // Trails: the whole path of UAV and load, static.
+        rec.log_static(
+            self.path("world/trail/uav"),
+            &rerun::LineStrips3D::new([self.trail_uav.clone()]),
+        )?;
+        rec.log_static(
+            self.path("world/trail/load"),
+            &rerun::LineStrips3D::new([self.trail_load.clone()]),
+        )?;
+        Ok(())
+    }
+
+    /// Sends the buffered time series as columns and clears them. Sending in blocks during the
+    /// run lets rerun's writer thread encode while the simulation goes on.
+    fn flush_scalars(&mut self) -> Result<()> {
+        for (col, (t, v)) in COLUMNS.iter().zip(self.scalars.iter_mut()) {
+            if t.is_empty() {
+                continue;
+            }
+            let times = TimeColumn::new_duration_secs(TIMELINE, t.iter().copied());
+            self.stream.send_columns(
+                format!("{}/{}", self.root, col.rrd),
+                [times],
+                rerun::Scalars::new(v.iter().copied()).columns_of_unit_batches()?,
+            )?;
+            t.clear();
+            v.clear();
+        }
+        Ok(())
+    }
+
+    /// Sends the buffered scene frames as columns and clears them.
+    fn flush_frames(&mut self) -> Result<()> {
+        if self.frames.is_empty() {
             return Ok(());
         }
+        let f = std::mem::take(&mut self.frames);
+        let rec = &self.stream;
         let times = || TimeColumn::new_duration_secs(TIMELINE, f.iter().map(|x| x.t));
         let n = f.len();
         rec.send_columns(
@@ -308,15 +441,6 @@ impl RrdRecorder {
                 .columns_of_unit_batches()?,
             )?;
         }
-        // Trails: the whole path of UAV and load, static.
-        rec.log_static(
-            self.path("world/trail/uav"),
-            &rerun::LineStrips3D::new([f.iter().map(|x| x.uav).collect::<Vec<_>>()]),
-        )?;
-        rec.log_static(
-            self.path("world/trail/load"),
-            &rerun::LineStrips3D::new([f.iter().map(|x| x.load).collect::<Vec<_>>()]),
-        )?;
         Ok(())
     }
 
@@ -366,12 +490,8 @@ impl Recorder for RrdRecorder {
     fn record(&mut self, s: &Sample) -> Result<()> {
         if s.on_grid {
             if self.grid_count % self.settings.scalar_every.max(1) == 0 {
-                for (col, (t, v)) in COLUMNS.iter().zip(self.scalars.iter_mut()) {
-                    if let Some(x) = (col.value)(s) {
-                        t.push(s.time);
-                        v.push(x);
-                    }
-                }
+                self.pending_scalars
+                    .push((s.time, COLUMNS.iter().map(|c| (c.value)(s)).collect()));
             }
             self.grid_count += 1;
         }
@@ -379,8 +499,8 @@ impl Recorder for RrdRecorder {
         if self.wants(s.step, s.time) || disturbed {
             let r = crate::model::kinematics::body_to_inertial(&s.state.attitude());
             let q = nalgebra::UnitQuaternion::from_matrix(&r);
-            let hook = s.state.uav_position() + r * self.params.suspension_point;
-            self.frames.push(Frame {
+            let hook = s.state.uav_position() + r * self.suspension_point;
+            self.pending_frames.push(Frame {
                 t: s.time,
                 uav: f32s(&s.state.uav_position()),
                 quat: [q.i as f32, q.j as f32, q.k as f32, q.w as f32],
@@ -396,6 +516,9 @@ impl Recorder for RrdRecorder {
             // the rate does not drift with the step size.
             let k = (s.time * self.settings.scene_hz + 1e-9).floor() + 1.0;
             self.next_scene = k / self.settings.scene_hz - 1e-9;
+        }
+        if self.pending_scalars.len() >= BATCH || self.pending_frames.len() >= BATCH {
+            self.send_pending()?;
         }
         Ok(())
     }
