@@ -149,13 +149,14 @@ pub fn run_recorded(
                 .map_err(|e| anyhow::anyhow!("{}: {e}", sc.file.display()))?;
             controllers = cl.build(&sc.params, o.controller);
             closed = ClosedLoopDriver::new(&mut controllers, &cl.reference, every, o.dt);
+            closed.sensors = sc.sensors();
             &mut closed
         }
     };
     run(
         plant.as_mut(),
         driver,
-        &sc.disturbances,
+        &mut sc.environment(),
         &timing,
         &mut tee,
         progress,

@@ -5,6 +5,7 @@
 //! drives them; [`validate`] compares them.
 #![warn(missing_docs)]
 
+pub mod actuators;
 pub mod disturbance;
 pub mod experiment;
 pub mod metrics;
@@ -12,5 +13,6 @@ pub mod model;
 pub mod plant;
 pub mod record;
 pub mod scenario;
+pub mod sensors;
 pub mod sim;
 pub mod validate;

@@ -326,12 +326,15 @@ fn compare(
 fn validate(file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<()> {
     let sc = Scenario::load(file)?;
     if sc.closed_loop.is_some()
+        || sc.spec.wind.is_some()
+        || sc.spec.disturbances != Default::default()
+        || sc.spec.actuators != Default::default()
         || sc.spec.plant.roll_bench
         || sc.spec.plant.load_attached_at > 0.0
         || !sc.spec.pushes.is_empty()
     {
         bail!(
-            "{}: validate compares the two plants on an open-loop input schedule; this scenario has a controller, a bench, a delayed load or pushes (use simulate or compare)",
+            "{}: validate compares the two plants on an open-loop input schedule; this scenario has a controller, disturbances, actuator models, a bench, a delayed load or pushes (use simulate or compare)",
             file.display()
         );
     }

@@ -100,8 +100,12 @@ pub struct Sample {
     pub input_work: f64,
     /// Rotor thrusts applied from this time on [N].
     pub rotor_thrusts: [f64; 4],
-    /// Disturbance wrench applied from this time on (pushes, ...).
+    /// Disturbance wrench applied from this time on (pushes, drag, downwash).
     pub external: crate::model::ExternalWrench,
+    /// A push acts during the step from this time.
+    pub pushing: bool,
+    /// Wind at the UAV and rotor wake at the load [m/s].
+    pub air: crate::disturbance::Air,
     /// The controller's last command with its loop internals (closed loop only).
     pub command: Option<Command>,
     /// The reference at this time (closed loop only).
@@ -242,6 +246,8 @@ pub struct ClosedLoopDriver<'a> {
     pub control_every: u64,
     /// Step [s].
     pub dt: f64,
+    /// What the controllers see; `None` is perfect state feedback.
+    pub sensors: Option<crate::sensors::Sensors>,
     held: Option<Command>,
 }
 
@@ -258,6 +264,7 @@ impl<'a> ClosedLoopDriver<'a> {
             reference,
             control_every: control_every.max(1),
             dt,
+            sensors: None,
             held: None,
         }
     }
@@ -265,10 +272,15 @@ impl<'a> ClosedLoopDriver<'a> {
 
 impl Driver for ClosedLoopDriver<'_> {
     fn drive(&mut self, k: u64, t: f64, state: &State) -> ([f64; 4], Option<Command>) {
+        // The sensors run at every step (their own rates and delays), the controller at its tick.
+        let estimate = match self.sensors.as_mut() {
+            Some(s) => s.measure(t, state),
+            None => perfect_estimate(state),
+        };
         if k % self.control_every == 0 || self.held.is_none() {
             let period = self.dt * self.control_every as f64;
             let c = self.controllers.active(t);
-            self.held = Some(c.update(&perfect_estimate(state), &self.reference.at(t), period));
+            self.held = Some(c.update(&estimate, &self.reference.at(t), period));
         }
         let cmd = self.held.expect("set above");
         (cmd.rotor_thrusts, Some(cmd))
@@ -279,12 +291,38 @@ impl Driver for ClosedLoopDriver<'_> {
     }
 }
 
+/// What surrounds the plant: the vehicle (for the disturbance models), the disturbances and
+/// the actuators.
+#[derive(Clone, Debug)]
+pub struct Environment {
+    /// Vehicle.
+    pub params: Params,
+    /// Disturbances.
+    pub disturbances: Disturbances,
+    /// Motors.
+    pub actuators: crate::actuators::Actuators,
+}
+
+impl Environment {
+    /// No disturbance, ideal motors.
+    pub fn quiet(params: &Params) -> Self {
+        Self {
+            params: params.clone(),
+            disturbances: Disturbances::default(),
+            actuators: crate::actuators::Actuators::new(
+                Default::default(),
+                params.max_rotor_thrust,
+            ),
+        }
+    }
+}
+
 /// The one loop (DESIGN.md 1): state -> driver -> rotor thrusts -> plant, a sample to the
 /// recorder every `sample_every` steps; `progress(k, n)` is called every few hundred steps.
 pub fn run(
     plant: &mut dyn Plant,
     driver: &mut dyn Driver,
-    disturbances: &Disturbances,
+    env: &mut Environment,
     timing: &RunTiming,
     recorder: &mut dyn Recorder,
     progress: &mut dyn FnMut(u64, u64),
@@ -294,13 +332,25 @@ pub fn run(
     for k in 0..=timing.steps {
         let t = k as f64 * dt;
         let state = plant.state();
+        // driver (sensors -> controller -> mixer) -> actuators -> + disturbances -> plant
         let (thrusts, command) = driver.drive(k, t, &state);
-        input.rotor_thrusts = thrusts;
-        input.external = disturbances.wrench(t, dt);
+        input.rotor_thrusts = env.actuators.apply(&thrusts, dt);
+        let context = crate::disturbance::Context {
+            params: &env.params,
+            state: &state,
+            load_position: plant.load_position(),
+            load_velocity: plant.load_velocity(),
+            rotor_thrusts: &input.rotor_thrusts,
+        };
+        input.external = env.disturbances.wrench(t, dt, &context);
         let on_grid = k % timing.sample_every == 0;
-        // A disturbance pulse may be shorter than any grid: offer its steps to the recorders.
-        let disturbed = input.external != crate::model::ExternalWrench::default();
-        if on_grid || disturbed || recorder.wants(k, t) {
+        // A push may be shorter than any grid: offer its steps to the recorders.
+        let pushing = env.disturbances.pushes.iter().any(|p| {
+            let mut w = crate::model::ExternalWrench::default();
+            p.add_to(&mut w, t, dt);
+            w != crate::model::ExternalWrench::default()
+        });
+        if on_grid || pushing || recorder.wants(k, t) {
             let balance = plant.energy_balance();
             let sample = Sample {
                 step: k,
@@ -314,6 +364,8 @@ pub fn run(
                 input_work: balance.input_work,
                 rotor_thrusts: input.rotor_thrusts,
                 external: input.external,
+                pushing,
+                air: env.disturbances.air,
                 command,
                 reference: driver.reference(t),
             };
@@ -348,7 +400,7 @@ pub fn run_open_loop(
     run(
         plant,
         &mut driver,
-        &Disturbances::default(),
+        &mut Environment::quiet(params),
         timing,
         recorder,
         progress,

@@ -1,26 +1,96 @@
 //! Disturbances: external wrenches on the UAV and the load, added to the rotor forces before
-//! each plant step (DESIGN.md 1).
+//! each plant step (DESIGN.md 1): pushes, wind (mean + Dryden gusts) with drag, and the rotors'
+//! downwash on the load.
 
+pub mod downwash;
+pub mod drag;
 pub mod push;
+pub mod wind;
 
+pub use downwash::DownwashModel;
+pub use drag::DragModel;
 pub use push::{Push, PushTarget};
+pub use wind::{Wind, WindSpec};
 
-use crate::model::ExternalWrench;
+use nalgebra::Vector3;
+
+use crate::model::{kinematics::body_to_inertial, ExternalWrench, Params, State};
+
+/// What the disturbance models see of the plant at the start of a step.
+pub struct Context<'a> {
+    /// Vehicle.
+    pub params: &'a Params,
+    /// True state.
+    pub state: &'a State,
+    /// Load position [m].
+    pub load_position: Vector3<f64>,
+    /// Load velocity [m/s].
+    pub load_velocity: Vector3<f64>,
+    /// Rotor thrusts about to be applied [N].
+    pub rotor_thrusts: &'a [f64; 4],
+}
+
+/// The air the disturbance models computed last (for recording).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Air {
+    /// Wind at the UAV [m/s] (mean + gust).
+    pub wind: Vector3<f64>,
+    /// Rotor wake at the load [m/s].
+    pub wake: Vector3<f64>,
+}
 
 /// Every disturbance of a run.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default)]
 pub struct Disturbances {
     /// Pushes: impulses or force pulses at given times.
     pub pushes: Vec<Push>,
+    /// Wind (mean + turbulence); with `drag`, it pushes UAV and load.
+    pub wind: Option<Wind>,
+    /// Drag on UAV and load (relative to the air).
+    pub drag: Option<DragModel>,
+    /// Rotor downwash on the load (through the load's drag).
+    pub downwash: Option<DownwashModel>,
+    /// The air of the last step.
+    pub air: Air,
 }
 
 impl Disturbances {
-    /// The external wrench over the step `[t, t + dt)`.
-    pub fn wrench(&self, t: f64, dt: f64) -> ExternalWrench {
+    /// The external wrench over the step `[t, t + dt)`; advances the turbulence.
+    pub fn wrench(&mut self, t: f64, dt: f64, c: &Context) -> ExternalWrench {
         let mut w = ExternalWrench::default();
         for p in &self.pushes {
             p.add_to(&mut w, t, dt);
         }
+        let s = c.state;
+        let wind = match self.wind.as_mut() {
+            Some(wind) => {
+                wind.step(dt, -s.q[2], &s.uav_velocity());
+                wind.velocity()
+            }
+            None => Vector3::zeros(),
+        };
+        let wake = match &self.downwash {
+            Some(d) => {
+                let r = body_to_inertial(&s.attitude());
+                let rotors = c
+                    .params
+                    .mixer()
+                    .rotor_positions()
+                    .map(|p| s.uav_position() + r * p);
+                d.velocity_at(&c.load_position, &r, &rotors, c.rotor_thrusts)
+            }
+            None => Vector3::zeros(),
+        };
+        self.air = Air { wind, wake };
+        if let Some(drag) = &self.drag {
+            w.uav_force += drag.uav_force(&s.uav_velocity(), &wind);
+            w.load_force += drag.load_force(&c.load_velocity, &(wind + wake));
+        }
         w
+    }
+
+    /// True when nothing disturbs the run (then [`Self::wrench`] is all zeros but for pushes).
+    pub fn is_quiet(&self) -> bool {
+        self.wind.is_none() && self.drag.is_none() && self.downwash.is_none()
     }
 }

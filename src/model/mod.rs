@@ -13,5 +13,5 @@ pub use dynamics::{
     ExternalWrench, ModelError,
 };
 pub use kinematics::Kinematics;
-pub use params::Params;
+pub use params::{Aero, Params};
 pub use state::{State, Vector8};

@@ -26,6 +26,33 @@ pub struct Params {
     pub cable_length: f64,
     /// Hook offset `L` [m] from the UAV CoM, body frame FRD (EQUATIONS.md 1.3).
     pub suspension_point: Vector3<f64>,
+    /// Aerodynamics for drag and downwash (not part of the paper's model).
+    pub aero: Aero,
+}
+
+/// Aerodynamic constants (vehicle file `[aero]`; EQUATIONS.md 5.4 assumptions).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Aero {
+    /// Rotor radius [m] (10" props: 0.127).
+    pub rotor_radius: f64,
+    /// Air density [kg/m³].
+    pub air_density: f64,
+    /// Load drag area `C_d A` [m²].
+    pub load_cd_area: f64,
+    /// Linear UAV drag coefficients [N·s/m], NED axes.
+    pub uav_linear_drag: [f64; 3],
+}
+
+impl Default for Aero {
+    fn default() -> Self {
+        Self {
+            rotor_radius: 0.127,
+            air_density: 1.225,
+            load_cd_area: 2.0 * 6e-4 / 1.225,
+            uav_linear_drag: [0.25, 0.25, 0.35],
+        }
+    }
 }
 
 impl Params {
@@ -43,6 +70,7 @@ impl Params {
             load_inertia: 1e-9,
             cable_length: 1.0,
             suspension_point: Vector3::new(-0.12, 0.0, -0.05),
+            aero: Aero::default(),
         }
     }
 

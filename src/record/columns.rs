@@ -111,6 +111,30 @@ pub const COLUMNS: &[Column] = &[
     col!("f2", "plots/rotors/f2", |s| Some(s.rotor_thrusts[1])),
     col!("f3", "plots/rotors/f3", |s| Some(s.rotor_thrusts[2])),
     col!("f4", "plots/rotors/f4", |s| Some(s.rotor_thrusts[3])),
+    col!("wind_x", "plots/wind/x", |s| Some(s.air.wind.x)),
+    col!("wind_y", "plots/wind/y", |s| Some(s.air.wind.y)),
+    col!("wind_z", "plots/wind/z", |s| Some(s.air.wind.z)),
+    col!("wake_x", "plots/wake/x", |s| Some(s.air.wake.x)),
+    col!("wake_y", "plots/wake/y", |s| Some(s.air.wake.y)),
+    col!("wake_z", "plots/wake/z", |s| Some(s.air.wake.z)),
+    col!("dist_load_x", "plots/disturbance/load_x", |s| Some(
+        s.external.load_force.x
+    )),
+    col!("dist_load_y", "plots/disturbance/load_y", |s| Some(
+        s.external.load_force.y
+    )),
+    col!("dist_load_z", "plots/disturbance/load_z", |s| Some(
+        s.external.load_force.z
+    )),
+    col!("dist_uav_x", "plots/disturbance/uav_x", |s| Some(
+        s.external.uav_force.x
+    )),
+    col!("dist_uav_y", "plots/disturbance/uav_y", |s| Some(
+        s.external.uav_force.y
+    )),
+    col!("dist_uav_z", "plots/disturbance/uav_z", |s| Some(
+        s.external.uav_force.z
+    )),
     // Controller internals (closed loop).
     col!("phi_d", "plots/attitude/phi_d", |s| s
         .command

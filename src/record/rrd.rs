@@ -147,6 +147,8 @@ struct Frame {
     velocity_d: Option<[f32; 3]>,
     load_force: [f32; 3],
     uav_force: [f32; 3],
+    wind: [f32; 3],
+    wake: [f32; 3],
 }
 
 fn f32s(v: &nalgebra::Vector3<f64>) -> [f32; 3] {
@@ -418,7 +420,24 @@ impl Writer {
                 .columns_of_unit_batches()?,
             )?;
         }
-        // Disturbance forces (pushes, ...) as arrows at the body they act on.
+        // Wind at the UAV and rotor wake at the load, as velocity arrows [m/s → 0.1 m].
+        if f.iter().any(|x| x.wind != [0.0; 3] || x.wake != [0.0; 3]) {
+            rec.send_columns(
+                format!("{}/world/disturbance/wind", self.root),
+                [times()],
+                rerun::Arrows3D::from_vectors(f.iter().map(|x| x.wind.map(|c| c * 0.1)))
+                    .with_origins(f.iter().map(|x| x.uav))
+                    .columns_of_unit_batches()?,
+            )?;
+            rec.send_columns(
+                format!("{}/world/disturbance/wake", self.root),
+                [times()],
+                rerun::Arrows3D::from_vectors(f.iter().map(|x| x.wake.map(|c| c * 0.1)))
+                    .with_origins(f.iter().map(|x| x.load))
+                    .columns_of_unit_batches()?,
+            )?;
+        }
+        // Disturbance forces (pushes, drag, downwash) as arrows at the body they act on.
         if f.iter()
             .any(|x| x.load_force != [0.0; 3] || x.uav_force != [0.0; 3])
         {
@@ -495,8 +514,7 @@ impl Recorder for RrdRecorder {
             }
             self.grid_count += 1;
         }
-        let disturbed = s.external != crate::model::ExternalWrench::default();
-        if self.wants(s.step, s.time) || disturbed {
+        if self.wants(s.step, s.time) || s.pushing {
             let r = crate::model::kinematics::body_to_inertial(&s.state.attitude());
             let q = nalgebra::UnitQuaternion::from_matrix(&r);
             let hook = s.state.uav_position() + r * self.suspension_point;
@@ -511,6 +529,8 @@ impl Recorder for RrdRecorder {
                 velocity_d: s.reference.map(|r| f32s(&r.load_velocity)),
                 load_force: f32s(&s.external.load_force),
                 uav_force: f32s(&s.external.uav_force),
+                wind: f32s(&s.air.wind),
+                wake: f32s(&s.air.wake),
             });
             // Frames on the fixed grid k / scene_hz (at the first sample at or after each), so
             // the rate does not drift with the step size.

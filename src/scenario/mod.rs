@@ -80,6 +80,30 @@ pub struct ScenarioFile {
     /// Recording: `.rrd` playback and plots.
     #[serde(default)]
     pub record: RecordSpec,
+    /// Seed of every random process of the run (wind, sensors).
+    #[serde(default)]
+    pub seed: u64,
+    /// Mean wind and Dryden turbulence.
+    pub wind: Option<crate::disturbance::WindSpec>,
+    /// Which aerodynamic disturbances act.
+    #[serde(default)]
+    pub disturbances: DisturbanceSpec,
+    /// What the controller's sensors add (noise, bias, rates, delays).
+    #[serde(default)]
+    pub sensors: crate::sensors::SensorSpec,
+    /// Motor lag and thrust limits.
+    #[serde(default)]
+    pub actuators: crate::actuators::ActuatorSpec,
+}
+
+/// `[disturbances]`: aerodynamic effects on/off (their constants are in the vehicle's `[aero]`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DisturbanceSpec {
+    /// Drag on UAV (linear) and load (quadratic), relative to the air.
+    pub drag: bool,
+    /// Rotor downwash on the load (acts through the load's drag).
+    pub downwash: bool,
 }
 
 /// `[record]`: what a run writes besides `trajectory.csv` and `metrics.json`.
@@ -542,6 +566,44 @@ impl Scenario {
                 target: p.body,
             });
         }
+        if let Some(w) = &spec.wind {
+            c.finite_all("wind.mean", &w.mean)?;
+            c.finite("wind.turbulence_w20", w.turbulence_w20)?;
+            if w.turbulence_w20 < 0.0 {
+                return Err(c.fail("wind.turbulence_w20", "must be >= 0"));
+            }
+            c.positive("wind.min_airspeed", w.min_airspeed)?;
+        }
+        let se = &spec.sensors;
+        for (name, ch) in [("imu", se.imu), ("flow", se.flow), ("swing", se.swing)] {
+            for (field, v) in [("rate_hz", ch.rate_hz), ("delay_s", ch.delay_s)] {
+                c.finite(&format!("sensors.{name}.{field}"), v)?;
+                if v < 0.0 {
+                    return Err(c.fail(format!("sensors.{name}.{field}"), "must be >= 0"));
+                }
+            }
+        }
+        for (field, v) in [
+            ("attitude_noise_deg", se.attitude_noise_deg),
+            ("rate_noise_deg_s", se.rate_noise_deg_s),
+            ("velocity_noise", se.velocity_noise),
+            ("swing_noise_deg", se.swing_noise_deg),
+            ("swing_rate_noise_deg_s", se.swing_rate_noise_deg_s),
+        ] {
+            c.finite(&format!("sensors.{field}"), v)?;
+            if v < 0.0 {
+                return Err(c.fail(format!("sensors.{field}"), "a noise level must be >= 0"));
+            }
+        }
+        c.finite_all("sensors.attitude_bias_deg", &se.attitude_bias_deg)?;
+        c.finite_all("sensors.rate_bias_deg_s", &se.rate_bias_deg_s)?;
+        let tau = c.finite(
+            "actuators.motor_time_constant_s",
+            spec.actuators.motor_time_constant_s,
+        )?;
+        if tau < 0.0 {
+            return Err(c.fail("actuators.motor_time_constant_s", "must be >= 0"));
+        }
         c.positive("record.scene_hz", spec.record.scene_hz)?;
         if spec.record.scalar_every == 0 {
             return Err(c.fail("record.scalar_every", "must be at least 1"));
@@ -622,6 +684,44 @@ impl Scenario {
             scene_hz: self.spec.record.scene_hz,
             scalar_every: self.spec.record.scalar_every,
         }
+    }
+
+    /// The run's environment: pushes, wind, drag, downwash and motors, seeded by the scenario.
+    pub fn environment(&self) -> crate::sim::Environment {
+        use crate::disturbance::{DownwashModel, DragModel, Wind};
+        let a = self.params.aero;
+        let mut d = self.disturbances.clone();
+        let sp = &self.spec;
+        d.wind = sp.wind.map(|w| Wind::new(w, sp.seed));
+        let drag = DragModel {
+            uav_linear: a.uav_linear_drag,
+            load_cd_area: a.load_cd_area,
+            air_density: a.air_density,
+        };
+        // Downwash acts on the load through its drag.
+        d.drag = (sp.disturbances.drag || sp.disturbances.downwash).then_some(drag);
+        if sp.disturbances.downwash && !sp.disturbances.drag {
+            d.drag = Some(DragModel {
+                uav_linear: [0.0; 3],
+                ..drag
+            });
+        }
+        d.downwash = sp.disturbances.downwash.then_some(DownwashModel {
+            rotor_radius: a.rotor_radius,
+            air_density: a.air_density,
+            ..DownwashModel::default()
+        });
+        crate::sim::Environment {
+            params: self.params.clone(),
+            disturbances: d,
+            actuators: crate::actuators::Actuators::new(sp.actuators, self.params.max_rotor_thrust),
+        }
+    }
+
+    /// The controller's sensors (`None`: perfect state feedback).
+    pub fn sensors(&self) -> Option<crate::sensors::Sensors> {
+        let s = self.spec.sensors;
+        (!s.is_perfect()).then(|| crate::sensors::Sensors::new(s, self.spec.seed))
     }
 
     /// Step [s].

@@ -21,6 +21,9 @@ pub struct VehicleFile {
     pub uav: UavSpec,
     /// The slung load and its cable.
     pub load: LoadSpec,
+    /// Aerodynamics for drag and downwash.
+    #[serde(default)]
+    pub aero: crate::model::Aero,
 }
 
 fn default_gravity() -> f64 {
@@ -122,6 +125,22 @@ impl VehicleFile {
             load_inertia: self.load.inertia,
             cable_length: self.load.cable_length,
             suspension_point: l,
+            aero: {
+                let a = &self.aero;
+                c.positive("aero.rotor_radius", a.rotor_radius)?;
+                c.positive("aero.air_density", a.air_density)?;
+                c.finite("aero.load_cd_area", a.load_cd_area)?;
+                if a.load_cd_area < 0.0 {
+                    return Err(c.fail("aero.load_cd_area", "must be >= 0"));
+                }
+                for (i, k) in a.uav_linear_drag.iter().enumerate() {
+                    c.finite(&format!("aero.uav_linear_drag[{i}]"), *k)?;
+                    if *k < 0.0 {
+                        return Err(c.fail(format!("aero.uav_linear_drag[{i}]"), "must be >= 0"));
+                    }
+                }
+                *a
+            },
         })
     }
 }
