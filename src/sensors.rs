@@ -130,7 +130,7 @@ impl Sensors {
     /// Sensors with their own random stream, seeded by `spec.seed` and the run's `seed`.
     pub fn new(spec: SensorSpec, seed: u64) -> Self {
         let rng = Xoshiro256PlusPlus::seed_from_u64(
-            spec.seed ^ seed.wrapping_mul(0xD1B5_4A32_D192_ED03) ^ 0x53_454E_53,
+            spec.seed ^ seed.wrapping_mul(0xD1B5_4A32_D192_ED03) ^ 0x5345_4E53,
         );
         Self {
             spec,

@@ -320,7 +320,7 @@ fn invalid_scenario_fields_are_named_errors() {
             "vehicle_overrides.load_mass",
             "must be > 0",
         ),
-        ("duration = 1.0\nwind = 3\n", "wind", "unknown field"),
+        ("duration = 1.0\ngusts = 3\n", "gusts", "unknown field"),
     ];
     for (i, (body, field, reason)) in cases.iter().enumerate() {
         let s = scenario_with(&dir, &format!("sc{i}"), &veh, &format!("{body}{ok_inputs}"));

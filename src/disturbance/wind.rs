@@ -74,7 +74,7 @@ impl Wind {
     /// Wind with its own random stream, seeded by `spec.seed` and the run's `seed`.
     pub fn new(spec: WindSpec, seed: u64) -> Self {
         let rng = Xoshiro256PlusPlus::seed_from_u64(
-            spec.seed ^ seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0x57_494E_44,
+            spec.seed ^ seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0x5749_4E44,
         );
         Self {
             spec,
