@@ -15,4 +15,5 @@ pub mod record;
 pub mod scenario;
 pub mod sensors;
 pub mod sim;
+pub mod sweep;
 pub mod validate;

@@ -74,6 +74,34 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Run a sweep (grid or random draws over scenario fields) in parallel; write
+    /// DIR/results.csv (one row per run) and DIR/summary.md (+ summary.png).
+    Sweep {
+        /// Sweep file (TOML).
+        sweep: PathBuf,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Run only shard K of N (runs with index % N == K), for batch schedulers.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<uosl::sweep::Shard>,
+        /// Output directory (default: out/sweep-<name>, or .../shard-K-of-N).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Join shard outputs (results.csv files or their directories) into one results.csv and
+    /// summary.md.
+    SweepMerge {
+        /// Shard results.
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Name for the summary.
+        #[arg(long, default_value = "merged")]
+        name: String,
+    },
     /// Run both plants on the same input; report their differences, energy drift and a
     /// dt-convergence table (printed, and written as validation.md and validation.json).
     Validate {
@@ -144,6 +172,28 @@ fn dispatch(cli: Cli) -> Result<()> {
             out,
             cli.quiet,
         ),
+        Command::Sweep {
+            sweep,
+            threads,
+            shard,
+            out,
+        } => sweep_cmd(&sweep, threads, shard, out, cli.quiet),
+        Command::SweepMerge { inputs, out, name } => {
+            let files: Vec<PathBuf> = inputs
+                .into_iter()
+                .map(|p| if p.is_dir() { p.join("results.csv") } else { p })
+                .collect();
+            let rows = uosl::sweep::merge(&files)?;
+            uosl::sweep::write_outputs(&name, &rows, &out)?;
+            if !cli.quiet {
+                println!(
+                    "merged {} rows into {}/results.csv and summary.md",
+                    rows.len(),
+                    out.display()
+                );
+            }
+            Ok(())
+        }
         Command::Validate { scenario, out } => validate(&scenario, out, cli.quiet),
         Command::Model {
             vehicle,
@@ -164,7 +214,7 @@ fn progress_bar(quiet: bool, len: u64) -> ProgressBar {
     }
     let bar = ProgressBar::new(len);
     bar.set_style(
-        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} steps ({eta})")
+        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} ({eta})")
             .expect("valid template")
             .progress_chars("=> "),
     );
@@ -319,6 +369,52 @@ fn compare(
         if let Some(p) = rrd_written {
             println!("wrote {}", p.display());
         }
+    }
+    Ok(())
+}
+
+fn sweep_cmd(
+    file: &Path,
+    threads: Option<usize>,
+    shard: Option<uosl::sweep::Shard>,
+    out: Option<PathBuf>,
+    quiet: bool,
+) -> Result<()> {
+    let sweep = uosl::sweep::SweepFile::load(file)?;
+    let threads = threads.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    if threads == 0 {
+        bail!("--threads: must be at least 1");
+    }
+    let dir = out.unwrap_or_else(|| {
+        let base = Path::new("out").join(format!("sweep-{}", sweep.name));
+        match shard {
+            Some(s) => base.join(format!("shard-{}-of-{}", s.index, s.count)),
+            None => base,
+        }
+    });
+    let total = sweep
+        .jobs()
+        .iter()
+        .filter(|j| shard.is_none_or(|s| j.run % s.count == s.index))
+        .count() as u64;
+    let bar = progress_bar(quiet, total);
+    bar.set_message(format!("sweep {} on {threads} threads", sweep.name));
+    let start = std::time::Instant::now();
+    let rows = uosl::sweep::run(&sweep, file, shard, threads, &|| bar.inc(1))?;
+    let wall = start.elapsed().as_secs_f64();
+    bar.finish_and_clear();
+    uosl::sweep::write_outputs(&sweep.name, &rows, &dir)?;
+    if !quiet {
+        println!(
+            "{} simulations in {wall:.2} s on {threads} threads ({:.1} simulations/s); wrote {}/results.csv and summary.md",
+            rows.len(),
+            rows.len() as f64 / wall,
+            dir.display()
+        );
     }
     Ok(())
 }
