@@ -1,22 +1,10 @@
 //! The `uosl` binary: outputs, bad input, determinism.
 
+mod common;
+use common::{tmpdir, uosl};
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn uosl(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_uosl"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("runs")
-}
-
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("uosl-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use std::process::Output;
 
 /// `uosl simulate FILE --out DIR -q`.
 fn simulate_into(file: &Path, out: &Path) -> Output {

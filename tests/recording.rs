@@ -1,24 +1,11 @@
 //! The .rrd recording (read back with rerun's own decoder), the PNG figures, and that
 //! recording never changes the run.
 
+mod common;
+use common::{tmpdir, uosl};
+
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn uosl(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_uosl"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("runs")
-}
-
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("uosl-rec-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use std::path::Path;
 
 /// Rows per entity path of the recording store (static chunks counted under "static:").
 fn rows_by_entity(rrd: &Path) -> BTreeMap<String, usize> {

@@ -1,22 +1,10 @@
 //! Sweeps: deterministic for any thread count and any sharding, and merge joins shards.
 
+mod common;
+use common::{tmpdir, uosl};
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn uosl(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_uosl"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("runs")
-}
-
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("uosl-sweep-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use std::process::Output;
 
 fn sweep_file(dir: &Path, body: &str) -> PathBuf {
     let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios/gust_step.toml");

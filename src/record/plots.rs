@@ -77,29 +77,37 @@ fn lines(runs: &[&RunOutput], signals: &[Signal]) -> Vec<Line> {
     out
 }
 
-/// Draws one figure into `path`.
-fn figure(path: &Path, title: &str, y_label: &str, lines: &[Line]) -> Result<()> {
-    register_font();
+/// The bounding box `(x0, x1, y0, y1)` of some points, never empty or degenerate.
+fn bounds<'a>(points: impl Iterator<Item = &'a (f64, f64)>) -> (f64, f64, f64, f64) {
     let (mut x0, mut x1, mut y0, mut y1) = (
         f64::INFINITY,
         f64::NEG_INFINITY,
         f64::INFINITY,
         f64::NEG_INFINITY,
     );
-    for l in lines {
-        for &(x, y) in &l.points {
-            x0 = x0.min(x);
-            x1 = x1.max(x);
-            y0 = y0.min(y);
-            y1 = y1.max(y);
-        }
+    for &(x, y) in points {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
     }
     if !x0.is_finite() {
-        (x0, x1, y0, y1) = (0.0, 1.0, -1.0, 1.0);
+        return (0.0, 1.0, 0.0, 1.0);
     }
+    (
+        x0,
+        if x1 > x0 { x1 } else { x0 + 1.0 },
+        y0,
+        if y1 > y0 { y1 } else { y0 + 1e-6 },
+    )
+}
+
+/// Draws one figure into `path`.
+fn figure(path: &Path, title: &str, y_label: &str, lines: &[Line]) -> Result<()> {
+    register_font();
+    let (x0, x1, y0, y1) = bounds(lines.iter().flat_map(|l| l.points.iter()));
     let pad = ((y1 - y0) * 0.08).max(1e-6);
     let (y0, y1) = (y0 - pad, y1 + pad);
-    let x1 = if x1 > x0 { x1 } else { x0 + 1.0 };
     let root = BitMapBackend::new(path, SIZE).into_drawing_area();
     let err = |e: &dyn std::fmt::Display| anyhow!("{}: {e}", path.display());
     root.fill(&WHITE).map_err(|e| err(&e))?;
@@ -267,26 +275,7 @@ pub fn scatter(
     sets: &[(String, Vec<(f64, f64)>)],
 ) -> Result<()> {
     register_font();
-    let pts = sets.iter().flat_map(|s| s.1.iter());
-    let (mut x0, mut x1, mut y0, mut y1) = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    );
-    for &(x, y) in pts {
-        x0 = x0.min(x);
-        x1 = x1.max(x);
-        y0 = y0.min(y);
-        y1 = y1.max(y);
-    }
-    if !x0.is_finite() {
-        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
-    }
-    let (x1, y1) = (
-        if x1 > x0 { x1 } else { x0 + 1.0 },
-        if y1 > y0 { y1 } else { y0 + 1.0 },
-    );
+    let (x0, x1, y0, y1) = bounds(sets.iter().flat_map(|s| s.1.iter()));
     let px = (x1 - x0) * 0.05;
     let py = (y1 - y0) * 0.08;
     let root = BitMapBackend::new(path, SIZE).into_drawing_area();

@@ -420,44 +420,25 @@ impl Writer {
                 .columns_of_unit_batches()?,
             )?;
         }
-        // Wind at the UAV and rotor wake at the load, as velocity arrows [m/s → 0.1 m].
-        if f.iter().any(|x| x.wind != [0.0; 3] || x.wake != [0.0; 3]) {
+        // Wind at the UAV and rotor wake at the load, as velocity arrows [m/s → 0.1 m]; the
+        // disturbance forces (pushes, drag, downwash) at the body they act on.
+        type Pick = fn(&Frame) -> [f32; 3];
+        let arrows: [(&str, Pick, Pick, f32); 4] = [
+            ("wind", |x| x.wind, |x| x.uav, 0.1),
+            ("wake", |x| x.wake, |x| x.load, 0.1),
+            ("load_force", |x| x.load_force, |x| x.load, ARROW_M_PER_N),
+            ("uav_force", |x| x.uav_force, |x| x.uav, ARROW_M_PER_N),
+        ];
+        for (name, vector, origin, scale) in arrows {
+            if f.iter().all(|x| vector(x) == [0.0; 3]) {
+                continue;
+            }
             rec.send_columns(
-                format!("{}/world/disturbance/wind", self.root),
+                format!("{}/world/disturbance/{name}", self.root),
                 [times()],
-                rerun::Arrows3D::from_vectors(f.iter().map(|x| x.wind.map(|c| c * 0.1)))
-                    .with_origins(f.iter().map(|x| x.uav))
+                rerun::Arrows3D::from_vectors(f.iter().map(|x| vector(x).map(|c| c * scale)))
+                    .with_origins(f.iter().map(origin))
                     .columns_of_unit_batches()?,
-            )?;
-            rec.send_columns(
-                format!("{}/world/disturbance/wake", self.root),
-                [times()],
-                rerun::Arrows3D::from_vectors(f.iter().map(|x| x.wake.map(|c| c * 0.1)))
-                    .with_origins(f.iter().map(|x| x.load))
-                    .columns_of_unit_batches()?,
-            )?;
-        }
-        // Disturbance forces (pushes, drag, downwash) as arrows at the body they act on.
-        if f.iter()
-            .any(|x| x.load_force != [0.0; 3] || x.uav_force != [0.0; 3])
-        {
-            rec.send_columns(
-                self.path("world/disturbance/load_force"),
-                [times()],
-                rerun::Arrows3D::from_vectors(
-                    f.iter().map(|x| x.load_force.map(|c| c * ARROW_M_PER_N)),
-                )
-                .with_origins(f.iter().map(|x| x.load))
-                .columns_of_unit_batches()?,
-            )?;
-            rec.send_columns(
-                self.path("world/disturbance/uav_force"),
-                [times()],
-                rerun::Arrows3D::from_vectors(
-                    f.iter().map(|x| x.uav_force.map(|c| c * ARROW_M_PER_N)),
-                )
-                .with_origins(f.iter().map(|x| x.uav))
-                .columns_of_unit_batches()?,
             )?;
         }
         Ok(())
