@@ -22,13 +22,7 @@ pub struct AtomicFile {
 impl AtomicFile {
     /// Starts writing `dest` (through `.<name>.<pid>.partial` beside it).
     pub fn create(dest: &Path) -> anyhow::Result<Self> {
-        let name = dest
-            .file_name()
-            .with_context(|| format!("{}: not a file name", dest.display()))?
-            .to_string_lossy()
-            .into_owned();
-        // One partial name per process, so concurrent runs into one directory cannot collide.
-        let tmp = dest.with_file_name(format!(".{name}.{}.partial", std::process::id()));
+        let tmp = partial_path(dest)?;
         let file =
             File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
         Ok(Self {
@@ -50,15 +44,28 @@ impl AtomicFile {
             .and_then(|_| w.get_ref().sync_all())
             .with_context(|| format!("cannot write {}", self.tmp.display()))?;
         drop(w);
-        std::fs::rename(&self.tmp, &self.dest).with_context(|| {
-            format!(
-                "cannot rename {} to {}",
-                self.tmp.display(),
-                self.dest.display()
-            )
-        })?;
+        rename_into_place(&self.tmp, &self.dest)?;
         Ok(self.dest.clone())
     }
+}
+
+/// The temporary name of `dest` while it is written: `.<name>.<pid>.partial` beside it, one
+/// per process, so concurrent runs into one directory cannot collide.
+pub fn partial_path(dest: &Path) -> anyhow::Result<PathBuf> {
+    let name = dest
+        .file_name()
+        .with_context(|| format!("{}: not a file name", dest.display()))?;
+    Ok(dest.with_file_name(format!(
+        ".{}.{}.partial",
+        name.to_string_lossy(),
+        std::process::id()
+    )))
+}
+
+/// Renames a finished temporary file to its final name.
+pub fn rename_into_place(tmp: &Path, dest: &Path) -> anyhow::Result<()> {
+    std::fs::rename(tmp, dest)
+        .with_context(|| format!("cannot rename {} to {}", tmp.display(), dest.display()))
 }
 
 impl Drop for AtomicFile {

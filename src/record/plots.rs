@@ -259,8 +259,7 @@ pub fn write_run_plots(dir: &Path, runs: &[&RunOutput]) -> Result<Vec<PathBuf>> 
         // Rendered under a temporary name, renamed when complete.
         let tmp = dir.join(format!(".{file}.{}.partial.png", std::process::id()));
         figure(&tmp, title, y_label, &lines(runs, &signals))?;
-        std::fs::rename(&tmp, &path)
-            .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))?;
+        super::rename_into_place(&tmp, &path)?;
         written.push(path);
     }
     Ok(written)

@@ -50,14 +50,7 @@ impl RrdFile {
     /// with a fixed recording id and no wall-clock log time, and sends the default blueprint
     /// for the given run roots.
     pub fn create(dest: &Path, recording_id: &str, roots: &[String]) -> Result<Self> {
-        let name = dest
-            .file_name()
-            .with_context(|| format!("{}: not a file name", dest.display()))?;
-        let tmp = dest.with_file_name(format!(
-            ".{}.{}.partial",
-            name.to_string_lossy(),
-            std::process::id()
-        ));
+        let tmp = super::partial_path(dest)?;
         // Fail early, with the path, if the directory is not writable.
         std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
         let stream = rerun::RecordingStreamBuilder::new("uosl")
@@ -90,13 +83,7 @@ impl RrdFile {
             .flush_blocking()
             .with_context(|| format!("cannot write {}", self.tmp.display()))?;
         drop(self.stream);
-        std::fs::rename(&self.tmp, &self.dest).with_context(|| {
-            format!(
-                "cannot rename {} to {}",
-                self.tmp.display(),
-                self.dest.display()
-            )
-        })?;
+        super::rename_into_place(&self.tmp, &self.dest)?;
         Ok(self.dest)
     }
 }
