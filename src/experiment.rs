@@ -125,7 +125,6 @@ pub fn run_recorded(
             o.plant.name()
         )
     };
-    let mut controllers;
     let mut open;
     let mut closed;
     let driver: &mut dyn crate::sim::Driver = match &sc.closed_loop {
@@ -137,8 +136,8 @@ pub fn run_recorded(
                 );
             }
             open = OpenLoop {
-                params: &sc.params,
-                inputs: &sc.inputs,
+                params: sc.params.clone(),
+                inputs: sc.inputs.clone(),
                 dt: o.dt,
             };
             &mut open
@@ -147,8 +146,12 @@ pub fn run_recorded(
             let every = cl
                 .control_every(o.dt)
                 .map_err(|e| anyhow::anyhow!("{}: {e}", sc.file.display()))?;
-            controllers = cl.build(&sc.params, o.controller);
-            closed = ClosedLoopDriver::new(&mut controllers, &cl.reference, every, o.dt);
+            closed = ClosedLoopDriver::new(
+                cl.build(&sc.params, o.controller),
+                cl.reference.clone(),
+                every,
+                o.dt,
+            );
             closed.sensors = sc.sensors();
             &mut closed
         }
@@ -257,4 +260,126 @@ pub fn write_report(
         serde_json::to_string_pretty(&json)?.as_bytes(),
     )?;
     Ok(s)
+}
+
+/// A scenario's loop advanced one step at a time, with nothing recorded: what the benchmarks
+/// and `uosl bench` time (controller + sensors + motors + disturbances + plant).
+pub struct Stepper {
+    plant: Box<dyn crate::plant::Plant>,
+    driver: Box<dyn crate::sim::Driver>,
+    env: crate::sim::Environment,
+    input: crate::plant::PlantInput,
+    k: u64,
+    dt: f64,
+}
+
+impl Stepper {
+    /// The loop of `sc` on `plant` (its controller, or `controller` instead; or its open-loop
+    /// inputs), with its sensors, motors and disturbances.
+    pub fn new(
+        sc: &Scenario,
+        plant: PlantKind,
+        controller: Option<ControllerKind>,
+    ) -> Result<Self> {
+        let driver: Box<dyn crate::sim::Driver> = match &sc.closed_loop {
+            Some(cl) => {
+                let every = cl
+                    .control_every(sc.dt())
+                    .map_err(|e| anyhow::anyhow!("{e}"))?;
+                let mut d = ClosedLoopDriver::new(
+                    cl.build(&sc.params, controller),
+                    cl.reference.clone(),
+                    every,
+                    sc.dt(),
+                );
+                d.sensors = sc.sensors();
+                Box::new(d)
+            }
+            None => Box::new(OpenLoop {
+                params: sc.params.clone(),
+                inputs: sc.inputs.clone(),
+                dt: sc.dt(),
+            }),
+        };
+        Ok(Self {
+            plant: sc.build_plant(plant)?,
+            driver,
+            env: sc.environment(),
+            input: Default::default(),
+            k: 0,
+            dt: sc.dt(),
+        })
+    }
+
+    /// One step of the whole loop.
+    pub fn step(&mut self) -> Result<(), crate::plant::PlantError> {
+        crate::sim::prepare(
+            self.plant.as_ref(),
+            self.driver.as_mut(),
+            &mut self.env,
+            &mut self.input,
+            self.k,
+            self.dt,
+        );
+        self.plant.step(&self.input, self.dt)?;
+        self.k += 1;
+        Ok(())
+    }
+}
+
+/// One row of `uosl bench`.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchRow {
+    /// Scenario name.
+    pub scenario: String,
+    /// Plant.
+    pub plant: String,
+    /// Steps timed.
+    pub steps: u64,
+    /// Steps per second (wall).
+    pub steps_per_s: f64,
+    /// Wall time per step [µs].
+    pub us_per_step: f64,
+    /// Simulated time / wall time.
+    pub real_time_factor: f64,
+    /// Why it did not run, when it did not.
+    pub skipped: Option<String>,
+}
+
+/// Times `sc`'s loop (nothing recorded) on `plant` over its duration, median of 3 passes.
+pub fn bench(sc: &Scenario, plant: PlantKind) -> BenchRow {
+    let steps = (sc.spec.duration / sc.dt()).round() as u64;
+    let mut row = BenchRow {
+        scenario: sc.name().into(),
+        plant: plant.name().into(),
+        steps,
+        steps_per_s: f64::NAN,
+        us_per_step: f64::NAN,
+        real_time_factor: f64::NAN,
+        skipped: None,
+    };
+    let mut times = Vec::new();
+    for _ in 0..3 {
+        let mut s = match Stepper::new(sc, plant, None) {
+            Ok(s) => s,
+            Err(e) => {
+                row.skipped = Some(format!("{e:#}"));
+                return row;
+            }
+        };
+        let t0 = std::time::Instant::now();
+        for _ in 0..steps {
+            if let Err(e) = s.step() {
+                row.skipped = Some(e.to_string());
+                return row;
+            }
+        }
+        times.push(t0.elapsed().as_secs_f64());
+    }
+    times.sort_by(f64::total_cmp);
+    let wall = times[1];
+    row.steps_per_s = steps as f64 / wall;
+    row.us_per_step = wall * 1e6 / steps as f64;
+    row.real_time_factor = sc.spec.duration / wall;
+    row
 }

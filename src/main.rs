@@ -102,6 +102,15 @@ enum Command {
         #[arg(long, default_value = "merged")]
         name: String,
     },
+    /// Time the bundled scenarios (or SCENARIO) on both plants: steps per second and real-time
+    /// factor of the whole loop, nothing recorded (release build for meaningful numbers).
+    Bench {
+        /// Scenario files (default: every file in assets/scenarios).
+        scenarios: Vec<PathBuf>,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Run both plants on the same input; report their differences, energy drift and a
     /// dt-convergence table (printed, and written as validation.md and validation.json).
     Validate {
@@ -194,6 +203,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+        Command::Bench { scenarios, json } => bench_cmd(scenarios, json),
         Command::Validate { scenario, out } => validate(&scenario, out, cli.quiet),
         Command::Model {
             vehicle,
@@ -415,6 +425,55 @@ fn sweep_cmd(
             rows.len() as f64 / wall,
             dir.display()
         );
+    }
+    Ok(())
+}
+
+fn bench_cmd(scenarios: Vec<PathBuf>, json: bool) -> Result<()> {
+    let files = if scenarios.is_empty() {
+        let dir = Path::new("assets/scenarios");
+        let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+            .with_context(|| {
+                format!(
+                    "cannot list {} (run from the project root, or name scenarios)",
+                    dir.display()
+                )
+            })?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .collect();
+        v.sort();
+        v
+    } else {
+        scenarios
+    };
+    let mut rows = Vec::new();
+    for f in &files {
+        let sc = Scenario::load(f)?;
+        for plant in [PlantKind::Analytic, PlantKind::Rapier] {
+            rows.push(uosl::experiment::bench(&sc, plant));
+        }
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+        return Ok(());
+    }
+    println!("| scenario | plant | steps | steps/s | µs/step | real-time factor |");
+    println!("|---|---|---|---|---|---|");
+    for r in &rows {
+        match &r.skipped {
+            Some(why) => println!(
+                "| {} | {} | {} | – | – | {} |",
+                r.scenario,
+                r.plant,
+                r.steps,
+                why.lines().next().unwrap_or("")
+            ),
+            None => println!(
+                "| {} | {} | {} | {:.0} | {:.2} | {:.0} |",
+                r.scenario, r.plant, r.steps, r.steps_per_s, r.us_per_step, r.real_time_factor
+            ),
+        }
     }
     Ok(())
 }

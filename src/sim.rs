@@ -194,18 +194,18 @@ pub trait Driver {
 }
 
 /// Open-loop driver: the schedule's thrusts at each step's start.
-pub struct OpenLoop<'a> {
+pub struct OpenLoop {
     /// Vehicle (for the mixer).
-    pub params: &'a Params,
+    pub params: Params,
     /// The schedule.
-    pub inputs: &'a InputSchedule,
+    pub inputs: InputSchedule,
     /// Step [s].
     pub dt: f64,
 }
 
-impl Driver for OpenLoop<'_> {
+impl Driver for OpenLoop {
     fn drive(&mut self, _k: u64, t: f64, _state: &State) -> ([f64; 4], Option<Command>) {
-        (self.inputs.rotor_thrusts(self.params, t, self.dt), None)
+        (self.inputs.rotor_thrusts(&self.params, t, self.dt), None)
     }
 }
 
@@ -237,11 +237,11 @@ impl ControllerSchedule {
 
 /// Closed-loop driver: every `control_every` steps the true state goes through the sensors
 /// (perfect for now) to the active controller, whose rotor thrusts are held until its next tick.
-pub struct ClosedLoopDriver<'a> {
+pub struct ClosedLoopDriver {
     /// The controllers.
-    pub controllers: &'a mut ControllerSchedule,
+    pub controllers: ControllerSchedule,
     /// The reference.
-    pub reference: &'a ReferenceProfile,
+    pub reference: ReferenceProfile,
     /// Plant steps per controller tick.
     pub control_every: u64,
     /// Step [s].
@@ -251,11 +251,11 @@ pub struct ClosedLoopDriver<'a> {
     held: Option<Command>,
 }
 
-impl<'a> ClosedLoopDriver<'a> {
+impl ClosedLoopDriver {
     /// A driver ticking the scheduled controllers every `control_every` steps of `dt`.
     pub fn new(
-        controllers: &'a mut ControllerSchedule,
-        reference: &'a ReferenceProfile,
+        controllers: ControllerSchedule,
+        reference: ReferenceProfile,
         control_every: u64,
         dt: f64,
     ) -> Self {
@@ -270,7 +270,7 @@ impl<'a> ClosedLoopDriver<'a> {
     }
 }
 
-impl Driver for ClosedLoopDriver<'_> {
+impl Driver for ClosedLoopDriver {
     fn drive(&mut self, k: u64, t: f64, state: &State) -> ([f64; 4], Option<Command>) {
         // The sensors run at every step (their own rates and delays), the controller at its tick.
         let estimate = match self.sensors.as_mut() {
@@ -317,6 +317,31 @@ impl Environment {
     }
 }
 
+/// One step's data path before the plant moves: true state -> driver (sensors -> controller
+/// -> mixer) -> actuators -> + disturbances, into `input`. Returns the state and the command.
+pub fn prepare(
+    plant: &dyn Plant,
+    driver: &mut dyn Driver,
+    env: &mut Environment,
+    input: &mut PlantInput,
+    k: u64,
+    dt: f64,
+) -> (State, Option<Command>) {
+    let t = k as f64 * dt;
+    let state = plant.state();
+    let (thrusts, command) = driver.drive(k, t, &state);
+    input.rotor_thrusts = env.actuators.apply(&thrusts, dt);
+    let context = crate::disturbance::Context {
+        params: &env.params,
+        state: &state,
+        load_position: plant.load_position(),
+        load_velocity: plant.load_velocity(),
+        rotor_thrusts: &input.rotor_thrusts,
+    };
+    input.external = env.disturbances.wrench(t, dt, &context);
+    (state, command)
+}
+
 /// The one loop (DESIGN.md 1): state -> driver -> rotor thrusts -> plant, a sample to the
 /// recorder every `sample_every` steps; `progress(k, n)` is called every few hundred steps.
 pub fn run(
@@ -331,18 +356,7 @@ pub fn run(
     let mut input = PlantInput::default();
     for k in 0..=timing.steps {
         let t = k as f64 * dt;
-        let state = plant.state();
-        // driver (sensors -> controller -> mixer) -> actuators -> + disturbances -> plant
-        let (thrusts, command) = driver.drive(k, t, &state);
-        input.rotor_thrusts = env.actuators.apply(&thrusts, dt);
-        let context = crate::disturbance::Context {
-            params: &env.params,
-            state: &state,
-            load_position: plant.load_position(),
-            load_velocity: plant.load_velocity(),
-            rotor_thrusts: &input.rotor_thrusts,
-        };
-        input.external = env.disturbances.wrench(t, dt, &context);
+        let (state, command) = prepare(plant, driver, env, &mut input, k, dt);
         let on_grid = k % timing.sample_every == 0;
         // A push may be shorter than any grid: offer its steps to the recorders.
         let pushing = env.disturbances.pushes.iter().any(|p| {
@@ -393,8 +407,8 @@ pub fn run_open_loop(
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<(), SimError> {
     let mut driver = OpenLoop {
-        params,
-        inputs,
+        params: params.clone(),
+        inputs: inputs.clone(),
         dt: timing.dt,
     };
     run(

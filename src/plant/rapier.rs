@@ -350,33 +350,36 @@ impl RapierPlant {
         } else {
             q_now
         };
-        let com = uav.translation();
-        uav.reset_forces(true);
-        uav.reset_torques(true);
+        // Sum the rotor forces and their moments about the CoM here, and hand rapier one
+        // force and one torque (what add_force_at_point would accumulate, with fewer calls).
         let body_z = q_force * DVec3::Z;
+        let mut force = to_glam(&ext.uav_force);
+        let mut torque = q_force * to_glam(&ext.uav_torque);
         for (i, r_i) in mixer.rotor_positions().iter().enumerate() {
             let f_i = input.rotor_thrusts[i];
-            uav.add_force_at_point(body_z * (-f_i), com + q_force * to_glam(r_i), true);
-            uav.add_torque(body_z * (ROTOR_YAW_SIGN[i] * p.torque_ratio * f_i), true);
+            let f = body_z * (-f_i);
+            force += f;
+            // Arm × thrust, plus the yaw reaction ±c_q F_i (EQUATIONS.md 1.5).
+            torque += (q_force * to_glam(r_i)).cross(f)
+                + body_z * (ROTOR_YAW_SIGN[i] * p.torque_ratio * f_i);
         }
-        uav.add_force(to_glam(&ext.uav_force), true);
-        uav.add_torque(q_force * to_glam(&ext.uav_torque), true);
         if self.options.midpoint_inertia {
             // rapier turns the torque into Δω = I_w(R_start)⁻¹ τ h at every substep, with the
             // world inertia of the step's start. The mid-step inertia is the second-order
             // choice, so hand it τ' = I_w(R_start) I_w(R_mid)⁻¹ τ (exact compensation).
             let inertia = to_glam(&p.uav_inertia);
-            let tau = uav.user_torque();
-            let in_mid = q_force * ((q_force.inverse() * tau) / inertia);
-            let tau_comp = q_now * ((q_now.inverse() * in_mid) * inertia);
-            uav.reset_torques(true);
-            uav.add_torque(tau_comp, true);
+            let in_mid = q_force * ((q_force.inverse() * torque) / inertia);
+            torque = q_now * ((q_now.inverse() * in_mid) * inertia);
         }
+        // Bodies never sleep (can_sleep(false)): no need to wake them.
+        uav.reset_forces(false);
+        uav.reset_torques(false);
+        uav.add_force(force, false);
+        uav.add_torque(torque, false);
         let totals = (uav.user_force(), uav.user_torque());
         let load = &mut self.world.bodies[self.load];
-        load.reset_forces(true);
-        load.reset_torques(true);
-        load.add_force(to_glam(&ext.load_force), true);
+        load.reset_forces(false);
+        load.add_force(to_glam(&ext.load_force), false);
         totals
     }
 
@@ -396,6 +399,11 @@ impl RapierPlant {
         let k = 0.5 * self.substep(dt) / dt;
         let shifted = v0.map2(&v1, |a, b| a - (b - a) * k);
         self.set_raw_velocities(&shifted);
+    }
+
+    /// One bare engine step, nothing else (the reference cost in benchmarks).
+    pub fn engine_step_only(&mut self) {
+        self.world.step();
     }
 
     /// The solver options in use.

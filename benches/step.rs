@@ -1,0 +1,130 @@
+//! Per-step costs: the model's terms, one plant step, one controller update, one full
+//! closed-loop step per plant, and the recording's cost per sample.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use std::hint::black_box;
+use uosl::model::{self, Kinematics, Params, State, Vector8};
+use uosl::plant::{AnalyticPlant, Plant, PlantInput, RapierOptions, RapierPlant};
+use uosl::scenario::{ControllerKind, PlantKind, Scenario};
+use uosl::sim::perfect_estimate;
+use uosl_controllers::{Reference, Wrench};
+
+fn sheet_state() -> State {
+    let q = Vector8::from_column_slice(&[0.0, 0.0, -5.0, 0.05, -0.08, 0.3, 0.1, -0.15]);
+    let qd = Vector8::from_column_slice(&[0.2, -0.1, 0.05, 0.1, -0.2, 0.05, 0.3, -0.2]);
+    State::new(q, qd)
+}
+
+fn scenario(name: &str) -> Scenario {
+    Scenario::load(std::path::Path::new(&format!(
+        "{}/assets/scenarios/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    )))
+    .unwrap()
+}
+
+fn model_terms(c: &mut Criterion) {
+    let p = Params::paper();
+    let s = sheet_state();
+    let k = Kinematics::new(&p, &s);
+    c.bench_function("model/kinematics", |b| {
+        b.iter(|| Kinematics::new(black_box(&p), black_box(&s)))
+    });
+    c.bench_function("model/mass_matrix", |b| {
+        b.iter(|| model::mass_matrix(black_box(&p), black_box(&k)))
+    });
+    c.bench_function("model/coriolis", |b| {
+        b.iter(|| model::coriolis(black_box(&p), black_box(&k), black_box(&s)))
+    });
+    c.bench_function("model/gravity", |b| {
+        b.iter(|| model::gravity(black_box(&p), black_box(&k)))
+    });
+    let w = Wrench {
+        collective: -13.6,
+        torque: nalgebra::Vector3::zeros(),
+    };
+    let q = model::generalized_force(&p, &k, &w, &Default::default());
+    c.bench_function("model/forward_dynamics", |b| {
+        b.iter(|| {
+            model::forward_dynamics(black_box(&p), black_box(&k), black_box(&s), black_box(&q))
+                .unwrap()
+        })
+    });
+}
+
+fn plant_steps(c: &mut Criterion) {
+    let p = Params::paper();
+    // Trimmed hover with the offset load: an equilibrium, so the plant can step for ever.
+    let s0 = State::new(
+        Vector8::from_column_slice(&[0.0, 0.0, -10.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        Vector8::zeros(),
+    );
+    let (up, torque) = uosl::sim::hover_trim(&p, &s0);
+    let input = PlantInput {
+        rotor_thrusts: p.mixer().thrusts(&Wrench {
+            collective: -up,
+            torque,
+        }),
+        ..Default::default()
+    };
+    let mut a = AnalyticPlant::new(p.clone(), s0);
+    c.bench_function("plant/analytic_rk4_step", |b| {
+        b.iter(|| a.step(black_box(&input), 1e-3).unwrap())
+    });
+    let mut r = RapierPlant::new(p.clone(), s0, RapierOptions::default());
+    c.bench_function("plant/rapier_step", |b| {
+        b.iter(|| r.step(black_box(&input), 1e-3).unwrap())
+    });
+    // The rapier cable world alone, without our force application and state extraction.
+    let mut bare = RapierPlant::new(p, s0, RapierOptions::default());
+    c.bench_function("plant/rapier_world_step_only", |b| {
+        b.iter(|| bare.engine_step_only())
+    });
+}
+
+fn controller_updates(c: &mut Criterion) {
+    let sc = scenario("hover_swing");
+    let cl = sc.closed_loop.clone().unwrap();
+    let e = perfect_estimate(&sheet_state());
+    let r = Reference {
+        load_velocity: nalgebra::Vector3::new(0.07, -0.42, -0.03),
+        yaw: 0.3,
+        ..Default::default()
+    };
+    for kind in [
+        ControllerKind::Proposed,
+        ControllerKind::Backstepping,
+        ControllerKind::Geometric,
+        ControllerKind::Pid,
+    ] {
+        let mut ctl = cl.controller(kind, &sc.params);
+        c.bench_function(&format!("controller/{}", kind.name()), |b| {
+            b.iter(|| ctl.update(black_box(&e), black_box(&r), 1e-3))
+        });
+    }
+}
+
+fn closed_loop_steps(c: &mut Criterion) {
+    // gust_step: controller + sensors + motors + wind, drag, downwash + plant, per step.
+    let sc = scenario("gust_step");
+    for kind in [PlantKind::Analytic, PlantKind::Rapier] {
+        let mut stepper = uosl::experiment::Stepper::new(&sc, kind, None).unwrap();
+        c.bench_function(&format!("closed_loop/{}_gust_step", kind.name()), |b| {
+            b.iter(|| stepper.step().unwrap())
+        });
+    }
+    let sc = scenario("flight_L012");
+    for kind in [PlantKind::Analytic, PlantKind::Rapier] {
+        let mut stepper = uosl::experiment::Stepper::new(&sc, kind, None).unwrap();
+        c.bench_function(&format!("closed_loop/{}_flight", kind.name()), |b| {
+            b.iter(|| stepper.step().unwrap())
+        });
+    }
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(30).warm_up_time(std::time::Duration::from_millis(300)).measurement_time(std::time::Duration::from_secs(2));
+    targets = model_terms, plant_steps, controller_updates, closed_loop_steps
+}
+criterion_main!(benches);
