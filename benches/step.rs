@@ -122,9 +122,49 @@ fn closed_loop_steps(c: &mut Criterion) {
     }
 }
 
+fn recording_per_sample(c: &mut Criterion) {
+    use uosl::record::{
+        csv::CsvRecorder,
+        rrd::{RrdFile, RrdRecorder},
+    };
+    use uosl::sim::Recorder;
+    // One realistic closed-loop sample, recorded again and again.
+    let sc = scenario("flight_L012");
+    let dir = std::env::temp_dir().join(format!("uosl-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = uosl::experiment::run_to_dir(
+        &sc,
+        &uosl::experiment::RunOptions {
+            sample: 0.5,
+            ..uosl::experiment::RunOptions::of(&sc)
+        },
+        &dir,
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let mut sample = out.trajectory.samples[20];
+    let mut csv = CsvRecorder::create(&dir.join("bench.csv")).unwrap();
+    c.bench_function("record/csv_row", |b| {
+        b.iter(|| csv.record(black_box(&sample)).unwrap())
+    });
+    let file = RrdFile::create(&dir.join("bench.rrd"), "bench", &["bench".into()]).unwrap();
+    let mut rrd = RrdRecorder::new(&file, "bench", &sc.params, Default::default());
+    let mut t = 0.0;
+    c.bench_function("record/rrd_sample_with_scene_frame", |b| {
+        b.iter(|| {
+            t += 1.0 / 60.0;
+            sample.time = t;
+            rrd.record(black_box(&sample)).unwrap()
+        })
+    });
+    drop(rrd);
+    drop(file);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(30).warm_up_time(std::time::Duration::from_millis(300)).measurement_time(std::time::Duration::from_secs(2));
-    targets = model_terms, plant_steps, controller_updates, closed_loop_steps
+    targets = model_terms, plant_steps, controller_updates, closed_loop_steps, recording_per_sample
 }
 criterion_main!(benches);
