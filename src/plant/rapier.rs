@@ -507,10 +507,10 @@ impl Plant for RapierPlant {
         let (mass, gravity) = (self.params.load_mass, self.params.gravity);
         let ext = &input.external;
         let f_load = to_glam(&ext.load_force);
-        let load_v_start = self.velocities().load_lin;
         let mut v1 = self.velocities();
+        let load_v_start = v1.load_lin;
         for _ in 0..n {
-            let v0 = self.velocities();
+            let v0 = v1;
             let raw0 = self.raw_velocities();
             let (f_uav, t_uav) = self.apply_forces(input, h, v0.uav_ang);
             self.world.step();
@@ -549,7 +549,9 @@ impl Plant for RapierPlant {
                 time: self.time,
             });
         }
-        let yaw = euler_from_rotation(&quat_to_rotation(uav.rotation())).z;
+        // ψ of the ZYX angles straight from the quaternion: atan2(R21, R11).
+        let q = uav.rotation();
+        let yaw = (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z));
         self.last_yaw += wrap_angle(yaw - self.last_yaw);
         Ok(())
     }
