@@ -41,23 +41,20 @@ fn count(n: usize, mut f: impl FnMut()) -> usize {
     ALLOCATIONS.load(Ordering::Relaxed)
 }
 
-/// Our side of the loop (controllers, sensors, motors, disturbances, the analytic plant, the
-/// rapier plant's own code) allocates nothing per step. rapier 0.36 itself allocates inside
-/// `PhysicsPipeline::step` (the modified-bodies list, the joint interaction list, the narrow
-/// phase's solver graph and the island solver's setup: 4 per step here); the rapier closed loop
-/// must allocate exactly what a bare rapier plant step does, no more.
+/// No allocation per step anywhere in the closed loop: controllers, sensors, motors,
+/// disturbances and both plants, rapier's own `PhysicsPipeline::step` included. The engine
+/// half of this holds because of our rapier patch (vendor/rapier3d-f64/UOSL-PATCH.md): stock
+/// rapier 0.36.1 allocates 3 times per step here (the modified-body list and the joint
+/// selection, both because forces went through `get_mut`, and the solver's `StageSync`), 4 with
+/// its debug assertions on. The rapier dev profile has those assertions off (Cargo.toml), so
+/// this test sees the engine as the release build runs it.
 #[test]
 fn closed_loop_steps_do_not_allocate() {
     use uosl::experiment::Stepper;
     use uosl::model::{Params, State, Vector8};
     use uosl::plant::{Plant, PlantInput, RapierOptions, RapierPlant};
     use uosl::scenario::{ControllerKind, PlantKind, Scenario};
-    let path = format!(
-        "{}/assets/scenarios/gust_step.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let sc = Scenario::load(std::path::Path::new(&path)).unwrap();
-    // The bare rapier plant, stepping a trimmed hover.
+    // The bare rapier plant, stepping a trimmed hover with the offset load.
     let p = Params::paper();
     let s0 = State::new(
         Vector8::from_column_slice(&[0.0, 0.0, -10.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
@@ -75,34 +72,39 @@ fn closed_loop_steps_do_not_allocate() {
     for _ in 0..2000 {
         bare.step(&input, 1e-3).unwrap();
     }
+    // This is the only test in this binary, so no other thread allocates meanwhile.
     let engine = count(2000, || bare.step(&input, 1e-3).unwrap());
-    assert!(
-        engine <= 4 * 2000,
-        "the engine's own allocations grew: {engine}"
+    assert_eq!(
+        engine, 0,
+        "the rapier plant allocated {engine} times in 2000 steps"
     );
-    for plant in [PlantKind::Analytic, PlantKind::Rapier] {
-        for controller in [
-            ControllerKind::Proposed,
-            ControllerKind::Backstepping,
-            ControllerKind::Geometric,
-            ControllerKind::Pid,
-        ] {
-            let mut s = Stepper::new(&sc, plant, Some(controller)).unwrap();
-            // Warm up: buffers (sensor delay queues, the engine's work arrays) reach their size.
-            for _ in 0..2000 {
-                s.step().unwrap();
+    // gust_step has every per-step stage on: Dryden wind, drag, downwash, sensor rates,
+    // delays and noise, motor lag and thrust limits. flight_L012 is the clean paper setting.
+    for name in ["gust_step", "flight_L012"] {
+        let path = format!(
+            "{}/assets/scenarios/{name}.toml",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let sc = Scenario::load(std::path::Path::new(&path)).unwrap();
+        for plant in [PlantKind::Analytic, PlantKind::Rapier] {
+            for controller in [
+                ControllerKind::Proposed,
+                ControllerKind::Backstepping,
+                ControllerKind::Geometric,
+                ControllerKind::Pid,
+            ] {
+                let mut s = Stepper::new(&sc, plant, Some(controller)).unwrap();
+                // Warm up: buffers (sensor delay queues, the engine's work arrays) reach
+                // their size. The window below spans gust_step's 4 s velocity step.
+                for _ in 0..2000 {
+                    s.step().unwrap();
+                }
+                let n = count(4000, || s.step().unwrap());
+                assert_eq!(
+                    n, 0,
+                    "{name}, {plant:?} with {controller:?}: {n} allocations in 4000 steps"
+                );
             }
-            // This is the only test in this binary, so no other thread allocates meanwhile.
-            let n = count(2000, || s.step().unwrap());
-            let allowed = if plant == PlantKind::Rapier {
-                engine
-            } else {
-                0
-            };
-            assert_eq!(
-                n, allowed,
-                "{plant:?} with {controller:?}: {n} allocations in 2000 steps"
-            );
         }
     }
 }

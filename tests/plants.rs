@@ -201,3 +201,47 @@ fn analytic_plant_refuses_the_euler_singularity() {
     // Through the flip the rigid link holds: the hook-to-anchor gap stays at solver residue.
     assert!(r.joint_gap() < 1e-5, "gap {}", r.joint_gap());
 }
+
+/// A NaN or infinite input is refused by both plants, and the state is left as it was.
+/// rapier alone would quarantine a NaN force to zero and step on, a silent wrong answer.
+#[test]
+fn non_finite_inputs_are_refused() {
+    use uosl::plant::{Plant, PlantError, PlantInput};
+    let s0 = State::new(
+        Vector8::from_column_slice(&[0.0, 0.0, -10.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        Vector8::zeros(),
+    );
+    let mut bad_thrust = PlantInput::default();
+    bad_thrust.rotor_thrusts[2] = f64::NAN;
+    let mut bad_load = PlantInput::default();
+    bad_load.external.load_force.x = f64::INFINITY;
+    let mut bad_torque = PlantInput::default();
+    bad_torque.external.uav_torque.z = f64::NAN;
+    let mut plants: Vec<Box<dyn Plant>> = vec![
+        Box::new(AnalyticPlant::new(Params::paper(), s0)),
+        Box::new(RapierPlant::new(
+            Params::paper(),
+            s0,
+            RapierOptions::default(),
+        )),
+    ];
+    for plant in plants.iter_mut() {
+        // A few good steps first, so the engine's force path is warm.
+        for _ in 0..10 {
+            plant.step(&PlantInput::default(), 1e-3).unwrap();
+        }
+        let before = plant.state();
+        for input in [&bad_thrust, &bad_load, &bad_torque] {
+            let err = plant
+                .step(input, 1e-3)
+                .expect_err("non-finite input must stop the run");
+            assert!(matches!(err, PlantError::InputNotFinite { .. }), "{err}");
+            assert!(err.to_string().contains("non-finite input"), "{err}");
+            assert_eq!(
+                plant.state(),
+                before,
+                "a refused step must not move the plant"
+            );
+        }
+    }
+}

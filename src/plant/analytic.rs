@@ -92,6 +92,12 @@ impl Plant for AnalyticPlant {
     }
 
     fn step(&mut self, input: &PlantInput, dt: f64) -> Result<(), PlantError> {
+        if !input.is_finite() {
+            return Err(PlantError::InputNotFinite {
+                plant: "analytic",
+                time: self.time,
+            });
+        }
         let p = &self.params;
         let s0 = self.state;
         let diverged = |_| PlantError::Diverged {

@@ -22,12 +22,33 @@ pub struct PlantInput {
     pub external: ExternalWrench,
 }
 
+impl PlantInput {
+    /// Whether every thrust and wrench component is finite. Plants refuse a non-finite input
+    /// (`PlantError::InputNotFinite`) rather than step on it: rapier would quarantine a NaN
+    /// force to zero and carry on, which is a silent wrong answer.
+    pub fn is_finite(&self) -> bool {
+        let e = &self.external;
+        self.rotor_thrusts.iter().all(|f| f.is_finite())
+            && e.uav_force.iter().all(|f| f.is_finite())
+            && e.uav_torque.iter().all(|f| f.is_finite())
+            && e.load_force.iter().all(|f| f.is_finite())
+    }
+}
+
 /// A plant failure: the simulation cannot go on.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum PlantError {
     /// The state became NaN or infinite.
     #[error("{plant} plant diverged at t = {time:.4} s: the state is not finite")]
     Diverged {
+        /// Which plant.
+        plant: &'static str,
+        /// Simulated time [s].
+        time: f64,
+    },
+    /// The input (rotor thrusts or an external wrench) was NaN or infinite.
+    #[error("{plant} plant was given a non-finite input at t = {time:.4} s (rotor thrusts or an external force)")]
+    InputNotFinite {
         /// Which plant.
         plant: &'static str,
         /// Simulated time [s].

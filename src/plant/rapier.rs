@@ -8,7 +8,7 @@ use nalgebra::{Matrix3, Vector2, Vector3};
 use rapier3d_f64::math::{Matrix as DMat3, Pose, Rotation as DQuat, Vector as DVec3};
 use rapier3d_f64::prelude::{
     ImpulseJointHandle, MassProperties, PhysicsWorld, RevoluteJointBuilder, RigidBodyBuilder,
-    RigidBodyHandle, RopeJointBuilder, SphericalJointBuilder,
+    RigidBodyHandle, RigidBodySet, RopeJointBuilder, SphericalJointBuilder,
 };
 use serde::{Deserialize, Serialize};
 
@@ -342,8 +342,7 @@ impl RapierPlant {
         let p = &self.params;
         let mixer = p.mixer();
         let ext = &input.external;
-        let uav = &mut self.world.bodies[self.uav];
-        let q_now = *uav.rotation();
+        let q_now = *self.world.bodies[self.uav].rotation();
         // Attitude at mid-step (see `RapierOptions::midpoint_forces`).
         let q_force = if self.options.midpoint_forces {
             (DQuat::from_scaled_axis(w_world * (0.5 * dt)) * q_now).normalize()
@@ -371,16 +370,26 @@ impl RapierPlant {
             let in_mid = q_force * ((q_force.inverse() * torque) / inertia);
             torque = q_now * ((q_now.inverse() * in_mid) * inertia);
         }
-        // Bodies never sleep (can_sleep(false)): no need to wake them.
-        uav.reset_forces(false);
-        uav.reset_torques(false);
-        uav.add_force(force, false);
-        uav.add_torque(torque, false);
-        let totals = (uav.user_force(), uav.user_torque());
-        let load = &mut self.world.bodies[self.load];
-        load.reset_forces(false);
-        load.add_force(to_glam(&ext.load_force), false);
-        totals
+        let f_load = to_glam(&ext.load_force);
+        Self::set_user_wrench(&mut self.world.bodies, self.uav, force, torque);
+        Self::set_user_wrench(&mut self.world.bodies, self.load, f_load, DVec3::ZERO);
+        (force, torque)
+    }
+
+    /// Replaces a body's user force and torque (world axes). The forces change at every step,
+    /// so they go through the untracked setter of our rapier patch (vendor/rapier3d-f64,
+    /// UOSL-PATCH.md): `get_mut` would mark the body modified, which makes rapier rebuild its
+    /// joint assembly and active-set caches and allocate, every step, for a change its solver
+    /// reads afresh anyway. Where the setter declines (a non-finite value, a sleeping body),
+    /// the tracked path does it, so rapier's own checks see the value as before.
+    fn set_user_wrench(bodies: &mut RigidBodySet, body: RigidBodyHandle, f: DVec3, t: DVec3) {
+        if !bodies.set_user_force_and_torque(body, f, t) {
+            let rb = &mut bodies[body];
+            rb.reset_forces(true);
+            rb.reset_torques(true);
+            rb.add_force(f, true);
+            rb.add_torque(t, true);
+        }
     }
 
     /// Before the first step: replace v(0) by v(−h/2) = v(0) − a(0) h/2, with a(0) measured by
@@ -495,6 +504,12 @@ impl Plant for RapierPlant {
     }
 
     fn step(&mut self, input: &PlantInput, dt: f64) -> Result<(), PlantError> {
+        if !input.is_finite() {
+            return Err(PlantError::InputNotFinite {
+                plant: "rapier",
+                time: self.time,
+            });
+        }
         let n = self.options.engine_steps.max(1);
         let h = dt / n as f64;
         self.world.integration_parameters.dt = h;
