@@ -86,43 +86,6 @@ impl Mixer {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn equations_sheet_vector() {
-        // EQUATIONS.md 7: mixer(F_l = −13.6, τ_b = [0.1, −0.05, 0.02]).
-        let m = Mixer::new(0.225, 0.016);
-        let f = m.thrusts(&Wrench {
-            collective: -13.6,
-            torque: Vector3::new(0.1, -0.05, 0.02),
-        });
-        let expect = [3.476798, 3.948202, 3.166067, 3.008933];
-        for i in 0..4 {
-            assert!((f[i] - expect[i]).abs() < 1e-6, "{f:?}");
-        }
-    }
-
-    #[test]
-    fn inverse_is_exact() {
-        let m = Mixer::new(0.225, 0.016);
-        let f = [1.0, 2.5, 3.25, 0.5];
-        let back = m.thrusts(&m.wrench(&f));
-        for i in 0..4 {
-            assert!((back[i] - f[i]).abs() < 1e-12);
-        }
-        // Rotor geometry agrees with the matrix: τ = Σ r_i × (0,0,−F_i) + yaw reaction.
-        let w = m.wrench(&f);
-        let mut tau = Vector3::zeros();
-        for (i, r) in m.rotor_positions().iter().enumerate() {
-            tau += r.cross(&Vector3::new(0.0, 0.0, -f[i]));
-            tau.z += ROTOR_YAW_SIGN[i] * m.torque_ratio * f[i];
-        }
-        assert!((tau - w.torque).norm() < 1e-12);
-    }
-}
-
 /// Rotor thrusts for `(F_l, τ_b)` within `[0, f_max]`, with the priority of EQUATIONS.md P6:
 /// roll and pitch torque are kept, the collective gives way first, then yaw torque, and only
 /// then roll and pitch are scaled. Returns the thrusts and whether anything was limited.
@@ -172,4 +135,41 @@ pub fn saturate(
     let d = [d[0] * s, d[1] * s, d[2] * s, d[3] * s];
     let out = fit(&d, want).unwrap_or([f_max / 2.0; 4]);
     (out, true)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn equations_sheet_vector() {
+        // EQUATIONS.md 7: mixer(F_l = −13.6, τ_b = [0.1, −0.05, 0.02]).
+        let m = Mixer::new(0.225, 0.016);
+        let f = m.thrusts(&Wrench {
+            collective: -13.6,
+            torque: Vector3::new(0.1, -0.05, 0.02),
+        });
+        let expect = [3.476798, 3.948202, 3.166067, 3.008933];
+        for i in 0..4 {
+            assert!((f[i] - expect[i]).abs() < 1e-6, "{f:?}");
+        }
+    }
+
+    #[test]
+    fn inverse_is_exact() {
+        let m = Mixer::new(0.225, 0.016);
+        let f = [1.0, 2.5, 3.25, 0.5];
+        let back = m.thrusts(&m.wrench(&f));
+        for i in 0..4 {
+            assert!((back[i] - f[i]).abs() < 1e-12);
+        }
+        // Rotor geometry agrees with the matrix: τ = Σ r_i × (0,0,−F_i) + yaw reaction.
+        let w = m.wrench(&f);
+        let mut tau = Vector3::zeros();
+        for (i, r) in m.rotor_positions().iter().enumerate() {
+            tau += r.cross(&Vector3::new(0.0, 0.0, -f[i]));
+            tau.z += ROTOR_YAW_SIGN[i] * m.torque_ratio * f[i];
+        }
+        assert!((tau - w.torque).norm() < 1e-12);
+    }
 }

@@ -89,7 +89,6 @@ proptest! {
 fn guards_near_singularities() {
     use uosl_controllers::{
         CascadeController, CascadeGains, CascadeOptions, Controller, Estimate, Reference,
-        VehicleModel,
     };
     let v = common::paper_vehicle(8.0);
     let mut c = CascadeController::new(v, CascadeGains::default(), CascadeOptions::default());
