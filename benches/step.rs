@@ -4,7 +4,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 use uosl::model::{self, Kinematics, Params, State, Vector8};
-use uosl::plant::{AnalyticPlant, Plant, PlantInput, RapierOptions, RapierPlant};
+use uosl::plant::{AnalyticPlant, Plant, RapierOptions, RapierPlant};
 use uosl::scenario::{ControllerKind, PlantKind, Scenario};
 use uosl::sim::perfect_estimate;
 use uosl_controllers::{Reference, Wrench};
@@ -55,18 +55,7 @@ fn model_terms(c: &mut Criterion) {
 fn plant_steps(c: &mut Criterion) {
     let p = Params::paper();
     // Trimmed hover with the offset load: an equilibrium, so the plant can step for ever.
-    let s0 = State::new(
-        Vector8::from_column_slice(&[0.0, 0.0, -10.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
-        Vector8::zeros(),
-    );
-    let (up, torque) = uosl::sim::hover_trim(&p, &s0);
-    let input = PlantInput {
-        rotor_thrusts: p.mixer().thrusts(&Wrench {
-            collective: -up,
-            torque,
-        }),
-        ..Default::default()
-    };
+    let (s0, input) = uosl::sim::trimmed_hover(&p, 10.0);
     let mut a = AnalyticPlant::new(p.clone(), s0);
     c.bench_function("plant/analytic_rk4_step", |b| {
         b.iter(|| a.step(black_box(&input), 1e-3).unwrap())

@@ -76,6 +76,24 @@ pub fn hover_trim(p: &Params, state: &State) -> (f64, Vector3<f64>) {
     )
 }
 
+/// A trimmed hover at rest, `height` [m] above the origin (NED z = −height), level, the load
+/// hanging straight down, and the rotor thrusts that hold it there ([`hover_trim`] through
+/// the mixer): an equilibrium of both plants, so they can step it for ever (benches, tests).
+pub fn trimmed_hover(p: &Params, height: f64) -> (State, PlantInput) {
+    let mut q = crate::model::Vector8::zeros();
+    q[2] = -height;
+    let state = State::new(q, crate::model::Vector8::zeros());
+    let (up, torque) = hover_trim(p, &state);
+    let input = PlantInput {
+        rotor_thrusts: p.mixer().thrusts(&Wrench {
+            collective: -up,
+            torque,
+        }),
+        ..Default::default()
+    };
+    (state, input)
+}
+
 /// What recorders see at each sample time.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sample {

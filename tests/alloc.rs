@@ -51,23 +51,12 @@ fn count(n: usize, mut f: impl FnMut()) -> usize {
 #[test]
 fn closed_loop_steps_do_not_allocate() {
     use uosl::experiment::Stepper;
-    use uosl::model::{Params, State, Vector8};
-    use uosl::plant::{Plant, PlantInput, RapierOptions, RapierPlant};
+    use uosl::model::Params;
+    use uosl::plant::{Plant, RapierOptions, RapierPlant};
     use uosl::scenario::{ControllerKind, PlantKind, Scenario};
     // The bare rapier plant, stepping a trimmed hover with the offset load.
     let p = Params::paper();
-    let s0 = State::new(
-        Vector8::from_column_slice(&[0.0, 0.0, -10.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
-        Vector8::zeros(),
-    );
-    let (up, torque) = uosl::sim::hover_trim(&p, &s0);
-    let input = PlantInput {
-        rotor_thrusts: p.mixer().thrusts(&uosl_controllers::Wrench {
-            collective: -up,
-            torque,
-        }),
-        ..Default::default()
-    };
+    let (s0, input) = uosl::sim::trimmed_hover(&p, 10.0);
     let mut bare = RapierPlant::new(p, s0, RapierOptions::default());
     for _ in 0..2000 {
         bare.step(&input, 1e-3).unwrap();

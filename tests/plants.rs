@@ -207,10 +207,7 @@ fn analytic_plant_refuses_the_euler_singularity() {
 #[test]
 fn non_finite_inputs_are_refused() {
     use uosl::plant::{Plant, PlantError, PlantInput};
-    let s0 = State::new(
-        Vector8::from_column_slice(&[0.0, 0.0, -10.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
-        Vector8::zeros(),
-    );
+    let (s0, trim) = uosl::sim::trimmed_hover(&Params::paper(), 10.0);
     let mut bad_thrust = PlantInput::default();
     bad_thrust.rotor_thrusts[2] = f64::NAN;
     let mut bad_load = PlantInput::default();
@@ -228,7 +225,7 @@ fn non_finite_inputs_are_refused() {
     for plant in plants.iter_mut() {
         // A few good steps first, so the engine's force path is warm.
         for _ in 0..10 {
-            plant.step(&PlantInput::default(), 1e-3).unwrap();
+            plant.step(&trim, 1e-3).unwrap();
         }
         let before = plant.state();
         for input in [&bad_thrust, &bad_load, &bad_torque] {
