@@ -380,8 +380,9 @@ impl RapierPlant {
     /// so they go through the untracked setter of our rapier patch (vendor/rapier3d-f64,
     /// UOSL-PATCH.md): `get_mut` would mark the body modified, which makes rapier rebuild its
     /// joint assembly and active-set caches and allocate, every step, for a change its solver
-    /// reads afresh anyway. Where the setter declines (a non-finite value, a sleeping body),
-    /// the tracked path does it, so rapier's own checks see the value as before.
+    /// reads afresh anyway. The setter declines only for a sleeping or non-dynamic body or a
+    /// non-finite value; ours never sleep (`can_sleep(false)`) and `step` refuses non-finite
+    /// inputs, but should it decline, the tracked path sets the force, so none is left stale.
     fn set_user_wrench(bodies: &mut RigidBodySet, body: RigidBodyHandle, f: DVec3, t: DVec3) {
         if !bodies.set_user_force_and_torque(body, f, t) {
             let rb = &mut bodies[body];
