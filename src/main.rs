@@ -203,7 +203,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Bench { scenarios, json } => bench_cmd(scenarios, json),
+        Command::Bench { scenarios, json } => bench_cmd(scenarios, json, cli.quiet),
         Command::Validate { scenario, out } => validate(&scenario, out, cli.quiet),
         Command::Model {
             vehicle,
@@ -429,7 +429,7 @@ fn sweep_cmd(
     Ok(())
 }
 
-fn bench_cmd(scenarios: Vec<PathBuf>, json: bool) -> Result<()> {
+fn bench_cmd(scenarios: Vec<PathBuf>, json: bool, quiet: bool) -> Result<()> {
     let files = if scenarios.is_empty() {
         let dir = Path::new("assets/scenarios");
         let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
@@ -447,31 +447,56 @@ fn bench_cmd(scenarios: Vec<PathBuf>, json: bool) -> Result<()> {
     } else {
         scenarios
     };
+    let scenarios = files
+        .iter()
+        .map(|f| Scenario::load(f))
+        .collect::<Result<Vec<_>, _>>()?;
+    let bar = progress_bar(quiet, 2 * scenarios.len() as u64 + 1);
+    bar.set_message("bench");
+    let engine = uosl::experiment::bench_engine_reference(10_000);
+    bar.inc(1);
     let mut rows = Vec::new();
-    for f in &files {
-        let sc = Scenario::load(f)?;
+    for sc in &scenarios {
         for plant in [PlantKind::Analytic, PlantKind::Rapier] {
-            rows.push(uosl::experiment::bench(&sc, plant));
+            let mut row = uosl::experiment::bench(sc, plant);
+            if plant == PlantKind::Rapier && row.skipped.is_none() {
+                row.vs_engine = Some(row.us_per_step / engine.us_per_step);
+            }
+            rows.push(row);
+            bar.inc(1);
         }
     }
+    bar.finish_and_clear();
     if json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
+        let out = serde_json::json!({ "engine_reference": engine, "runs": rows });
+        println!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
     }
-    println!("| scenario | plant | steps | steps/s | µs/step | real-time factor |");
-    println!("|---|---|---|---|---|---|");
+    println!(
+        "Same-run reference, the rapier cable world alone: {:.2} µs/step (median of {} passes of {} steps).\n",
+        engine.us_per_step, engine.passes, engine.steps
+    );
+    println!("| scenario | plant | steps | passes | steps/s | µs/step | × world alone | real-time factor |");
+    println!("|---|---|---|---|---|---|---|---|");
     for r in &rows {
         match &r.skipped {
             Some(why) => println!(
-                "| {} | {} | {} | – | – | {} |",
+                "| {} | {} | {} | – | – | – | – | {} |",
                 r.scenario,
                 r.plant,
                 r.steps,
                 why.lines().next().unwrap_or("")
             ),
             None => println!(
-                "| {} | {} | {} | {:.0} | {:.2} | {:.0} |",
-                r.scenario, r.plant, r.steps, r.steps_per_s, r.us_per_step, r.real_time_factor
+                "| {} | {} | {} | {} | {:.0} | {:.2} | {} | {:.0} |",
+                r.scenario,
+                r.plant,
+                r.steps,
+                r.passes,
+                r.steps_per_s,
+                r.us_per_step,
+                r.vs_engine.map_or("–".into(), |x| format!("{x:.2}")),
+                r.real_time_factor
             ),
         }
     }

@@ -497,3 +497,47 @@ fn compare_writes_report_and_metrics() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("closed-loop"));
 }
+
+/// `uosl bench --json`: one row per plant with the same-run engine reference; the rapier row
+/// carries its ratio to it, the analytic row has none; a plant that refuses the scenario is a
+/// row with the reason, not a failure. Timings are only checked to be sane (positive, finite,
+/// consistent with each other): speed itself is for the criterion benches.
+#[test]
+fn bench_reports_both_plants_against_the_engine_reference() {
+    let o = uosl(&[
+        "bench",
+        "--json",
+        "-q",
+        "assets/scenarios/hover_trim.toml",
+        "assets/scenarios/roll_bench.toml",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("bench --json is JSON");
+    let engine = &v["engine_reference"];
+    let engine_us = engine["us_per_step"].as_f64().unwrap();
+    assert!(engine_us > 0.0 && engine_us.is_finite(), "{engine}");
+    assert!(engine["passes"].as_u64().unwrap() >= 5);
+    let runs = v["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 4);
+    for r in &runs[..2] {
+        assert_eq!(r["scenario"], "hover_trim");
+        assert_eq!(r["steps"], 3000);
+        assert!(r["passes"].as_u64().unwrap() >= 5);
+        let us = r["us_per_step"].as_f64().unwrap();
+        let rtf = r["real_time_factor"].as_f64().unwrap();
+        // 3000 steps of 1 ms: real-time factor = 1 ms / (µs per step).
+        assert!((rtf - 1e3 / us).abs() < 1e-9 * rtf, "{r}");
+        assert!(r["skipped"].is_null(), "{r}");
+    }
+    assert!(runs[0]["vs_engine"].is_null());
+    let ratio = runs[1]["vs_engine"].as_f64().unwrap();
+    let rapier_us = runs[1]["us_per_step"].as_f64().unwrap();
+    assert!((ratio - rapier_us / engine_us).abs() < 1e-12 * ratio);
+    // The analytic plant refuses the roll bench: a row that says why.
+    assert!(runs[2]["skipped"].as_str().unwrap().contains("roll_bench"));
+    assert!(runs[3]["skipped"].is_null());
+    // A missing scenario is a clear error.
+    let o = uosl(&["bench", "-q", "nope.toml"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("nope.toml"), "{}", stderr(&o));
+}
