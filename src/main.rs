@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{bail, Context, Result};
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use uosl::experiment::{run_recorded, write_report, RrdTarget, RunOptions, RunOutput};
@@ -26,6 +26,21 @@ struct Cli {
     command: Command,
 }
 
+/// What `simulate` and `compare` share: scenario edits, recording and the output directory.
+#[derive(Args)]
+struct RunArgs {
+    /// Set a scenario field before running, `KEY=VALUE` with a dotted key, e.g.
+    /// `--set controller.velocity_gain=literal` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_set)]
+    set: Vec<(String, String)>,
+    /// Also record the run(s) to FILE for the rerun viewer (or `[record] rrd = true`: DIR/run.rrd).
+    #[arg(long, value_name = "FILE")]
+    rrd: Option<PathBuf>,
+    /// Output directory (default: out/<scenario name>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run a scenario on one plant and write DIR/trajectory.csv and DIR/metrics.json.
@@ -41,16 +56,8 @@ enum Command {
         /// Sample period of the CSV [s] (default: the scenario's `output.sample`, 0.01).
         #[arg(long)]
         sample: Option<f64>,
-        /// Set a scenario field before running, `KEY=VALUE` with a dotted key, e.g.
-        /// `--set controller.velocity_gain=literal` (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_set)]
-        set: Vec<(String, String)>,
-        /// Also record the run(s) to FILE for the rerun viewer (or `[record] rrd = true`: DIR/run.rrd).
-        #[arg(long, value_name = "FILE")]
-        rrd: Option<PathBuf>,
-        /// Output directory (default: out/<scenario name>).
-        #[arg(long)]
-        out: Option<PathBuf>,
+        #[command(flatten)]
+        run: RunArgs,
     },
     /// Run a closed-loop scenario once per controller; write report.md (the paper's Table II
     /// layout, the paper's figures beside ours), metrics.json, and each run under DIR/<name>/.
@@ -63,16 +70,8 @@ enum Command {
         /// Plant (default: the scenario's `plant.kind`).
         #[arg(long, value_enum)]
         plant: Option<PlantKind>,
-        /// Set a scenario field before running, `KEY=VALUE` with a dotted key, e.g.
-        /// `--set controller.velocity_gain=literal` (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_set)]
-        set: Vec<(String, String)>,
-        /// Also record the run(s) to FILE for the rerun viewer (or `[record] rrd = true`: DIR/run.rrd).
-        #[arg(long, value_name = "FILE")]
-        rrd: Option<PathBuf>,
-        /// Output directory (default: out/<scenario name>).
-        #[arg(long)]
-        out: Option<PathBuf>,
+        #[command(flatten)]
+        run: RunArgs,
     },
     /// Run a sweep (grid or random draws over scenario fields) in parallel; write
     /// DIR/results.csv (one row per run) and DIR/summary.md (+ summary.png).
@@ -154,31 +153,27 @@ fn dispatch(cli: Cli) -> Result<()> {
             plant,
             dt,
             sample,
-            set,
-            rrd,
-            out,
+            run,
         } => simulate(
-            &Scenario::load_with(&scenario, &set)?,
+            &Scenario::load_with(&scenario, &run.set)?,
             plant,
             dt,
             sample,
-            rrd,
-            out,
+            run.rrd,
+            run.out,
             cli.quiet,
         ),
         Command::Compare {
             scenario,
             controllers,
             plant,
-            set,
-            rrd,
-            out,
+            run,
         } => compare(
-            &Scenario::load_with(&scenario, &set)?,
+            &Scenario::load_with(&scenario, &run.set)?,
             controllers,
             plant,
-            rrd,
-            out,
+            run.rrd,
+            run.out,
             cli.quiet,
         ),
         Command::Sweep {
