@@ -3,10 +3,12 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
+use uosl::assemble::{self, RunOptions};
+use uosl::config::Scenario;
+use uosl::drive::ControllerKind;
+use uosl::environment::perfect_estimate;
 use uosl::model::{self, Kinematics, Params, State, Vector8};
-use uosl::plant::{AnalyticPlant, Plant, RapierOptions, RapierPlant};
-use uosl::scenario::{ControllerKind, PlantKind, Scenario};
-use uosl::sim::perfect_estimate;
+use uosl::plant::{trimmed_hover, AnalyticPlant, Plant, PlantKind, RapierOptions, RapierPlant};
 use uosl_controllers::{Reference, Wrench};
 
 fn sheet_state() -> State {
@@ -23,8 +25,26 @@ fn scenario(name: &str) -> Scenario {
     .unwrap()
 }
 
+/// The bundled vehicle (the paper's Table I), from its file.
+fn paper_params() -> Params {
+    uosl::config::load_vehicle(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/vehicles/paper_quad.toml"
+    )))
+    .unwrap()
+}
+
+/// `sc`'s whole loop on `plant`, from the composition root.
+fn run_of(sc: &Scenario, plant: PlantKind) -> uosl::sim::Run {
+    let o = RunOptions {
+        plant,
+        ..RunOptions::of(sc)
+    };
+    assemble::run(sc, &o).unwrap()
+}
+
 fn model_terms(c: &mut Criterion) {
-    let p = Params::paper();
+    let p = paper_params();
     let s = sheet_state();
     let k = Kinematics::new(&p, &s);
     c.bench_function("model/kinematics", |b| {
@@ -53,9 +73,9 @@ fn model_terms(c: &mut Criterion) {
 }
 
 fn plant_steps(c: &mut Criterion) {
-    let p = Params::paper();
+    let p = paper_params();
     // Trimmed hover with the offset load: an equilibrium, so the plant can step for ever.
-    let (s0, input) = uosl::sim::trimmed_hover(&p, 10.0);
+    let (s0, input) = trimmed_hover(&p, 10.0);
     let mut a = AnalyticPlant::new(p.clone(), s0);
     c.bench_function("plant/analytic_rk4_step", |b| {
         b.iter(|| a.step(black_box(&input), 1e-3).unwrap())
@@ -73,20 +93,18 @@ fn plant_steps(c: &mut Criterion) {
 
 fn controller_updates(c: &mut Criterion) {
     let sc = scenario("hover_swing");
-    let cl = sc.closed_loop.clone().unwrap();
+    let cl = sc.closed_loop().unwrap();
     let e = perfect_estimate(&sheet_state());
     let r = Reference {
         load_velocity: nalgebra::Vector3::new(0.07, -0.42, -0.03),
         yaw: 0.3,
         ..Default::default()
     };
-    for kind in [
-        ControllerKind::Proposed,
-        ControllerKind::Backstepping,
-        ControllerKind::Geometric,
-        ControllerKind::Pid,
-    ] {
-        let mut ctl = cl.controller(kind, &sc.params);
+    for kind in ControllerKind::all() {
+        let mut ctl = assemble::controllers(cl, &sc, Some(kind))
+            .stages
+            .remove(0)
+            .1;
         c.bench_function(&format!("controller/{}", kind.name()), |b| {
             b.iter(|| ctl.update(black_box(&e), black_box(&r), 1e-3))
         });
@@ -97,14 +115,14 @@ fn closed_loop_steps(c: &mut Criterion) {
     // gust_step: controller + sensors + motors + wind, drag, downwash + plant, per step.
     let sc = scenario("gust_step");
     for kind in [PlantKind::Analytic, PlantKind::Rapier] {
-        let mut stepper = uosl::experiment::Stepper::new(&sc, kind, None).unwrap();
+        let mut stepper = run_of(&sc, kind);
         c.bench_function(&format!("closed_loop/{}_gust_step", kind.name()), |b| {
             b.iter(|| stepper.step().unwrap())
         });
     }
     let sc = scenario("flight_L012");
     for kind in [PlantKind::Analytic, PlantKind::Rapier] {
-        let mut stepper = uosl::experiment::Stepper::new(&sc, kind, None).unwrap();
+        let mut stepper = run_of(&sc, kind);
         c.bench_function(&format!("closed_loop/{}_flight", kind.name()), |b| {
             b.iter(|| stepper.step().unwrap())
         });
@@ -112,20 +130,20 @@ fn closed_loop_steps(c: &mut Criterion) {
 }
 
 fn recording_per_sample(c: &mut Criterion) {
+    use uosl::record::Recorder;
     use uosl::record::{
         csv::CsvRecorder,
         rrd::{RrdFile, RrdRecorder},
     };
-    use uosl::sim::Recorder;
     // One realistic closed-loop sample, recorded again and again.
     let sc = scenario("flight_L012");
     let dir = std::env::temp_dir().join(format!("uosl-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let out = uosl::experiment::run_to_dir(
         &sc,
-        &uosl::experiment::RunOptions {
+        &RunOptions {
             sample: 0.5,
-            ..uosl::experiment::RunOptions::of(&sc)
+            ..RunOptions::of(&sc)
         },
         &dir,
         &mut |_, _| {},

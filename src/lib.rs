@@ -1,19 +1,23 @@
 //! uosl: a co-simulator for a quadrotor UAV carrying an off-center slung load.
 //!
-//! The paper's analytic Euler-Lagrange model ([`model`]) and an independent rapier3d rigid-body
-//! world ([`plant::rapier`]) sit behind one [`plant::Plant`] trait; [`sim`] is the one loop that
-//! drives them; [`validate`] compares them.
+//! The paper's analytic Euler-Lagrange model ([`model`], [`plant::AnalyticPlant`]) and an
+//! independent rapier3d rigid-body world ([`plant::RapierPlant`]) sit behind one
+//! [`plant::Plant`] trait. A scenario file is read and checked by [`config`], turned into a
+//! runnable [`sim::Run`] by the composition root [`assemble`], and driven by the one loop in
+//! [`sim`]; [`experiment`], [`validate`], [`sweep`] and [`bench`] are the commands' library side.
+//! `docs/architecture.md` has the layers; `tests/layers.rs` keeps the imports pointing down.
 #![warn(missing_docs)]
 
-pub mod actuators;
-pub mod disturbance;
+pub mod assemble;
+pub mod bench;
+pub mod config;
+pub mod drive;
+pub mod environment;
 pub mod experiment;
 pub mod metrics;
 pub mod model;
 pub mod plant;
 pub mod record;
-pub mod scenario;
-pub mod sensors;
 pub mod sim;
 pub mod sweep;
 pub mod validate;

@@ -7,12 +7,29 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use uosl::experiment::{run_recorded, write_report, RrdTarget, RunOptions, RunOutput};
+use clap::builder::{PossibleValuesParser, TypedValueParser};
+
+use uosl::assemble::{self, RunOptions};
+use uosl::config::{load_vehicle, Scenario, Sweep};
+use uosl::drive::ControllerKind;
+use uosl::experiment::{run_recorded, write_report, RrdTarget, RunOutput};
 use uosl::model::{self, Kinematics, State, Vector8};
+use uosl::plant::PlantKind;
 use uosl::record::rrd::RrdFile;
 use uosl::record::{ensure_dir, write_atomic};
-use uosl::scenario::{ControllerKind, PlantKind, Scenario, VehicleFile};
 use uosl::sim::RunTiming;
+
+/// `--plant`: the plant names, mapped onto the library's `PlantKind`.
+fn plant_parser() -> impl TypedValueParser<Value = PlantKind> {
+    PossibleValuesParser::new(PlantKind::ALL.map(|k| k.name()))
+        .map(|s| s.parse::<PlantKind>().expect("a possible value"))
+}
+
+/// `--controllers`: the registry's names, mapped onto `ControllerKind`.
+fn controller_parser() -> impl TypedValueParser<Value = ControllerKind> {
+    PossibleValuesParser::new(ControllerKind::all().map(|k| k.name()))
+        .map(|s| s.parse::<ControllerKind>().expect("a possible value"))
+}
 
 /// Co-simulator for a quadrotor UAV with an off-center slung load: the paper's analytic model
 /// against the rapier3d rigid-body engine.
@@ -48,7 +65,7 @@ enum Command {
         /// Scenario file (TOML).
         scenario: PathBuf,
         /// Plant to run (default: the scenario's `plant.kind`).
-        #[arg(long, value_enum)]
+        #[arg(long, value_parser = plant_parser())]
         plant: Option<PlantKind>,
         /// Step [s] (default: the scenario's `plant.dt`).
         #[arg(long)]
@@ -65,10 +82,10 @@ enum Command {
         /// Scenario file (TOML).
         scenario: PathBuf,
         /// Controllers, comma-separated (default: the scenario's own, with its switch).
-        #[arg(long, value_enum, value_delimiter = ',')]
+        #[arg(long, value_delimiter = ',', value_parser = controller_parser())]
         controllers: Option<Vec<ControllerKind>>,
         /// Plant (default: the scenario's `plant.kind`).
-        #[arg(long, value_enum)]
+        #[arg(long, value_parser = plant_parser())]
         plant: Option<PlantKind>,
         #[command(flatten)]
         run: RunArgs,
@@ -110,8 +127,10 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Run both plants on the same input; report their differences, energy drift and a
-    /// dt-convergence table (printed, and written as validation.md and validation.json).
+    /// Run both plants on the same scenario (its inputs, or its controller with the same
+    /// references, disturbances and seeds); report their differences, over the run and window by
+    /// window, energy drift and a dt-convergence table (printed, and written as validation.md
+    /// and validation.json).
     Validate {
         /// Scenario file (TOML).
         scenario: PathBuf,
@@ -210,7 +229,7 @@ fn dispatch(cli: Cli) -> Result<()> {
 }
 
 fn out_dir(out: Option<PathBuf>, scenario: &Scenario) -> PathBuf {
-    out.unwrap_or_else(|| Path::new("out").join(scenario.name()))
+    out.unwrap_or_else(|| Path::new("out").join(&scenario.name))
 }
 
 fn progress_bar(quiet: bool, len: u64) -> ProgressBar {
@@ -245,8 +264,7 @@ fn run_options(
     if let Some(s) = sample {
         o.sample = s;
     }
-    RunTiming::new(sc.spec.duration, o.dt, o.sample)
-        .map_err(|e| anyhow::anyhow!("--sample: {e}"))?;
+    RunTiming::new(sc.duration, o.dt, o.sample).map_err(|e| anyhow::anyhow!("--sample: {e}"))?;
     Ok(o)
 }
 
@@ -257,12 +275,12 @@ fn run_one(
     rrd: Option<RrdTarget<'_>>,
     quiet: bool,
 ) -> Result<RunOutput> {
-    let steps = (sc.spec.duration / o.dt).round() as u64;
+    let steps = (sc.duration / o.dt).round() as u64;
     let bar = progress_bar(quiet || steps < 20_000, steps);
     bar.set_message(format!(
         "{} ({}) on {}",
-        sc.name(),
-        uosl::experiment::label(sc, o.controller),
+        sc.name,
+        assemble::label(sc, o.controller),
         o.plant.name()
     ));
     let out = run_recorded(sc, o, dir, rrd, &mut |k, _| bar.set_position(k));
@@ -272,7 +290,7 @@ fn run_one(
 
 /// The `.rrd` path: `--rrd FILE`, else `DIR/run.rrd` when the scenario asks for one.
 fn rrd_path(sc: &Scenario, rrd: Option<PathBuf>, dir: &Path) -> Option<PathBuf> {
-    rrd.or_else(|| sc.spec.record.rrd.then(|| dir.join("run.rrd")))
+    rrd.or_else(|| sc.record.rrd.then(|| dir.join("run.rrd")))
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -288,11 +306,11 @@ fn simulate(
     let o = run_options(sc, plant, dt, sample)?;
     let dir = out_dir(out, sc);
     ensure_dir(&dir)?;
-    let root = uosl::experiment::label(sc, o.controller);
+    let root = assemble::label(sc, o.controller);
     let file = match rrd_path(sc, rrd, &dir) {
         Some(p) => Some(RrdFile::create(
             &p,
-            &format!("uosl-{}", sc.name()),
+            &format!("uosl-{}", sc.name),
             std::slice::from_ref(&root),
         )?),
         None => None,
@@ -300,11 +318,11 @@ fn simulate(
     let target = file.as_ref().map(|f| RrdTarget {
         file: f,
         root: root.clone(),
-        settings: sc.rrd_settings(),
+        settings: assemble::rrd_settings(sc),
     });
     let run = run_one(sc, &o, &dir, target, quiet)?;
-    if sc.spec.record.plots {
-        uosl::record::plots::write_run_plots(&dir.join("plots"), &[&run])?;
+    if sc.record.plots {
+        uosl::record::plots::write_run_plots(&dir.join("plots"), &[run.plot_run()])?;
     }
     let rrd_written = file.map(|f| f.finish()).transpose()?;
     if !quiet {
@@ -324,7 +342,7 @@ fn compare(
     out: Option<PathBuf>,
     quiet: bool,
 ) -> Result<()> {
-    if sc.closed_loop.is_none() {
+    if sc.closed_loop().is_none() {
         bail!(
             "{}: compare needs a closed-loop scenario (a [controller] table)",
             sc.file.display()
@@ -337,14 +355,11 @@ fn compare(
         Some(list) => list.into_iter().map(Some).collect(),
         None => vec![None],
     };
-    let roots: Vec<String> = kinds
-        .iter()
-        .map(|k| uosl::experiment::label(sc, *k))
-        .collect();
+    let roots: Vec<String> = kinds.iter().map(|k| assemble::label(sc, *k)).collect();
     let file = match rrd_path(sc, rrd, &dir) {
         Some(p) => Some(RrdFile::create(
             &p,
-            &format!("uosl-{}-compare", sc.name()),
+            &format!("uosl-{}-compare", sc.name),
             &roots,
         )?),
         None => None,
@@ -358,14 +373,14 @@ fn compare(
         let target = file.as_ref().map(|f| RrdTarget {
             file: f,
             root: root.clone(),
-            settings: sc.rrd_settings(),
+            settings: assemble::rrd_settings(sc),
         });
         runs.push(run_one(sc, &ro, &dir.join(root), target, quiet)?);
     }
     let md = write_report(sc, o.plant, &runs, &dir)?;
-    if sc.spec.record.plots {
-        let refs: Vec<&RunOutput> = runs.iter().collect();
-        uosl::record::plots::write_run_plots(&dir.join("plots"), &refs)?;
+    if sc.record.plots {
+        let plots: Vec<_> = runs.iter().map(RunOutput::plot_run).collect();
+        uosl::record::plots::write_run_plots(&dir.join("plots"), &plots)?;
     }
     let rrd_written = file.map(|f| f.finish()).transpose()?;
     print!("{md}");
@@ -385,7 +400,7 @@ fn sweep_cmd(
     out: Option<PathBuf>,
     quiet: bool,
 ) -> Result<()> {
-    let sweep = uosl::sweep::SweepFile::load(file)?;
+    let sweep = Sweep::load(file)?;
     let threads = threads.unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map(|n| n.get())
@@ -401,15 +416,14 @@ fn sweep_cmd(
             None => base,
         }
     });
-    let total = sweep
-        .jobs()
+    let total = uosl::sweep::jobs(&sweep)
         .iter()
         .filter(|j| shard.is_none_or(|s| j.run % s.count == s.index))
         .count() as u64;
     let bar = progress_bar(quiet, total);
     bar.set_message(format!("sweep {} on {threads} threads", sweep.name));
     let start = std::time::Instant::now();
-    let rows = uosl::sweep::run(&sweep, file, shard, threads, &|| bar.inc(1))?;
+    let rows = uosl::sweep::run(&sweep, shard, threads, &|| bar.inc(1))?;
     let wall = start.elapsed().as_secs_f64();
     bar.finish_and_clear();
     uosl::sweep::write_outputs(&sweep.name, &rows, &dir)?;
@@ -448,12 +462,16 @@ fn bench_cmd(scenarios: Vec<PathBuf>, json: bool, quiet: bool) -> Result<()> {
         .collect::<Result<Vec<_>, _>>()?;
     let bar = progress_bar(quiet, 2 * scenarios.len() as u64 + 1);
     bar.set_message("bench");
-    let engine = uosl::experiment::bench_engine_reference(10_000);
+    // The bare world of the first scenario's vehicle (the bundled ones share paper_quad).
+    let engine = match scenarios.first() {
+        Some(sc) => uosl::bench::engine_reference(&sc.params, 10_000),
+        None => bail!("no scenario to bench"),
+    };
     bar.inc(1);
     let mut rows = Vec::new();
     for sc in &scenarios {
         for plant in [PlantKind::Analytic, PlantKind::Rapier] {
-            let mut row = uosl::experiment::bench(sc, plant);
+            let mut row = uosl::bench::bench(sc, plant);
             if plant == PlantKind::Rapier && row.skipped.is_none() {
                 row.vs_engine = Some(row.us_per_step / engine.us_per_step);
             }
@@ -500,19 +518,6 @@ fn bench_cmd(scenarios: Vec<PathBuf>, json: bool, quiet: bool) -> Result<()> {
 
 fn validate(file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<()> {
     let sc = Scenario::load(file)?;
-    if sc.closed_loop.is_some()
-        || sc.spec.wind.is_some()
-        || sc.spec.disturbances != Default::default()
-        || sc.spec.actuators != Default::default()
-        || sc.spec.plant.roll_bench
-        || sc.spec.plant.load_attached_at > 0.0
-        || !sc.spec.pushes.is_empty()
-    {
-        bail!(
-            "{}: validate compares the two plants on an open-loop input schedule; this scenario has a controller, disturbances, actuator models, a bench, a delayed load or pushes (use simulate or compare)",
-            file.display()
-        );
-    }
     let dir = out_dir(out, &sc);
     ensure_dir(&dir)?;
     let bar = if quiet {
@@ -567,7 +572,7 @@ fn parse_vec8(what: &str, s: &str) -> Result<Vector8> {
 }
 
 fn model_cmd(vehicle: &Path, q: &str, qdot: Option<&str>, json: bool) -> Result<()> {
-    let (_, p) = VehicleFile::load(vehicle)?;
+    let p = load_vehicle(vehicle)?;
     let q = parse_vec8("--q", q)?;
     let qd = match qdot {
         Some(s) => parse_vec8("--qdot", s)?,

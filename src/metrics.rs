@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::sim::Sample;
+use crate::record::Sample;
 
 /// A signal that metrics are computed on (units: m/s, deg, N).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -93,7 +93,7 @@ pub enum MetricKind {
 /// A metric as written in a scenario (`[[metrics]]`).
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
-pub struct MetricSpec {
+pub struct MetricDef {
     /// Name in reports.
     pub name: String,
     /// Kind.
@@ -140,7 +140,7 @@ fn series(samples: &[Sample], signal: Signal, t0: f64, t1: f64) -> Vec<(f64, f64
 }
 
 /// Computes one metric.
-pub fn compute(samples: &[Sample], m: &MetricSpec) -> MetricValue {
+pub fn compute(samples: &[Sample], m: &MetricDef) -> MetricValue {
     let xs = series(samples, m.signal, m.t_start, m.t_end);
     let mut values = BTreeMap::new();
     let n = xs.len() as f64;
@@ -219,7 +219,7 @@ pub struct RunMetrics {
 /// Computes a run's metrics.
 pub fn run_metrics(
     samples: &[Sample],
-    specs: &[MetricSpec],
+    specs: &[MetricDef],
     controller: &str,
     plant: &str,
 ) -> RunMetrics {

@@ -5,85 +5,18 @@
 //! sweep file and the run index only, runs share nothing, and rows are written in index order,
 //! so the same sweep gives the same bytes for any thread count and any sharding.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 
-use crate::experiment::{run_to_dir, RunOptions};
+use crate::assemble::RunOptions;
+use crate::config::{Scenario, Sweep, SweepMode, VaryKind};
+use crate::drive::ControllerKind;
+use crate::experiment::run_to_dir;
 use crate::record::write_atomic;
-use crate::scenario::{ConfigError, ControllerKind, PlantKind, Scenario};
-
-/// How runs are generated.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SweepMode {
-    /// `runs` random draws.
-    #[default]
-    Random,
-    /// The Cartesian product of every `values` list.
-    Grid,
-}
-
-/// One varied field.
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct Vary {
-    /// Dotted scenario field (as for `--set`).
-    pub field: String,
-    /// Random: uniform in [lo, hi].
-    pub uniform: Option<[f64; 2]>,
-    /// Random: a vector `norm · direction` with the norm uniform in [lo, hi].
-    pub norm: Option<[f64; 2]>,
-    /// Direction for `norm` (normalised here).
-    pub direction: Option<[f64; 3]>,
-    /// Grid (or random pick): these TOML values.
-    pub values: Option<Vec<toml::Value>>,
-}
-
-/// A sweep file.
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct SweepFile {
-    /// Name for reports.
-    pub name: String,
-    /// Base scenario, relative to the sweep file.
-    pub scenario: PathBuf,
-    /// Random or grid.
-    #[serde(default)]
-    pub mode: SweepMode,
-    /// Number of random draws.
-    #[serde(default)]
-    pub runs: usize,
-    /// Sweep seed.
-    #[serde(default)]
-    pub seed: u64,
-    /// Controllers, each run with every one (default: the scenario's).
-    #[serde(default)]
-    pub controllers: Vec<ControllerKind>,
-    /// Plant (default: the scenario's).
-    pub plant: Option<PlantKind>,
-    /// Fields set for every run.
-    #[serde(default)]
-    pub set: BTreeMap<String, toml::Value>,
-    /// Varied fields.
-    #[serde(default)]
-    pub vary: Vec<Vary>,
-    /// Success bounds: largest swing and tilt [deg] a run may reach.
-    #[serde(default = "default_limit")]
-    pub max_swing_deg: f64,
-    /// See `max_swing_deg`.
-    #[serde(default = "default_limit")]
-    pub max_tilt_deg: f64,
-}
-
-fn default_limit() -> f64 {
-    45.0
-}
 
 /// One simulation of a sweep.
 #[derive(Clone, Debug, PartialEq)]
@@ -117,95 +50,40 @@ pub struct Row {
     pub metrics: Vec<(String, f64)>,
 }
 
-fn toml_text(v: &toml::Value) -> String {
-    match v {
-        toml::Value::String(s) => s.clone(),
-        other => other.to_string(),
-    }
-}
-
 fn fnum(x: f64) -> String {
     // Deterministic and compact: shortest round-trip form.
     format!("{x}")
 }
 
-impl SweepFile {
-    /// Reads a sweep file.
-    pub fn load(file: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(file).map_err(|source| ConfigError::Read {
-            file: file.to_path_buf(),
-            source,
-        })?;
-        let s: Self = toml::from_str(&text).map_err(|e| ConfigError::Parse {
-            file: file.to_path_buf(),
-            message: e.to_string().trim_end().to_string(),
-        })?;
-        let bad = |field: String, reason: String| ConfigError::Invalid {
-            file: file.to_path_buf(),
-            field,
-            reason,
-        };
-        for (i, v) in s.vary.iter().enumerate() {
-            let kinds = [v.uniform.is_some(), v.norm.is_some(), v.values.is_some()]
-                .iter()
-                .filter(|x| **x)
-                .count();
-            if kinds != 1 {
-                return Err(bad(
-                    format!("vary[{i}]"),
-                    "give exactly one of uniform, norm (with direction), values".into(),
-                ));
-            }
-            if v.norm.is_some()
-                && v.direction
-                    .is_none_or(|d| d.iter().all(|x| *x == 0.0) || d.iter().any(|x| !x.is_finite()))
-            {
-                return Err(bad(
-                    format!("vary[{i}].direction"),
-                    "norm needs a finite, non-zero direction".into(),
-                ));
-            }
-            for r in [v.uniform, v.norm].into_iter().flatten() {
-                if !(r[0].is_finite() && r[1].is_finite() && r[0] <= r[1]) {
-                    return Err(bad(
-                        format!("vary[{i}]"),
-                        format!("range {r:?} must be finite with lo <= hi"),
-                    ));
-                }
-            }
-            if s.mode == SweepMode::Grid && v.values.is_none() {
-                return Err(bad(
-                    format!("vary[{i}]"),
-                    "a grid varies `values` lists only".into(),
-                ));
-            }
-        }
-        if s.mode == SweepMode::Random && s.runs == 0 {
-            return Err(bad("runs".into(), "a random sweep needs runs >= 1".into()));
-        }
-        Ok(s)
-    }
-
-    /// Every job of the sweep, in order (run, then controller).
-    pub fn jobs(&self) -> Vec<Job> {
-        let points: Vec<Vec<(String, String)>> = match self.mode {
-            SweepMode::Random => (0..self.runs)
+/// Every job of `sweep`, in order (run, then controller): a pure function of the sweep and the
+/// run index, so any thread count and any sharding give the same jobs.
+pub fn jobs(sweep: &Sweep) -> Vec<Job> {
+    let s = sweep;
+    {
+        let points: Vec<Vec<(String, String)>> = match s.mode {
+            SweepMode::Random => (0..s.runs)
                 .map(|i| {
                     let mut rng = Xoshiro256PlusPlus::seed_from_u64(
-                        self.seed ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+                        s.seed ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
                     );
-                    self.vary
+                    s.vary
                         .iter()
                         .map(|v| {
-                            let text = if let Some([lo, hi]) = v.uniform {
-                                fnum(lo + (hi - lo) * rng.random::<f64>())
-                            } else if let (Some([lo, hi]), Some(d)) = (v.norm, v.direction) {
-                                let n = nalgebra::Vector3::from(d).normalize()
-                                    * (lo + (hi - lo) * rng.random::<f64>());
-                                format!("[{}, {}, {}]", fnum(n.x), fnum(n.y), fnum(n.z))
-                            } else {
-                                let vals = v.values.as_deref().unwrap_or_default();
-                                toml_text(&vals[rng.random_range(0..vals.len())])
+                            let text = match &v.kind {
+                                VaryKind::Uniform([lo, hi]) => {
+                                    fnum(lo + (hi - lo) * rng.random::<f64>())
+                                }
+                                VaryKind::Norm {
+                                    range: [lo, hi],
+                                    direction,
+                                } => {
+                                    let n = nalgebra::Vector3::from(*direction).normalize()
+                                        * (lo + (hi - lo) * rng.random::<f64>());
+                                    format!("[{}, {}, {}]", fnum(n.x), fnum(n.y), fnum(n.z))
+                                }
+                                VaryKind::Values(vals) => {
+                                    vals[rng.random_range(0..vals.len())].clone()
+                                }
                             };
                             (v.field.clone(), text)
                         })
@@ -214,14 +92,17 @@ impl SweepFile {
                 .collect(),
             SweepMode::Grid => {
                 let mut pts: Vec<Vec<(String, String)>> = vec![Vec::new()];
-                for v in &self.vary {
-                    let vals = v.values.as_deref().unwrap_or_default();
+                for v in &s.vary {
+                    let vals: &[String] = match &v.kind {
+                        VaryKind::Values(vals) => vals,
+                        _ => &[],
+                    };
                     pts = pts
                         .into_iter()
                         .flat_map(|p| {
                             vals.iter().map(move |x| {
                                 let mut q = p.clone();
-                                q.push((v.field.clone(), toml_text(x)));
+                                q.push((v.field.clone(), x.clone()));
                                 q
                             })
                         })
@@ -230,14 +111,14 @@ impl SweepFile {
                 pts
             }
         };
-        let controllers: Vec<Option<ControllerKind>> = if self.controllers.is_empty() {
+        let controllers: Vec<Option<ControllerKind>> = if s.controllers.is_empty() {
             vec![None]
         } else {
-            self.controllers.iter().copied().map(Some).collect()
+            s.controllers.iter().copied().map(Some).collect()
         };
         let mut jobs = Vec::new();
         for (run, values) in points.into_iter().enumerate() {
-            let seed = self
+            let seed = s
                 .seed
                 .wrapping_add(1)
                 .wrapping_mul(6364136223846793005)
@@ -286,12 +167,8 @@ impl std::str::FromStr for Shard {
 }
 
 /// Runs one job.
-fn run_job(sweep: &SweepFile, base: &Path, job: &Job) -> Row {
-    let mut sets: Vec<(String, String)> = sweep
-        .set
-        .iter()
-        .map(|(k, v)| (k.clone(), toml_text(v)))
-        .collect();
+fn run_job(sweep: &Sweep, job: &Job) -> Row {
+    let mut sets: Vec<(String, String)> = sweep.set.clone();
     sets.extend(job.values.iter().cloned());
     sets.push(("seed".into(), job.seed.to_string()));
     sets.push(("record.plots".into(), "false".into()));
@@ -309,7 +186,7 @@ fn run_job(sweep: &SweepFile, base: &Path, job: &Job) -> Row {
         reason,
         metrics: Vec::new(),
     };
-    let sc = match Scenario::load_with(base, &sets) {
+    let sc = match Scenario::load_with(&sweep.scenario, &sets) {
         Ok(sc) => sc,
         Err(e) => return fail(format!("{e}")),
     };
@@ -376,20 +253,14 @@ fn run_job(sweep: &SweepFile, base: &Path, job: &Job) -> Row {
 
 /// Runs the jobs of `shard` on `threads` threads; rows in job order.
 pub fn run(
-    sweep: &SweepFile,
-    sweep_path: &Path,
+    sweep: &Sweep,
     shard: Option<Shard>,
     threads: usize,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Vec<Row>> {
-    let base = sweep_path
-        .parent()
-        .unwrap_or(Path::new("."))
-        .join(&sweep.scenario);
     // Fail early, with the file's own error, if the base scenario does not load.
-    Scenario::load(&base)?;
-    let jobs: Vec<Job> = sweep
-        .jobs()
+    Scenario::load(&sweep.scenario)?;
+    let jobs: Vec<Job> = jobs(sweep)
         .into_iter()
         .filter(|j| shard.is_none_or(|s| j.run % s.count == s.index))
         .collect();
@@ -400,7 +271,7 @@ pub fn run(
     let rows = pool.install(|| {
         jobs.par_iter()
             .map(|j| {
-                let r = run_job(sweep, &base, j);
+                let r = run_job(sweep, j);
                 progress();
                 r
             })

@@ -1,14 +1,17 @@
-//! `uosl validate`: run the analytic model and the rapier world on the same input and report
-//! how closely they agree, and how each converges with the step size.
+//! `uosl validate`: run the analytic model and the rapier world on the same scenario, with the
+//! same inputs or the same controller, references, disturbance models and seeds, both assembled
+//! by `crate::assemble` exactly as `simulate` would run them, and report how closely they agree,
+//! over the whole run and window by window, and how each converges with the step size.
 
 use std::time::Instant;
 
+use anyhow::{Context, Result};
 use serde::Serialize;
 
-use crate::model::Params;
-use crate::plant::RapierOptions;
-use crate::scenario::{PlantKind, Scenario};
-use crate::sim::{run_open_loop, RunTiming, SimError, Trajectory};
+use crate::assemble::{self, RunOptions};
+use crate::config::{Drive, Scenario};
+use crate::plant::{PlantKind, RapierOptions};
+use crate::record::{Sample, Trajectory};
 
 /// Max and RMS of a difference over the compared samples.
 #[derive(Clone, Copy, Debug, Default, Serialize, PartialEq)]
@@ -51,6 +54,10 @@ pub struct Differences {
     pub swing_rates_rad_s: ErrorStats,
     /// Scalar tension `n·F_t`, mean over the step before each sample [N].
     pub tension_n: ErrorStats,
+    /// Load velocity, Euclidean norm [m/s].
+    pub load_velocity_m_s: ErrorStats,
+    /// Rotor thrusts applied from each sample on, largest rotor [N].
+    pub rotor_thrusts_n: ErrorStats,
 }
 
 impl Differences {
@@ -64,34 +71,56 @@ impl Differences {
     }
 }
 
-/// Compares `a` and `b` at every sample time they share (to 1e-9 s).
-pub fn compare(a: &Trajectory, b: &Trajectory) -> Differences {
-    let mut cols: [Vec<f64>; 8] = Default::default();
+/// The differences of two samples at the same time, one value per [`Differences`] field.
+fn sample_differences(sa: &Sample, sb: &Sample) -> [f64; 10] {
+    let dq = sa.state.q - sb.state.q;
+    let dv = sa.state.qdot - sb.state.qdot;
+    let maxabs = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let df: Vec<f64> = (0..4)
+        .map(|i| sa.rotor_thrusts[i] - sb.rotor_thrusts[i])
+        .collect();
+    [
+        dq.fixed_rows::<3>(0).norm(),
+        maxabs(&[
+            dq[3],
+            dq[4],
+            uosl_controllers::kinematics::wrap_angle(dq[5]),
+        ]),
+        maxabs(&[dq[6], dq[7]]),
+        (sa.load_position - sb.load_position).norm(),
+        dv.fixed_rows::<3>(0).norm(),
+        maxabs(&[dv[3], dv[4], dv[5]]),
+        maxabs(&[dv[6], dv[7]]),
+        sa.tension() - sb.tension(),
+        (sa.load_velocity - sb.load_velocity).norm(),
+        maxabs(&df),
+    ]
+}
+
+/// The pairs of samples of `a` and `b` at the times they share (to 1e-9 s).
+fn shared<'a>(a: &'a Trajectory, b: &'a Trajectory) -> Vec<(&'a Sample, &'a Sample)> {
+    let mut out = Vec::new();
     let (mut i, mut j) = (0, 0);
     while i < a.samples.len() && j < b.samples.len() {
         let (sa, sb) = (&a.samples[i], &b.samples[j]);
         if (sa.time - sb.time).abs() < 1e-9 {
-            let dq = sa.state.q - sb.state.q;
-            let dv = sa.state.qdot - sb.state.qdot;
-            let maxabs = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-            cols[0].push(dq.fixed_rows::<3>(0).norm());
-            cols[1].push(maxabs(&[
-                dq[3],
-                dq[4],
-                uosl_controllers::kinematics::wrap_angle(dq[5]),
-            ]));
-            cols[2].push(maxabs(&[dq[6], dq[7]]));
-            cols[3].push((sa.load_position - sb.load_position).norm());
-            cols[4].push(dv.fixed_rows::<3>(0).norm());
-            cols[5].push(maxabs(&[dv[3], dv[4], dv[5]]));
-            cols[6].push(maxabs(&[dv[6], dv[7]]));
-            cols[7].push(sa.tension() - sb.tension());
+            out.push((sa, sb));
             i += 1;
             j += 1;
         } else if sa.time < sb.time {
             i += 1;
         } else {
             j += 1;
+        }
+    }
+    out
+}
+
+fn differences(pairs: &[(&Sample, &Sample)]) -> Differences {
+    let mut cols: [Vec<f64>; 10] = Default::default();
+    for (sa, sb) in pairs {
+        for (c, d) in cols.iter_mut().zip(sample_differences(sa, sb)) {
+            c.push(d);
         }
     }
     Differences {
@@ -104,7 +133,52 @@ pub fn compare(a: &Trajectory, b: &Trajectory) -> Differences {
         attitude_rates_rad_s: ErrorStats::from(&cols[5]),
         swing_rates_rad_s: ErrorStats::from(&cols[6]),
         tension_n: ErrorStats::from(&cols[7]),
+        load_velocity_m_s: ErrorStats::from(&cols[8]),
+        rotor_thrusts_n: ErrorStats::from(&cols[9]),
     }
+}
+
+/// Compares `a` and `b` at every sample time they share (to 1e-9 s).
+pub fn compare(a: &Trajectory, b: &Trajectory) -> Differences {
+    differences(&shared(a, b))
+}
+
+/// The differences of `a` and `b` in one window of time.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct WindowDifferences {
+    /// Window start [s].
+    pub t_start: f64,
+    /// Window end [s].
+    pub t_end: f64,
+    /// The differences over the window's samples.
+    pub differences: Differences,
+}
+
+/// [`compare`] in `windows` equal windows of `duration` [s]: how the difference evolves.
+pub fn compare_over_time(
+    a: &Trajectory,
+    b: &Trajectory,
+    duration: f64,
+    windows: usize,
+) -> Vec<WindowDifferences> {
+    let pairs = shared(a, b);
+    let w = duration / windows.max(1) as f64;
+    (0..windows.max(1))
+        .map(|i| {
+            let (t0, t1) = (i as f64 * w, (i + 1) as f64 * w);
+            let last = i + 1 == windows.max(1);
+            let inside: Vec<_> = pairs
+                .iter()
+                .filter(|(s, _)| s.time >= t0 - 1e-9 && (s.time < t1 - 1e-9 || last))
+                .copied()
+                .collect();
+            WindowDifferences {
+                t_start: t0,
+                t_end: t1,
+                differences: differences(&inside),
+            }
+        })
+        .collect()
 }
 
 /// Energy bookkeeping of one run: residual `r(t) = E(t) − E(0) − W_inputs(t)`.
@@ -122,7 +196,7 @@ pub fn energy_drift(t: &Trajectory) -> EnergyDrift {
         return EnergyDrift::default();
     };
     let e0 = first.energy.total();
-    let r = |s: &crate::sim::Sample| s.energy.total() - e0 - s.input_work;
+    let r = |s: &Sample| s.energy.total() - e0 - s.input_work;
     EnergyDrift {
         max_abs_j: t.samples.iter().fold(0.0f64, |m, s| m.max(r(s).abs())),
         final_j: t.samples.last().map(r).unwrap_or(0.0),
@@ -137,32 +211,29 @@ pub struct TimedRun {
     pub us_per_step: f64,
 }
 
-/// Runs the scenario's open-loop inputs on one plant at `dt`, sampling every `sample` s.
-pub fn run_plant(
-    scenario: &Scenario,
-    kind: PlantKind,
-    params: &Params,
-    rapier: &RapierOptions,
-    dt: f64,
-    sample: f64,
-) -> Result<TimedRun, SimError> {
-    let timing = RunTiming::new(scenario.spec.duration, dt, sample)
-        .map_err(|e| SimError::Recorder(anyhow::anyhow!("{}: {e}", scenario.file.display())))?;
-    let mut plant = crate::plant::build(kind, params, scenario.initial, rapier);
+/// Runs `scenario` on one plant at step `dt`, sampling every `sample` s, assembled exactly as
+/// `uosl simulate` would run it (its inputs or controller, sensors, disturbances, motors).
+pub fn run_plant(scenario: &Scenario, kind: PlantKind, dt: f64, sample: f64) -> Result<TimedRun> {
+    let o = RunOptions {
+        plant: kind,
+        controller: None,
+        dt,
+        sample,
+    };
+    let mut run = assemble::run(scenario, &o)?;
     let mut traj = Trajectory::default();
     let start = Instant::now();
-    run_open_loop(
-        plant.as_mut(),
-        params,
-        &scenario.inputs,
-        &timing,
-        &mut traj,
-        &mut |_, _| {},
-    )?;
+    run.run(&mut traj, &mut |_, _| {}).with_context(|| {
+        format!(
+            "{} on the {} plant at dt = {dt} s",
+            scenario.file.display(),
+            kind.name()
+        )
+    })?;
     let elapsed = start.elapsed().as_secs_f64();
     Ok(TimedRun {
         trajectory: traj,
-        us_per_step: elapsed * 1e6 / timing.steps.max(1) as f64,
+        us_per_step: elapsed * 1e6 / run.timing.steps.max(1) as f64,
     })
 }
 
@@ -181,6 +252,21 @@ pub struct ConvergenceRow {
     pub rapier_us_per_step: f64,
 }
 
+/// The converged reference of a deterministic scenario and how each plant approaches it.
+#[derive(Clone, Debug, Serialize)]
+pub struct ReferenceComparison {
+    /// Step of the converged reference (analytic RK4) [s].
+    pub reference_dt: f64,
+    /// Analytic at `dt` vs the converged reference.
+    pub analytic_vs_reference: Differences,
+    /// rapier at `dt` vs the converged reference.
+    pub rapier_vs_reference: Differences,
+    /// Reference at `reference_dt` vs RK4 at twice that step: bounds the reference's own error.
+    pub reference_self_check: Differences,
+    /// The dt-convergence table.
+    pub convergence: Vec<ConvergenceRow>,
+}
+
 /// Everything `uosl validate` reports.
 #[derive(Clone, Debug, Serialize)]
 pub struct ValidationReport {
@@ -194,16 +280,17 @@ pub struct ValidationReport {
     pub dt: f64,
     /// rapier settings.
     pub rapier: RapierOptions,
-    /// Step of the converged reference (analytic RK4) [s].
-    pub reference_dt: f64,
+    /// What drives both plants: `open_loop`, or the controller (with its switch).
+    pub driver: String,
     /// rapier vs analytic at `dt`.
     pub rapier_vs_analytic: Differences,
-    /// Analytic at `dt` vs the converged reference.
-    pub analytic_vs_reference: Differences,
-    /// rapier at `dt` vs the converged reference.
-    pub rapier_vs_reference: Differences,
-    /// Reference at `reference_dt` vs RK4 at twice that step: bounds the reference's own error.
-    pub reference_self_check: Differences,
+    /// rapier vs analytic at `dt`, in ten equal windows of the run.
+    pub over_time: Vec<WindowDifferences>,
+    /// The converged reference and the convergence table; `None` when the scenario draws
+    /// random numbers (turbulence, sensor noise), whose sequence is tied to the step.
+    pub reference: Option<ReferenceComparison>,
+    /// Why there is no reference, when there is none.
+    pub no_reference_because: Option<String>,
     /// Energy residual of the analytic plant at `dt`.
     pub analytic_energy: EnergyDrift,
     /// Energy residual of the rapier plant at `dt`.
@@ -212,43 +299,87 @@ pub struct ValidationReport {
     pub analytic_us_per_step: f64,
     /// rapier cost per step at `dt` [µs].
     pub rapier_us_per_step: f64,
-    /// The dt-convergence table.
-    pub convergence: Vec<ConvergenceRow>,
 }
 
-/// Runs the whole validation of an open-loop scenario.
-pub fn validate(
-    scenario: &Scenario,
-    progress: &mut dyn FnMut(&str),
-) -> Result<ValidationReport, SimError> {
-    let p = &scenario.params;
-    let opts = scenario.spec.plant.rapier;
+/// Runs the whole validation of a scenario: both plants on the same inputs, or flying the same
+/// controller, references, disturbance models and seeds (the sensors and random processes draw
+/// the same sequence on both, since their draws depend on time only). An error, never a partial
+/// run, when either plant cannot run the scenario as written (e.g. the analytic plant and the
+/// roll bench).
+pub fn validate(scenario: &Scenario, progress: &mut dyn FnMut(&str)) -> Result<ValidationReport> {
     let dt = scenario.dt();
-    let sample = scenario.spec.output.sample;
+    let sample = scenario.sample;
+    progress("analytic and rapier at the scenario's dt");
+    let analytic = run_plant(scenario, PlantKind::Analytic, dt, sample)?;
+    let rapier = run_plant(scenario, PlantKind::Rapier, dt, sample)?;
+    let (reference, no_reference_because) = if scenario.is_deterministic() {
+        (
+            Some(reference_comparison(
+                scenario, &analytic, &rapier, progress,
+            )?),
+            None,
+        )
+    } else {
+        (
+            None,
+            Some(
+                "the scenario draws random numbers (turbulence or sensor noise) step by step, so \
+                 its solution does not converge as the step shrinks"
+                    .to_string(),
+            ),
+        )
+    };
+    Ok(ValidationReport {
+        scenario: scenario.name.clone(),
+        file: scenario.file.display().to_string(),
+        duration: scenario.duration,
+        dt,
+        rapier: scenario.plant.rapier,
+        driver: assemble::label(scenario, None),
+        rapier_vs_analytic: compare(&rapier.trajectory, &analytic.trajectory),
+        over_time: compare_over_time(
+            &rapier.trajectory,
+            &analytic.trajectory,
+            scenario.duration,
+            10,
+        ),
+        reference,
+        no_reference_because,
+        analytic_energy: energy_drift(&analytic.trajectory),
+        rapier_energy: energy_drift(&rapier.trajectory),
+        analytic_us_per_step: analytic.us_per_step,
+        rapier_us_per_step: rapier.us_per_step,
+    })
+}
+
+/// The converged reference (analytic RK4 at dt/16) and the dt-convergence table at 4, 2, 1 and
+/// 0.5 × dt, keeping the steps that divide the controller's period.
+fn reference_comparison(
+    scenario: &Scenario,
+    analytic: &TimedRun,
+    rapier: &TimedRun,
+    progress: &mut dyn FnMut(&str),
+) -> Result<ReferenceComparison> {
+    let dt = scenario.dt();
     let ref_dt = dt / 16.0;
     // The reference is sampled on the finest grid of the table (dt/2), which contains every
     // other run's sample times.
     progress("reference (analytic RK4 at dt/16)");
-    let reference = run_plant(scenario, PlantKind::Analytic, p, &opts, ref_dt, dt / 2.0)?;
-    let reference_coarse = run_plant(
-        scenario,
-        PlantKind::Analytic,
-        p,
-        &opts,
-        ref_dt * 2.0,
-        dt / 2.0,
-    )?;
-    progress("analytic and rapier at the scenario's dt");
-    let analytic = run_plant(scenario, PlantKind::Analytic, p, &opts, dt, sample)?;
-    let rapier = run_plant(scenario, PlantKind::Rapier, p, &opts, dt, sample)?;
+    let reference = run_plant(scenario, PlantKind::Analytic, ref_dt, dt / 2.0)?;
+    let reference_coarse = run_plant(scenario, PlantKind::Analytic, ref_dt * 2.0, dt / 2.0)?;
     let mut convergence = Vec::new();
     // Table samples on a grid that every step size divides.
-    let conv_sample = 4.0 * dt * (sample / (4.0 * dt)).ceil();
+    let conv_sample = 4.0 * dt * (scenario.sample / (4.0 * dt)).ceil();
     for factor in [4.0, 2.0, 1.0, 0.5] {
         let h = dt * factor;
+        if let Drive::ClosedLoop(cl) = &scenario.drive {
+            if crate::sim::sample_ratio(1.0 / cl.rate_hz, h).is_err() {
+                continue;
+            }
+        }
         progress(&format!("convergence at dt = {:.3} ms", h * 1e3));
-        let a = run_plant(scenario, PlantKind::Analytic, p, &opts, h, conv_sample)?;
-        let r = run_plant(scenario, PlantKind::Rapier, p, &opts, h, conv_sample)?;
+        let a = run_plant(scenario, PlantKind::Analytic, h, conv_sample)?;
+        let r = run_plant(scenario, PlantKind::Rapier, h, conv_sample)?;
         convergence.push(ConvergenceRow {
             dt: h,
             analytic: compare(&a.trajectory, &reference.trajectory),
@@ -257,21 +388,11 @@ pub fn validate(
             rapier_us_per_step: r.us_per_step,
         });
     }
-    Ok(ValidationReport {
-        scenario: scenario.name().to_string(),
-        file: scenario.file.display().to_string(),
-        duration: scenario.spec.duration,
-        dt,
-        rapier: opts,
+    Ok(ReferenceComparison {
         reference_dt: ref_dt,
-        rapier_vs_analytic: compare(&rapier.trajectory, &analytic.trajectory),
         analytic_vs_reference: compare(&analytic.trajectory, &reference.trajectory),
         rapier_vs_reference: compare(&rapier.trajectory, &reference.trajectory),
         reference_self_check: compare(&reference_coarse.trajectory, &reference.trajectory),
-        analytic_energy: energy_drift(&analytic.trajectory),
-        rapier_energy: energy_drift(&rapier.trajectory),
-        analytic_us_per_step: analytic.us_per_step,
-        rapier_us_per_step: rapier.us_per_step,
         convergence,
     })
 }
@@ -282,43 +403,46 @@ impl ValidationReport {
         use std::fmt::Write;
         let mut s = String::new();
         let _ = writeln!(s, "# Validation: {} ({})\n", self.scenario, self.file);
+        let reference = match &self.reference {
+            Some(r) => format!(
+                "reference: analytic RK4 at dt = {} ms (its own error ≤ {:.1e} m, {:.1e} rad)",
+                r.reference_dt * 1e3,
+                r.reference_self_check.max_position(),
+                r.reference_self_check.max_angle(),
+            ),
+            None => format!(
+                "no converged reference: {}",
+                self.no_reference_because.as_deref().unwrap_or("")
+            ),
+        };
         let _ = writeln!(
             s,
-            "{} s at dt = {} ms; rapier: {:?} cable, {} substeps, {} stabilization, {} PGS iterations, midpoint forces {}; reference: analytic RK4 at dt = {} ms (its own error ≤ {:.1e} m, {:.1e} rad).\n",
+            "{} s at dt = {} ms, driven by {} on both plants; rapier: {:?} cable, {} substeps, {} stabilization, {} PGS iterations, midpoint forces {}; {reference}.\n",
             self.duration,
             self.dt * 1e3,
+            self.driver,
             self.rapier.cable,
             self.rapier.substeps,
             self.rapier.stabilization_iterations,
             self.rapier.pgs_iterations,
             self.rapier.midpoint_forces,
-            self.reference_dt * 1e3,
-            self.reference_self_check.max_position(),
-            self.reference_self_check.max_angle(),
         );
         let _ = writeln!(s, "| quantity | rapier vs analytic max | RMS | analytic vs reference max | rapier vs reference max |");
         let _ = writeln!(s, "|---|---|---|---|---|");
-        const DEG: f64 = 180.0 / std::f64::consts::PI;
-        type Row = (&'static str, fn(&Differences) -> ErrorStats, f64);
-        let rows: [Row; 8] = [
-            ("UAV position [m]", |d| d.uav_position_m, 1.0),
-            ("Euler angles [deg]", |d| d.attitude_rad, DEG),
-            ("swing angles [deg]", |d| d.swing_rad, DEG),
-            ("load position [m]", |d| d.load_position_m, 1.0),
-            ("UAV velocity [m/s]", |d| d.uav_velocity_m_s, 1.0),
-            ("Euler rates [deg/s]", |d| d.attitude_rates_rad_s, DEG),
-            ("swing rates [deg/s]", |d| d.swing_rates_rad_s, DEG),
-            ("tension n·F_t [N]", |d| d.tension_n, 1.0),
-        ];
-        for (name, f, k) in rows {
+        for (name, f, k) in ROWS {
             let a = f(&self.rapier_vs_analytic);
+            let vs_ref = |d: fn(&ReferenceComparison) -> &Differences| {
+                self.reference
+                    .as_ref()
+                    .map_or("–".to_string(), |r| format!("{:.3e}", f(d(r)).max * k))
+            };
             let _ = writeln!(
                 s,
-                "| {name} | {:.3e} | {:.3e} | {:.3e} | {:.3e} |",
+                "| {name} | {:.3e} | {:.3e} | {} | {} |",
                 a.max * k,
                 a.rms * k,
-                f(&self.analytic_vs_reference).max * k,
-                f(&self.rapier_vs_reference).max * k
+                vs_ref(|r| &r.analytic_vs_reference),
+                vs_ref(|r| &r.rapier_vs_reference),
             );
         }
         let _ = writeln!(s, "\nEnergy residual E(t) − E(0) − W_inputs(t): analytic max {:.3e} J (final {:.3e}); rapier max {:.3e} J (final {:.3e}).", self.analytic_energy.max_abs_j, self.analytic_energy.final_j, self.rapier_energy.max_abs_j, self.rapier_energy.final_j);
@@ -327,10 +451,33 @@ impl ValidationReport {
             "Cost: analytic {:.2} µs/step, rapier {:.2} µs/step.\n",
             self.analytic_us_per_step, self.rapier_us_per_step
         );
-        let _ = writeln!(s, "## dt convergence (max error vs reference)\n");
+        let _ = writeln!(
+            s,
+            "## rapier vs analytic over time (max difference in each window)\n"
+        );
+        let _ = writeln!(s, "| window [s] | load velocity [m/s] | swing [deg] | attitude [deg] | tension [N] | rotor thrust [N] |");
+        let _ = writeln!(s, "|---|---|---|---|---|---|");
+        for w in &self.over_time {
+            let d = &w.differences;
+            let _ = writeln!(
+                s,
+                "| {:.2}–{:.2} | {:.3e} | {:.3e} | {:.3e} | {:.3e} | {:.3e} |",
+                w.t_start,
+                w.t_end,
+                d.load_velocity_m_s.max,
+                d.swing_rad.max.to_degrees(),
+                d.attitude_rad.max.to_degrees(),
+                d.tension_n.max,
+                d.rotor_thrusts_n.max,
+            );
+        }
+        let Some(r) = &self.reference else {
+            return s;
+        };
+        let _ = writeln!(s, "\n## dt convergence (max error vs reference)\n");
         let _ = writeln!(s, "| dt [ms] | analytic pos [m] | analytic angle [deg] | rapier pos [m] | rapier angle [deg] | analytic µs/step | rapier µs/step |");
         let _ = writeln!(s, "|---|---|---|---|---|---|---|");
-        for r in &self.convergence {
+        for r in &r.convergence {
             let _ = writeln!(
                 s,
                 "| {} | {:.3e} | {:.3e} | {:.3e} | {:.3e} | {:.2} | {:.2} |",
@@ -346,3 +493,19 @@ impl ValidationReport {
         s
     }
 }
+
+const DEG: f64 = 180.0 / std::f64::consts::PI;
+type Row = (&'static str, fn(&Differences) -> ErrorStats, f64);
+/// The rows of the main table: name, field, unit factor.
+const ROWS: [Row; 10] = [
+    ("UAV position [m]", |d| d.uav_position_m, 1.0),
+    ("Euler angles [deg]", |d| d.attitude_rad, DEG),
+    ("swing angles [deg]", |d| d.swing_rad, DEG),
+    ("load position [m]", |d| d.load_position_m, 1.0),
+    ("load velocity [m/s]", |d| d.load_velocity_m_s, 1.0),
+    ("UAV velocity [m/s]", |d| d.uav_velocity_m_s, 1.0),
+    ("Euler rates [deg/s]", |d| d.attitude_rates_rad_s, DEG),
+    ("swing rates [deg/s]", |d| d.swing_rates_rad_s, DEG),
+    ("tension n·F_t [N]", |d| d.tension_n, 1.0),
+    ("rotor thrusts [N]", |d| d.rotor_thrusts_n, 1.0),
+];

@@ -2,6 +2,8 @@
 //! motors + disturbances + plant), counted by a global allocator. Recording is not part of the
 //! hot path: it runs at the sample rate and buffers by design.
 
+mod common;
+
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -50,13 +52,13 @@ fn count(n: usize, mut f: impl FnMut()) -> usize {
 /// this test sees the engine as the release build runs it.
 #[test]
 fn closed_loop_steps_do_not_allocate() {
-    use uosl::experiment::Stepper;
-    use uosl::model::Params;
-    use uosl::plant::{Plant, RapierOptions, RapierPlant};
-    use uosl::scenario::{ControllerKind, PlantKind, Scenario};
+    use uosl::assemble::RunOptions;
+    use uosl::config::Scenario;
+    use uosl::drive::ControllerKind;
+    use uosl::plant::{trimmed_hover, Plant, PlantKind, RapierOptions, RapierPlant};
     // The bare rapier plant, stepping a trimmed hover with the offset load.
-    let p = Params::paper();
-    let (s0, input) = uosl::sim::trimmed_hover(&p, 10.0);
+    let p = common::paper_params();
+    let (s0, input) = trimmed_hover(&p, 10.0);
     let mut bare = RapierPlant::new(p, s0, RapierOptions::default());
     for _ in 0..2000 {
         bare.step(&input, 1e-3).unwrap();
@@ -76,13 +78,13 @@ fn closed_loop_steps_do_not_allocate() {
         );
         let sc = Scenario::load(std::path::Path::new(&path)).unwrap();
         for plant in [PlantKind::Analytic, PlantKind::Rapier] {
-            for controller in [
-                ControllerKind::Proposed,
-                ControllerKind::Backstepping,
-                ControllerKind::Geometric,
-                ControllerKind::Pid,
-            ] {
-                let mut s = Stepper::new(&sc, plant, Some(controller)).unwrap();
+            for controller in ControllerKind::all() {
+                let o = RunOptions {
+                    plant,
+                    controller: Some(controller),
+                    ..RunOptions::of(&sc)
+                };
+                let mut s = uosl::assemble::run(&sc, &o).unwrap();
                 // Warm up: buffers (sensor delay queues, the engine's work arrays) reach
                 // their size. The window below spans gust_step's 4 s velocity step.
                 for _ in 0..2000 {

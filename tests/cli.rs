@@ -143,7 +143,7 @@ fn model_prints_m_cqdot_g_with_negative_values() {
     let m = v["M"].as_array().unwrap();
     assert_eq!(m.len(), 8);
     assert_eq!(m[0].as_array().unwrap().len(), 8);
-    // EQUATIONS.md 7: M[6][1] = −6.567027e-02, G[2] = −13.59666, Cq̇[7] = 1.057895e-03.
+    // docs/controller.md 7: M[6][1] = −6.567027e-02, G[2] = −13.59666, Cq̇[7] = 1.057895e-03.
     assert!((m[6][1].as_f64().unwrap() + 6.567027e-02).abs() < 1e-8);
     assert!((v["G"][2].as_f64().unwrap() + 13.59666).abs() < 1e-5);
     assert!((v["Cqdot"][7].as_f64().unwrap() - 1.057895e-03).abs() < 1e-9);

@@ -1,8 +1,10 @@
 //! The paper's controller in closed loop on both plants.
 
-use uosl::experiment::{run_to_dir, RunOptions};
-use uosl::scenario::{PlantKind, Scenario};
-use uosl::sim::Trajectory;
+use uosl::assemble::RunOptions;
+use uosl::config::Scenario;
+use uosl::experiment::run_to_dir;
+use uosl::plant::PlantKind;
+use uosl::record::Trajectory;
 
 fn run(name: &str, kind: PlantKind) -> (Scenario, Trajectory) {
     let path = format!(

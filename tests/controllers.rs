@@ -1,11 +1,16 @@
 //! The paper's controller against the analytic model (the decoupler property and the inner
 //! loop's Lyapunov function), and every bundled experiment with bounds on its metrics.
 
+mod common;
+
 use nalgebra::{SMatrix, SVector, Vector3};
-use uosl::experiment::{run_to_dir, RunOptions, RunOutput};
-use uosl::model::{self, Kinematics, Params, State, Vector8};
-use uosl::scenario::{ControllerKind, PlantKind, Scenario};
-use uosl::sim::perfect_estimate;
+use uosl::assemble::RunOptions;
+use uosl::config::Scenario;
+use uosl::drive::ControllerKind;
+use uosl::environment::perfect_estimate;
+use uosl::experiment::{run_to_dir, RunOutput};
+use uosl::model::{self, Kinematics, State, Vector8};
+use uosl::plant::PlantKind;
 use uosl_controllers::cascade::inversions::swing_from_tension;
 use uosl_controllers::cascade::CascadeOptions;
 use uosl_controllers::{CascadeController, CascadeGains, Controller, Reference, Wrench};
@@ -16,12 +21,12 @@ fn sheet_state() -> State {
     State::new(q, qd)
 }
 
-/// EQUATIONS.md 3 step 5: at η = η_d and η̈ = 0 the plant returns ξ̈ = ξ̈_d, σ̈ = σ̈_cmd and
+/// docs/controller.md 3 step 5: at η = η_d and η̈ = 0 the plant returns ξ̈ = ξ̈_d, σ̈ = σ̈_cmd and
 /// F_t = F_td. The plant side is the full 8-DOF model: with η̈ fixed at 0 its ξ and σ rows form
 /// a 5×5 system that the torque does not enter. Tolerance 1e-9 (the sheet saw 2e-12).
 #[test]
 fn decoupler_property_on_the_model() {
-    let p = Params::paper();
+    let p = common::paper_params();
     let opts = CascadeOptions {
         max_swing: 1.4,
         max_tilt: 1.4,
@@ -83,7 +88,7 @@ fn run(sc: &Scenario, plant: PlantKind, controller: Option<ControllerKind>) -> R
     let dir = std::env::temp_dir().join(format!(
         "uosl-ctl-{}-{}-{:?}-{:?}",
         std::process::id(),
-        sc.name(),
+        sc.name,
         plant,
         controller
     ));
@@ -111,8 +116,10 @@ fn metric(r: &RunOutput, name: &str, value: &str) -> f64 {
 #[test]
 fn inner_loop_lyapunov_function_decreases() {
     let mut sc = load("attitude_step");
-    let cl = sc.closed_loop.as_mut().unwrap();
-    for seg in &mut cl.reference.segments {
+    let uosl::config::Drive::ClosedLoop(cl) = &mut sc.drive else {
+        panic!("attitude_step is closed loop")
+    };
+    for seg in &mut cl.reference {
         seg.ramp = 0.0; // a raw step: V(0) > 0 and η̇_d = η̈_d = 0
     }
     let o = RunOptions {
@@ -156,8 +163,12 @@ fn inner_loop_lyapunov_function_decreases() {
 #[test]
 fn e1_attitude_step_proposed_beats_geometric() {
     let sc = load("attitude_step");
-    let p = run(&sc, PlantKind::Rapier, Some(ControllerKind::Proposed));
-    let g = run(&sc, PlantKind::Rapier, Some(ControllerKind::Geometric));
+    let p = run(&sc, PlantKind::Rapier, Some(ControllerKind::PROPOSED));
+    let g = run(
+        &sc,
+        PlantKind::Rapier,
+        Some(common::controller("geometric")),
+    );
     for axis in ["roll error", "pitch error", "yaw error"] {
         let (rp, rg) = (metric(&p, axis, "rms"), metric(&g, axis, "rms"));
         // Measured 0.0004-0.005° (proposed) vs 0.08-0.17° (geometric, the paper's order of
@@ -172,9 +183,9 @@ fn e1_attitude_step_proposed_beats_geometric() {
 fn e3_e4_flight_metrics_within_bounds() {
     for (name, l) in [("flight_L012", 0.12), ("flight_L018", 0.18)] {
         let sc = load(name);
-        let p = run(&sc, PlantKind::Rapier, Some(ControllerKind::Proposed));
+        let p = run(&sc, PlantKind::Rapier, Some(ControllerKind::PROPOSED));
         for step in ["east velocity step", "north velocity step"] {
-            // Paper: 2.2-3.0 s and 11-20 %; our SIM (EQUATIONS.md 8): 3.2 s, ~20 %. Bounds
+            // Paper: 2.2-3.0 s and 11-20 %; our SIM (docs/controller.md 8): 3.2 s, ~20 %. Bounds
             // leave room for both: settling 1.5-4.5 s, overshoot below 35 %.
             let ts = metric(&p, step, "settling_s");
             let os = metric(&p, step, "overshoot_pct");
@@ -197,7 +208,11 @@ fn e3_e4_flight_metrics_within_bounds() {
         assert!(metric(&p, "tension estimate error, hover", "rms") < 0.05 * mg);
         // BS, ignoring the offset, swings the load more (the paper: "fails to maintain
         // stable flight"; here it stays flying, see the closing note).
-        let b = run(&sc, PlantKind::Rapier, Some(ControllerKind::Backstepping));
+        let b = run(
+            &sc,
+            PlantKind::Rapier,
+            Some(common::controller("backstepping")),
+        );
         assert!(
             b.metrics.swing_rms_beta_deg > 1.5 * p.metrics.swing_rms_beta_deg,
             "{name}"
@@ -228,5 +243,7 @@ fn e2_roll_bench_proposed_reduces_the_oscillation() {
             && metric(&r, "swing while proposed", "max_osc") > 5.0
     );
     // The analytic model refuses the bench.
-    assert!(sc.build_plant(PlantKind::Analytic).is_err());
+    assert!(uosl::assemble::plant(&sc, PlantKind::Analytic).is_err());
+    // ... and so does validate, rather than run the scenario with the bench dropped.
+    assert!(uosl::validate::validate(&sc, &mut |_| {}).is_err());
 }

@@ -1,13 +1,15 @@
 //! Disturbance models against hand computations and their specifications.
 
 use nalgebra::Vector3;
-use uosl::disturbance::{
-    wind::dryden_scales, Context, Disturbances, DownwashModel, DragModel, Wind, WindSpec,
+mod common;
+
+use uosl::environment::{
+    dryden_scales, Context, Disturbances, DownwashModel, DragModel, Wind, WindSettings,
 };
 use uosl::model::{Params, State, Vector8};
 
 fn hover() -> (Params, State, [f64; 4]) {
-    let p = Params::paper();
+    let p = common::paper_params();
     let s = State::new(Vector8::zeros(), Vector8::zeros());
     let t = p.total_mass() * p.gravity / 4.0; // 3.399 N per rotor
     (p, s, [t; 4])
@@ -104,7 +106,7 @@ fn dryden_gusts_match_the_specification() {
         (sigma[0] - 1.0 / k.powf(0.4)).abs() < 1e-12
             && (l[0] - hf / k.powf(1.2) * 0.3048).abs() < 1e-9
     );
-    let spec = WindSpec {
+    let spec = WindSettings {
         mean: [10.0, 0.0, 0.0],
         turbulence_w20: 10.0,
         min_airspeed: 1.0,
@@ -167,9 +169,9 @@ fn drag_opposes_motion_through_the_air() {
 
 #[test]
 fn motors_lag_first_order_and_respect_limits() {
-    use uosl::actuators::{ActuatorSpec, Actuators};
+    use uosl::environment::{ActuatorSettings, Actuators};
     let mut a = Actuators::new(
-        ActuatorSpec {
+        ActuatorSettings {
             motor_time_constant_s: 0.03,
             limit_thrust: true,
         },
@@ -193,14 +195,14 @@ fn motors_lag_first_order_and_respect_limits() {
 
 #[test]
 fn sensors_add_seeded_noise_bias_rate_and_delay() {
-    use uosl::sensors::{ChannelSpec, SensorSpec, Sensors};
-    let spec = SensorSpec {
-        imu: ChannelSpec {
+    use uosl::environment::{SensorChannel, SensorSettings, Sensors};
+    let spec = SensorSettings {
+        imu: SensorChannel {
             rate_hz: 100.0,
             delay_s: 0.02,
         },
-        attitude_noise_deg: 0.5,
-        attitude_bias_deg: [1.0, 0.0, 0.0],
+        attitude_noise: 0.5f64.to_radians(),
+        attitude_bias: Vector3::new(1f64.to_radians(), 0.0, 0.0),
         ..Default::default()
     };
     // A state whose roll ramps at 1 rad/s: the sensor reports it 20 ms late, held for 10 ms.
@@ -210,8 +212,8 @@ fn sensors_add_seeded_noise_bias_rate_and_delay() {
         State::new(q, Vector8::zeros())
     };
     let mut quiet = Sensors::new(
-        SensorSpec {
-            attitude_noise_deg: 0.0,
+        SensorSettings {
+            attitude_noise: 0.0,
             ..spec
         },
         0,
@@ -232,15 +234,15 @@ fn sensors_add_seeded_noise_bias_rate_and_delay() {
     assert!((e.attitude.x - 1f64.to_radians()).abs() < 1e-12);
     // Noise: std of the error over many samples ≈ 0.5°, and the same seed repeats it.
     let mut a = Sensors::new(
-        SensorSpec {
-            imu: ChannelSpec::default(),
+        SensorSettings {
+            imu: SensorChannel::default(),
             ..spec
         },
         3,
     );
     let mut b = Sensors::new(
-        SensorSpec {
-            imu: ChannelSpec::default(),
+        SensorSettings {
+            imu: SensorChannel::default(),
             ..spec
         },
         3,
@@ -259,4 +261,60 @@ fn sensors_add_seeded_noise_bias_rate_and_delay() {
         .map(|k| b.measure(k as f64 * 1e-3, &s0).attitude.y)
         .collect();
     assert_eq!(errs, errs_b);
+}
+
+/// `uosl validate` flies both plants with the same sensors and seeds: the noise a sensor adds
+/// must be the same sequence whatever the state it measures (the draws depend on the time
+/// grid only), or the two plants would see different noise. Two sensor suites with one seed,
+/// measuring two different state histories at the same times, add the same errors (to the
+/// round-off of `truth + noise − truth`, 1e-14 on values below 1).
+#[test]
+fn sensor_noise_does_not_depend_on_the_state_measured() {
+    use uosl::environment::{perfect_estimate, SensorChannel, SensorSettings, Sensors};
+    let spec = SensorSettings {
+        imu: SensorChannel {
+            rate_hz: 500.0,
+            delay_s: 0.0,
+        },
+        flow: SensorChannel {
+            rate_hz: 50.0,
+            delay_s: 0.0,
+        },
+        attitude_noise: 0.1f64.to_radians(),
+        rate_noise: 0.5f64.to_radians(),
+        velocity_noise: 0.03,
+        swing_noise: 0.3f64.to_radians(),
+        swing_rate_noise: 2f64.to_radians(),
+        ..Default::default()
+    };
+    let (mut a, mut b) = (Sensors::new(spec, 9), Sensors::new(spec, 9));
+    for k in 0..5000 {
+        let t = k as f64 * 1e-3;
+        // Two unrelated, smooth state histories.
+        let state = |phase: f64| {
+            let q = Vector8::from_fn(|i, _| 0.2 * (t * (1.0 + i as f64) + phase).sin());
+            let qd = Vector8::from_fn(|i, _| 0.3 * (t * (2.0 + i as f64) + phase).cos());
+            State::new(q, qd)
+        };
+        let (sa, sb) = (state(0.0), state(1.3));
+        let (ea, eb) = (a.measure(t, &sa), b.measure(t, &sb));
+        let (ta, tb) = (perfect_estimate(&sa), perfect_estimate(&sb));
+        // Sampled and held channels report an older truth; compare only fresh samples.
+        if k % 20 == 0 {
+            let (da, db) = (
+                ea.uav_velocity - ta.uav_velocity,
+                eb.uav_velocity - tb.uav_velocity,
+            );
+            assert!((da - db).amax() < 1e-14, "t = {t}: {da} vs {db}");
+        }
+        if k % 2 == 0 {
+            let (da, db) = (ea.attitude - ta.attitude, eb.attitude - tb.attitude);
+            assert!((da - db).amax() < 1e-14, "t = {t}: {da} vs {db}");
+        }
+        let (da, db) = (
+            ea.swing_angles - ta.swing_angles,
+            eb.swing_angles - tb.swing_angles,
+        );
+        assert!((da - db).amax() < 1e-14, "t = {t}");
+    }
 }

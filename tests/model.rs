@@ -2,8 +2,10 @@
 //! * an independent derivation: T and V written from first principles (elementary rotations,
 //!   the composition rule for body rates, no closed form of the sheet), differentiated exactly
 //!   with dual numbers, so M = ∂²T/∂q̇², G = ∂V/∂q and C q̇ = Ṁ q̇ − ∂T/∂q to round-off;
-//! * the EQUATIONS.md §7 vectors (tolerance 1e-6 absolute: the sheet rounds to 7 digits);
+//! * the docs/controller.md 7 vectors (tolerance 1e-6 absolute: the sheet rounds to 7 digits);
 //! * structure: M symmetric positive definite, Ṁ − 2C skew-symmetric.
+
+mod common;
 
 use nalgebra::{Matrix3, Vector3};
 use num_dual::{Dual64, DualNum, HyperDual64};
@@ -184,7 +186,7 @@ fn random_state(seed: u64) -> (Vector8, Vector8) {
 }
 
 fn random_params(seed: u64) -> Params {
-    let mut p = Params::paper();
+    let mut p = common::paper_params();
     let s = seed as f64;
     p.suspension_point = Vector3::new(
         -0.12 + 0.05 * (s * 0.7).sin(),
@@ -292,7 +294,7 @@ fn christoffel_c_matches_and_mdot_minus_2c_is_skew() {
 }
 
 fn sheet_state() -> (Params, State) {
-    let p = Params::paper();
+    let p = common::paper_params();
     let q = Vector8::from_column_slice(&[0.0, 0.0, -5.0, 0.05, -0.08, 0.3, 0.1, -0.15]);
     let qd = Vector8::from_column_slice(&[0.2, -0.1, 0.05, 0.1, -0.2, 0.05, 0.3, -0.2]);
     (p, State::new(q, qd))
@@ -372,7 +374,7 @@ fn equations_sheet_section7_vectors() {
         1e-8,
         "Cq̇",
     );
-    // Closed-form sigma rows (EQUATIONS.md 2.3): m72 = −m_p l cα, m88 = m_p l² cα².
+    // Closed-form sigma rows (docs/model.md 2.3): m72 = −m_p l cα, m88 = m_p l² cα².
     let ca = s.q[6].cos();
     assert!((m[(6, 1)] + p.load_mass * ca).abs() < 1e-15);
     assert!((m[(7, 7)] - p.load_mass * ca * ca).abs() < 1e-15);
@@ -412,7 +414,7 @@ fn kinematics_consistent_with_finite_differences() {
 fn cable_torque_example_of_section_1_4() {
     // Hover, L = [−0.12, 0, −0.05], attitude 0: G_η = m_p g [−l_y, l_x, 0] = [0, −0.0777, 0]
     // (the trim torque that holds the offset load still).
-    let p = Params::paper();
+    let p = common::paper_params();
     let s = State::new(Vector8::zeros(), Vector8::zeros());
     let g = model::gravity(&p, &Kinematics::new(&p, &s));
     assert!((g[4] - p.load_mass * p.gravity * -0.12).abs() < 1e-15);

@@ -1,23 +1,19 @@
 //! Both plants against closed forms and against each other.
 
-use uosl::model::{Params, State, Vector8};
-use uosl::plant::{AnalyticPlant, RapierOptions, RapierPlant};
-use uosl::scenario::{PlantKind, Scenario};
-use uosl::sim::{run_open_loop, RunTiming, Trajectory};
+mod common;
+use common::{paper_params, scenario};
+
+use uosl::config::Scenario;
+use uosl::model::{State, Vector8};
+use uosl::plant::{AnalyticPlant, Plant, PlantInput, PlantKind, RapierOptions, RapierPlant};
+use uosl::record::Trajectory;
 use uosl::validate::{compare, energy_drift, run_plant};
 
-fn scenario(name: &str) -> Scenario {
-    let path = format!(
-        "{}/assets/scenarios/{name}.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    Scenario::load(std::path::Path::new(&path)).expect("bundled scenario loads")
-}
-
+/// `sc` on one plant at step `dt` with the rapier settings `opts`, through the assembly.
 fn run(sc: &Scenario, kind: PlantKind, opts: &RapierOptions, dt: f64) -> Trajectory {
-    run_plant(sc, kind, &sc.params, opts, dt, 0.01)
-        .expect("run")
-        .trajectory
+    let mut sc = sc.clone();
+    sc.plant.rapier = *opts;
+    run_plant(&sc, kind, dt, 0.01).expect("run").trajectory
 }
 
 fn max_excursion(t: &Trajectory) -> (f64, f64) {
@@ -91,7 +87,7 @@ fn energy_balance_holds_under_inputs() {
 fn analytic_plant_converges_at_fourth_order() {
     let sc = scenario("open_loop_pulses");
     let o = RapierOptions::default();
-    let reference = run_plant(&sc, PlantKind::Analytic, &sc.params, &o, 1e-3 / 16.0, 0.01)
+    let reference = run_plant(&sc, PlantKind::Analytic, 1e-3 / 16.0, 0.01)
         .unwrap()
         .trajectory;
     let e1 = compare(&run(&sc, PlantKind::Analytic, &o, 1e-3), &reference);
@@ -174,30 +170,15 @@ fn analytic_plant_refuses_the_euler_singularity() {
     let mut qd = Vector8::zeros();
     qd[4] = 10.0;
     let s = State::new(Vector8::zeros(), qd);
-    let mut plant = AnalyticPlant::new(Params::paper(), s);
-    let inputs = uosl::sim::InputSchedule::default();
-    let timing = RunTiming::new(1.0, 1e-3, 0.01).unwrap();
-    let err = run_open_loop(
-        &mut plant,
-        &Params::paper(),
-        &inputs,
-        &timing,
-        &mut Trajectory::default(),
-        &mut |_, _| {},
-    )
-    .expect_err("must stop at the singularity");
+    let mut plant = AnalyticPlant::new(paper_params(), s);
+    let zero = PlantInput::default();
+    let err = (0..1000)
+        .try_for_each(|_| plant.step(&zero, 1e-3))
+        .expect_err("must stop at the singularity");
     assert!(err.to_string().contains("domain"), "{err}");
     // rapier has no such singularity and runs through.
-    let mut r = RapierPlant::new(Params::paper(), s, RapierOptions::default());
-    run_open_loop(
-        &mut r,
-        &Params::paper(),
-        &inputs,
-        &timing,
-        &mut Trajectory::default(),
-        &mut |_, _| {},
-    )
-    .unwrap();
+    let mut r = RapierPlant::new(paper_params(), s, RapierOptions::default());
+    (0..1000).try_for_each(|_| r.step(&zero, 1e-3)).unwrap();
     // Through the flip the rigid link holds: the hook-to-anchor gap stays at solver residue.
     assert!(r.joint_gap() < 1e-5, "gap {}", r.joint_gap());
 }
@@ -206,8 +187,8 @@ fn analytic_plant_refuses_the_euler_singularity() {
 /// rapier alone would quarantine a NaN force to zero and step on, a silent wrong answer.
 #[test]
 fn non_finite_inputs_are_refused() {
-    use uosl::plant::{Plant, PlantError, PlantInput};
-    let (s0, trim) = uosl::sim::trimmed_hover(&Params::paper(), 10.0);
+    use uosl::plant::PlantError;
+    let (s0, trim) = uosl::plant::trimmed_hover(&paper_params(), 10.0);
     let mut bad_thrust = PlantInput::default();
     bad_thrust.rotor_thrusts[2] = f64::NAN;
     let mut bad_load = PlantInput::default();
@@ -215,9 +196,9 @@ fn non_finite_inputs_are_refused() {
     let mut bad_torque = PlantInput::default();
     bad_torque.external.uav_torque.z = f64::NAN;
     let mut plants: Vec<Box<dyn Plant>> = vec![
-        Box::new(AnalyticPlant::new(Params::paper(), s0)),
+        Box::new(AnalyticPlant::new(paper_params(), s0)),
         Box::new(RapierPlant::new(
-            Params::paper(),
+            paper_params(),
             s0,
             RapierOptions::default(),
         )),

@@ -1,5 +1,5 @@
 //! Rotations and cable kinematics shared by the controllers and the model
-//! (EQUATIONS.md 1.2, 2.1). Angles in radians.
+//! (docs/conventions.md 1.2, docs/model.md 2.1): the one copy of each formula. Angles in radians.
 
 #[allow(unused_imports)] // supplies sin_cos etc. when built without std
 use nalgebra::{ComplexField, RealField};
@@ -10,7 +10,7 @@ pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
-/// `R_b^i = Rz(ψ) Ry(θ) Rx(φ)`, body to inertial (EQUATIONS.md 1.2, F1).
+/// `R_b^i = Rz(ψ) Ry(θ) Rx(φ)`, body to inertial (docs/conventions.md 1.2, F1).
 pub fn body_to_inertial(eta: &Vector3<f64>) -> Matrix3<f64> {
     let (sf, cf) = eta.x.sin_cos();
     let (st, ct) = eta.y.sin_cos();
@@ -32,14 +32,14 @@ pub fn euler_from_rotation(r: &Matrix3<f64>) -> Vector3<f64> {
     Vector3::new(phi, theta, psi)
 }
 
-/// Euler-rate matrix `R_v` with `ω_b = R_v η̇` (EQUATIONS.md 1.2).
+/// Euler-rate matrix `R_v` with `ω_b = R_v η̇` (docs/conventions.md 1.2).
 pub fn euler_rate_matrix(eta: &Vector3<f64>) -> Matrix3<f64> {
     let (sf, cf) = eta.x.sin_cos();
     let (st, ct) = eta.y.sin_cos();
     Matrix3::new(1.0, 0.0, -st, 0.0, cf, sf * ct, 0.0, -sf, cf * ct)
 }
 
-/// `Ṙ_v` (EQUATIONS.md 1.2).
+/// `Ṙ_v` (docs/conventions.md 1.2).
 pub fn euler_rate_matrix_dot(eta: &Vector3<f64>, eta_dot: &Vector3<f64>) -> Matrix3<f64> {
     let (sf, cf) = eta.x.sin_cos();
     let (st, ct) = eta.y.sin_cos();
@@ -68,18 +68,71 @@ pub fn cable_direction(sigma: &Vector2<f64>) -> Vector3<f64> {
     Vector3::new(ca * sb, -sa, ca * cb)
 }
 
-/// `R_p^i = Ry(β) Rx(α)` (EQUATIONS.md 1.2).
+/// `R_p^i = Ry(β) Rx(α)` (docs/conventions.md 1.2).
 pub fn swing_rotation(sigma: &Vector2<f64>) -> Matrix3<f64> {
     let (sa, ca) = sigma.x.sin_cos();
     let (sb, cb) = sigma.y.sin_cos();
     Matrix3::new(cb, sa * sb, ca * sb, 0.0, ca, -sa, -sb, sa * cb, ca * cb)
 }
 
-/// `N_σ = ∂n/∂σ` (EQUATIONS.md 2.1): columns orthogonal, norms 1 and cos α, both ⟂ n.
+/// `N_σ = ∂n/∂σ` (docs/model.md 2.1): columns orthogonal, norms 1 and cos α, both ⟂ n.
 pub fn swing_jacobian(sigma: &Vector2<f64>) -> Matrix3x2<f64> {
     let (sa, ca) = sigma.x.sin_cos();
     let (sb, cb) = sigma.y.sin_cos();
     Matrix3x2::new(-sa * sb, ca * cb, -ca, 0.0, -sa * cb, -ca * sb)
+}
+
+/// `a_n`, the velocity-product part of the cable direction's acceleration,
+/// `n̈ = N_σ σ̈ + a_n` (docs/model.md 2.1).
+pub fn cable_accel_bias(sigma: &Vector2<f64>, sigma_dot: &Vector2<f64>) -> Vector3<f64> {
+    let (sa, ca) = sigma.x.sin_cos();
+    let (sb, cb) = sigma.y.sin_cos();
+    let (ad, bd) = (sigma_dot.x, sigma_dot.y);
+    let s2 = ad * ad + bd * bd;
+    Vector3::new(
+        -ca * sb * s2 - 2.0 * sa * cb * ad * bd,
+        sa * ad * ad,
+        -ca * cb * s2 + 2.0 * sa * sb * ad * bd,
+    )
+}
+
+/// The hook's acceleration relative to the CoM, `R̈_b^i L = R_b^i (ω̇ × L + ω × (ω × L))`
+/// (docs/model.md 2.1), from `r = R_b^i`, the body angular acceleration `ω̇`, the body rate `ω`
+/// and the offset `L`.
+pub fn hook_acceleration(
+    r: &Matrix3<f64>,
+    w_dot: &Vector3<f64>,
+    w: &Vector3<f64>,
+    offset: &Vector3<f64>,
+) -> Vector3<f64> {
+    r * (w_dot.cross(offset) + w.cross(&w.cross(offset)))
+}
+
+/// The velocity part of [`hook_acceleration`]: `ω̇ = R_v η̈ + Ṙ_v η̇` without its `η̈` term,
+/// `R_b^i ((Ṙ_v η̇) × L + ω × (ω × L))`, from `rv_dot = Ṙ_v` and the Euler rates.
+pub fn hook_accel_bias(
+    r: &Matrix3<f64>,
+    rv_dot: &Matrix3<f64>,
+    eta_dot: &Vector3<f64>,
+    w: &Vector3<f64>,
+    offset: &Vector3<f64>,
+) -> Vector3<f64> {
+    hook_acceleration(r, &(rv_dot * eta_dot), w, offset)
+}
+
+/// The load's velocity `ξ̇_p = ξ̇_q + R_b^i (ω × L) + l N_σ σ̇` (docs/model.md 2.1), from the
+/// UAV velocity, `r = R_b^i`, the body rate `ω`, the offset `L`, `ns = N_σ`, the swing rates and
+/// the cable length `l`.
+pub fn load_velocity(
+    uav_velocity: &Vector3<f64>,
+    r: &Matrix3<f64>,
+    w: &Vector3<f64>,
+    offset: &Vector3<f64>,
+    ns: &Matrix3x2<f64>,
+    sigma_dot: &Vector2<f64>,
+    cable_length: f64,
+) -> Vector3<f64> {
+    uav_velocity + r * w.cross(offset) + ns * sigma_dot * cable_length
 }
 
 /// Wraps an angle to (−π, π].

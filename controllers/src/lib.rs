@@ -57,7 +57,7 @@ pub struct Estimate {
     pub attitude: Vector3<f64>,
     /// Euler rates `η̇` [rad/s].
     pub attitude_rates: Vector3<f64>,
-    /// Swing angles `σ = [α, β]` [rad] (inertial, EQUATIONS.md 1.2).
+    /// Swing angles `σ = [α, β]` [rad] (inertial, docs/conventions.md 1.2).
     pub swing_angles: Vector2<f64>,
     /// Swing rates `σ̇` [rad/s].
     pub swing_rates: Vector2<f64>,

@@ -1,4 +1,4 @@
-//! Quad-X thrust allocation (EQUATIONS.md 1.5, 3 step 15) and its exact inverse.
+//! Quad-X thrust allocation (docs/conventions.md 1.5, docs/controller.md 3 step 15) and its exact inverse.
 //!
 //! Rotor numbering is PX4 "Quad X": 1 front-right, 2 rear-left, 3 front-left, 4 rear-right;
 //! rotors 1 and 2 spin CCW seen from above (reaction torque +z body, nose right), 3 and 4 CW.
@@ -18,13 +18,13 @@ pub struct Mixer {
 /// Collective thrust and body torque, the `u` of the model.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Wrench {
-    /// `F_l` [N] along body z; negative is upward thrust (NED, EQUATIONS.md 1.3).
+    /// `F_l` [N] along body z; negative is upward thrust (NED, docs/conventions.md 1.3).
     pub collective: f64,
     /// `τ_b` [N·m] about the CoM, body (FRD) axes.
     pub torque: Vector3<f64>,
 }
 
-/// Spin sense of each rotor: `+1` gives a `+c_q F_i` body z torque (EQUATIONS.md 1.5).
+/// Spin sense of each rotor: `+1` gives a `+c_q F_i` body z torque (docs/conventions.md 1.5).
 pub const ROTOR_YAW_SIGN: [f64; 4] = [1.0, 1.0, -1.0, -1.0];
 
 impl Mixer {
@@ -47,7 +47,7 @@ impl Mixer {
         ]
     }
 
-    /// The allocation matrix `A` with `[F_l, τ_x, τ_y, τ_z] = A F` (EQUATIONS.md 3 step 15).
+    /// The allocation matrix `A` with `[F_l, τ_x, τ_y, τ_z] = A F` (docs/controller.md 3 step 15).
     pub fn matrix(&self) -> Matrix4<f64> {
         let a = self.arm_projection;
         let c = self.torque_ratio;
@@ -69,7 +69,7 @@ impl Mixer {
     }
 
     /// Exact inverse `F = A⁻¹ u`, using that the rows of `A` are orthogonal:
-    /// `A⁻¹ = Aᵀ diag(1/4, 1/(4 l_ra²), 1/(4 l_ra²), 1/(4 c_q²))` (EQUATIONS.md 3 step 15, fixes F22).
+    /// `A⁻¹ = Aᵀ diag(1/4, 1/(4 l_ra²), 1/(4 l_ra²), 1/(4 c_q²))` (docs/controller.md 3 step 15, fixes F22).
     pub fn thrusts(&self, wrench: &Wrench) -> [f64; 4] {
         let a = self.arm_projection;
         let c = self.torque_ratio;
@@ -86,7 +86,7 @@ impl Mixer {
     }
 }
 
-/// Rotor thrusts for `(F_l, τ_b)` within `[0, f_max]`, with the priority of EQUATIONS.md P6:
+/// Rotor thrusts for `(F_l, τ_b)` within `[0, f_max]`, with the priority of docs/controller.md P6:
 /// roll and pitch torque are kept, the collective gives way first, then yaw torque, and only
 /// then roll and pitch are scaled. Returns the thrusts and whether anything was limited.
 pub fn saturate(
@@ -143,7 +143,7 @@ mod tests {
 
     #[test]
     fn equations_sheet_vector() {
-        // EQUATIONS.md 7: mixer(F_l = −13.6, τ_b = [0.1, −0.05, 0.02]).
+        // docs/controller.md 7: mixer(F_l = −13.6, τ_b = [0.1, −0.05, 0.02]).
         let m = Mixer::new(0.225, 0.016);
         let f = m.thrusts(&Wrench {
             collective: -13.6,

@@ -1,5 +1,5 @@
 //! Every inversion of the controller round-trips over the bounded domain, and stays finite
-//! with its guards engaged near the singularities (EQUATIONS.md P1-P3). Tolerances are
+//! with its guards engaged near the singularities (docs/controller.md P1-P3). Tolerances are
 //! 1e-9 relative: each inversion is a few trigonometric identities in double precision.
 
 mod common;
@@ -48,7 +48,7 @@ proptest! {
         let xi = hook_acceleration(&sigma, l, &sdd, kappa);
         let n = cable_direction(&sigma);
         let ns = swing_jacobian(&sigma);
-        // M_σ = M_σ1⁻¹ M_σ2 with M_σ1 = diag(m l², m l² cα²), M_σ2 = m l N_σᵀ (EQUATIONS.md 2.3).
+        // M_σ = M_σ1⁻¹ M_σ2 with M_σ1 = diag(m l², m l² cα²), M_σ2 = m l N_σᵀ (docs/model.md 2.3).
         let ca = sigma.x.cos();
         let m_sigma_xi = Vector2::new(ns.column(0).dot(&xi) / l, ns.column(1).dot(&xi) / (l * ca * ca));
         let scale = 1.0 + xi.norm();

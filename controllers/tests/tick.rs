@@ -1,4 +1,4 @@
-//! One tick of the proposed controller against the EQUATIONS.md §7 vector (tolerance 1e-6:
+//! One tick of the proposed controller against the docs/controller.md 7 vector (tolerance 1e-6:
 //! the sheet rounds to 6-7 significant digits), and the unit checks of §7.
 
 mod common;

@@ -1,4 +1,4 @@
-//! `M(q) q̈ + C(q,q̇) q̇ + G(q) = B u + F_d` (EQUATIONS.md 2.3-2.6).
+//! `M(q) q̈ + C(q,q̇) q̇ + G(q) = B u + F_d` (docs/model.md 2.3-2.6).
 
 use nalgebra::{SMatrix, Vector3};
 use thiserror::Error;
@@ -28,7 +28,7 @@ pub struct ExternalWrench {
     pub load_force: Vector3<f64>,
 }
 
-/// Kinetic and potential energy [J] (EQUATIONS.md 2.2).
+/// Kinetic and potential energy [J] (docs/model.md 2.2).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Energy {
     /// `T` [J].
@@ -44,7 +44,7 @@ impl Energy {
     }
 }
 
-/// Writes `J_p = [I3 | J_L | l N_σ]` (3×8, EQUATIONS.md 2.3) column by column into a closure.
+/// Writes `J_p = [I3 | J_L | l N_σ]` (3×8, docs/model.md 2.3) column by column into a closure.
 fn load_jacobian(p: &Params, k: &Kinematics) -> SMatrix<f64, 3, 8> {
     let mut j = SMatrix::<f64, 3, 8>::zeros();
     j.fixed_view_mut::<3, 3>(0, 0).fill_with_identity();
@@ -54,7 +54,7 @@ fn load_jacobian(p: &Params, k: &Kinematics) -> SMatrix<f64, 3, 8> {
     j
 }
 
-/// Mass matrix `M(q) = m_q E_ξᵀE_ξ + E_ηᵀ J_q E_η + m_p J_pᵀ J_p` (EQUATIONS.md 2.3, F2).
+/// Mass matrix `M(q) = m_q E_ξᵀE_ξ + E_ηᵀ J_q E_η + m_p J_pᵀ J_p` (docs/model.md 2.3, F2).
 pub fn mass_matrix(p: &Params, k: &Kinematics) -> Matrix8 {
     let jp = load_jacobian(p, k);
     let mut m = jp.transpose() * jp * p.load_mass;
@@ -69,7 +69,7 @@ pub fn mass_matrix(p: &Params, k: &Kinematics) -> Matrix8 {
     m
 }
 
-/// Coriolis and centrifugal vector `C(q,q̇) q̇` in closed form (EQUATIONS.md 2.4, F4):
+/// Coriolis and centrifugal vector `C(q,q̇) q̇` in closed form (docs/model.md 2.4, F4):
 /// `m_p J_pᵀ a_p + [0; R_vᵀ(I_q Ṙ_v η̇ + ω × I_q ω); 0]`.
 pub fn coriolis(p: &Params, k: &Kinematics, state: &State) -> Vector8 {
     let jp = load_jacobian(p, k);
@@ -83,7 +83,7 @@ pub fn coriolis(p: &Params, k: &Kinematics, state: &State) -> Vector8 {
     c
 }
 
-/// Gravity vector `G(q) = ∂V/∂q = −g (m_q E_ξᵀ e3 + m_p J_pᵀ e3)` (EQUATIONS.md 2.5, F3).
+/// Gravity vector `G(q) = ∂V/∂q = −g (m_q E_ξᵀ e3 + m_p J_pᵀ e3)` (docs/model.md 2.5, F3).
 pub fn gravity(p: &Params, k: &Kinematics) -> Vector8 {
     let jp = load_jacobian(p, k);
     let mut g = jp.transpose() * Vector3::z() * (-p.gravity * p.load_mass);
@@ -92,7 +92,7 @@ pub fn gravity(p: &Params, k: &Kinematics) -> Vector8 {
 }
 
 /// Generalized force of the rotors and of external wrenches:
-/// `B u = [R_b^i e3 F_l; R_vᵀ τ_b; 0]` (EQUATIONS.md 2.6, τ_η = R_vᵀ τ_b) plus
+/// `B u = [R_b^i e3 F_l; R_vᵀ τ_b; 0]` (docs/model.md 2.6, τ_η = R_vᵀ τ_b) plus
 /// `[f_q + f_p; R_vᵀ τ_q + J_Lᵀ f_p; l N_σᵀ f_p]` (F10).
 pub fn generalized_force(
     p: &Params,
@@ -112,7 +112,7 @@ pub fn generalized_force(
     f
 }
 
-/// Forward dynamics `q̈ = M⁻¹ (Q − C q̇ − G)` by Cholesky (EQUATIONS.md 2.6).
+/// Forward dynamics `q̈ = M⁻¹ (Q − C q̇ − G)` by Cholesky (docs/model.md 2.6).
 pub fn forward_dynamics(
     p: &Params,
     k: &Kinematics,
@@ -132,7 +132,7 @@ pub fn forward_dynamics(
 }
 
 /// Force of the cable on the load `F_t = m_p ξ̈_p − m_p g e3 − f_p` [N], inertial, given `q̈`
-/// (EQUATIONS.md 2.7, model_xi1). Its scalar `n·F_t` is negative when the cable is taut.
+/// (docs/model.md 2.7, model_xi1). Its scalar `n·F_t` is negative when the cable is taut.
 pub fn tension(
     p: &Params,
     k: &Kinematics,
@@ -144,7 +144,7 @@ pub fn tension(
     load_accel * p.load_mass - Vector3::z() * (p.load_mass * p.gravity) - external.load_force
 }
 
-/// Kinetic and potential energy at `state` (EQUATIONS.md 2.2).
+/// Kinetic and potential energy at `state` (docs/model.md 2.2).
 pub fn energy(p: &Params, k: &Kinematics, state: &State) -> Energy {
     let v = state.uav_velocity();
     let w = k.body_rate;

@@ -1,12 +1,12 @@
-//! Kinematics of the UAV, hook and load (EQUATIONS.md 1.2, 2.1).
+//! Kinematics of the UAV, hook and load (docs/conventions.md 1.2, docs/model.md 2.1).
 
 use nalgebra::{Matrix3, Matrix3x2, Vector2, Vector3};
 
 use super::{Params, State};
 
 pub use uosl_controllers::kinematics::{
-    body_to_inertial, cable_direction, euler_from_rotation, euler_rate_matrix,
-    euler_rate_matrix_dot, skew, swing_jacobian,
+    body_to_inertial, cable_accel_bias, cable_direction, euler_from_rotation, euler_rate_matrix,
+    euler_rate_matrix_dot, hook_accel_bias, load_velocity, skew, swing_jacobian,
 };
 
 /// Swing angles `[α, β]` of a cable direction `n` (any length): `α = −asin(n_y)`, `β = atan2(n_x, n_z)`.
@@ -26,13 +26,13 @@ pub struct Kinematics {
     pub euler_rate_dot: Matrix3<f64>,
     /// Body rate `ω = R_v η̇` [rad/s], FRD.
     pub body_rate: Vector3<f64>,
-    /// `J_L = ∂(R_b^i L)/∂η = −R_b^i [L]× R_v` (EQUATIONS.md 1.4).
+    /// `J_L = ∂(R_b^i L)/∂η = −R_b^i [L]× R_v` (docs/conventions.md 1.4).
     pub hook_jacobian: Matrix3<f64>,
     /// Cable direction `n` (unit, hook to load).
     pub cable_direction: Vector3<f64>,
-    /// `N_σ = ∂n/∂σ` (EQUATIONS.md 2.1).
+    /// `N_σ = ∂n/∂σ` (docs/model.md 2.1).
     pub swing_jacobian: Matrix3x2<f64>,
-    /// `a_n`, the velocity-product part of `n̈` (EQUATIONS.md 2.1).
+    /// `a_n`, the velocity-product part of `n̈` (docs/model.md 2.1).
     pub cable_accel_bias: Vector3<f64>,
     /// Hook (suspension point) position `ξ = ξ_q + R_b^i L` [m].
     pub suspension_point: Vector3<f64>,
@@ -42,7 +42,7 @@ pub struct Kinematics {
     pub load_position: Vector3<f64>,
     /// Load velocity `ξ̇_p = ξ̇ + l N_σ σ̇` [m/s].
     pub load_velocity: Vector3<f64>,
-    /// `a_p = J̇_p q̇`, the velocity-product part of `ξ̈_p` (EQUATIONS.md 2.4).
+    /// `a_p = J̇_p q̇`, the velocity-product part of `ξ̈_p` (docs/model.md 2.4).
     pub load_accel_bias: Vector3<f64>,
     /// `R_b^i ((Ṙ_v η̇) × L + ω × (ω × L))`, the velocity part of `R̈_b^i L`.
     pub hook_accel_bias: Vector3<f64>,
@@ -55,9 +55,6 @@ impl Kinematics {
         let eta_dot = state.attitude_rates();
         let sigma = state.swing_angles();
         let sigma_dot = state.swing_rates();
-        let (sa, ca) = sigma.x.sin_cos();
-        let (sb, cb) = sigma.y.sin_cos();
-        let (ad, bd) = (sigma_dot.x, sigma_dot.y);
 
         let rotation = body_to_inertial(&eta);
         let euler_rate = euler_rate_matrix(&eta);
@@ -68,21 +65,23 @@ impl Kinematics {
 
         let n = cable_direction(&sigma);
         let swing_jacobian = swing_jacobian(&sigma);
-        let s2 = ad * ad + bd * bd;
-        let cable_accel_bias = Vector3::new(
-            -ca * sb * s2 - 2.0 * sa * cb * ad * bd,
-            sa * ad * ad,
-            -ca * cb * s2 + 2.0 * sa * sb * ad * bd,
-        );
+        let cable_accel_bias = cable_accel_bias(&sigma, &sigma_dot);
 
         let l = p.cable_length;
         let suspension_point = state.uav_position() + rotation * l_vec;
         let suspension_point_velocity = state.uav_velocity() + rotation * body_rate.cross(&l_vec);
         let load_position = suspension_point + n * l;
-        let load_velocity = suspension_point_velocity + swing_jacobian * sigma_dot * l;
-        let hook_accel_bias = rotation
-            * ((euler_rate_dot * eta_dot).cross(&l_vec)
-                + body_rate.cross(&body_rate.cross(&l_vec)));
+        let load_velocity = load_velocity(
+            &state.uav_velocity(),
+            &rotation,
+            &body_rate,
+            &l_vec,
+            &swing_jacobian,
+            &sigma_dot,
+            l,
+        );
+        let hook_accel_bias =
+            hook_accel_bias(&rotation, &euler_rate_dot, &eta_dot, &body_rate, &l_vec);
         let load_accel_bias = hook_accel_bias + cable_accel_bias * l;
 
         Self {

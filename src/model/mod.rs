@@ -1,4 +1,4 @@
-//! The paper's Euler-Lagrange model of a UAV with an off-center slung load (EQUATIONS.md 2).
+//! The paper's Euler-Lagrange model of a UAV with an off-center slung load (docs/model.md).
 //!
 //! Generalized coordinates `q = [x_q, y_q, z_q, φ, θ, ψ, α, β]` (UAV CoM in NED, ZYX Euler
 //! angles, swing angles of the cable relative to NED). Everything is SI, angles in radians.
@@ -7,6 +7,7 @@ pub mod dynamics;
 pub mod kinematics;
 pub mod params;
 pub mod state;
+mod trim;
 
 pub use dynamics::{
     coriolis, energy, forward_dynamics, generalized_force, gravity, mass_matrix, tension, Energy,
@@ -15,3 +16,4 @@ pub use dynamics::{
 pub use kinematics::Kinematics;
 pub use params::{Aero, Params};
 pub use state::{State, Vector8};
+pub use trim::hover_trim;

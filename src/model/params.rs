@@ -1,4 +1,5 @@
-//! Physical parameters of the vehicle and load (paper Table I plus EQUATIONS.md 5.4).
+//! Physical parameters of the vehicle and load (docs/parameters.md). The values live in the
+//! vehicle files (`assets/vehicles/`), read by `crate::config`.
 
 use nalgebra::Vector3;
 use uosl_controllers::{Mixer, VehicleModel};
@@ -24,13 +25,13 @@ pub struct Params {
     pub load_inertia: f64,
     /// Cable length `l` [m].
     pub cable_length: f64,
-    /// Hook offset `L` [m] from the UAV CoM, body frame FRD (EQUATIONS.md 1.3).
+    /// Hook offset `L` [m] from the UAV CoM, body frame FRD (docs/conventions.md 1.3).
     pub suspension_point: Vector3<f64>,
     /// Aerodynamics for drag and downwash (not part of the paper's model).
     pub aero: Aero,
 }
 
-/// Aerodynamic constants (vehicle file `[aero]`; EQUATIONS.md 5.4 assumptions).
+/// Aerodynamic constants (vehicle file `[aero]`; docs/parameters.md 5.4).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Aero {
@@ -56,24 +57,6 @@ impl Default for Aero {
 }
 
 impl Params {
-    /// The paper's Table I with the assumed values of EQUATIONS.md 5.4 and the first flight's hook
-    /// offset `L = [−0.12, 0, −0.05]` m.
-    pub fn paper() -> Self {
-        Self {
-            gravity: 9.81,
-            uav_mass: 1.32,
-            uav_inertia: Vector3::new(12.71e-3, 12.71e-3, 2.37e-3),
-            arm_length: 0.225,
-            torque_ratio: 0.016,
-            max_rotor_thrust: 8.0,
-            load_mass: 0.066,
-            load_inertia: 1e-9,
-            cable_length: 1.0,
-            suspension_point: Vector3::new(-0.12, 0.0, -0.05),
-            aero: Aero::default(),
-        }
-    }
-
     /// The quad-X mixer of this vehicle.
     pub fn mixer(&self) -> Mixer {
         Mixer::new(self.arm_length, self.torque_ratio)

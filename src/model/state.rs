@@ -5,7 +5,7 @@ use nalgebra::{SVector, Vector2, Vector3};
 /// An 8-vector of generalized coordinates, velocities or forces.
 pub type Vector8 = SVector<f64, 8>;
 
-/// Generalized coordinates and velocities `(q, q̇)` (EQUATIONS.md 1.1).
+/// Generalized coordinates and velocities `(q, q̇)` (docs/conventions.md 1.1).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct State {
     /// `q = [x_q, y_q, z_q, φ, θ, ψ, α, β]` [m, rad]: UAV CoM (NED), ZYX Euler angles, swing angles.

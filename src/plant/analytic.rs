@@ -1,4 +1,4 @@
-//! The analytic plant: fixed-step classical RK4 on the Euler-Lagrange model (EQUATIONS.md 2.6).
+//! The analytic plant: fixed-step classical RK4 on the Euler-Lagrange model (docs/model.md 2.6).
 
 use nalgebra::Vector3;
 

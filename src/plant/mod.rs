@@ -1,4 +1,4 @@
-//! Plants: the system being controlled, behind one trait (DESIGN.md 3).
+//! Plants: the system being controlled, behind one trait (docs/architecture.md 3).
 //!
 //! Both plants report the same [`State`], so a comparison is one subtraction.
 
@@ -8,7 +8,10 @@ pub mod rapier;
 use nalgebra::Vector3;
 use thiserror::Error;
 
-use crate::model::{Energy, ExternalWrench, State};
+use serde::{Deserialize, Serialize};
+
+use crate::model::{hover_trim, Energy, ExternalWrench, Params, State, Vector8};
+use uosl_controllers::Wrench;
 
 pub use analytic::AnalyticPlant;
 pub use rapier::{CableKind, RapierOptions, RapierPlant};
@@ -16,7 +19,7 @@ pub use rapier::{CableKind, RapierOptions, RapierPlant};
 /// What drives the plant for one step: rotor thrusts plus external wrenches.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PlantInput {
-    /// Rotor thrusts `F_1..F_4` [N] along body −z, quad-X numbering (EQUATIONS.md 1.5).
+    /// Rotor thrusts `F_1..F_4` [N] along body −z, quad-X numbering (docs/conventions.md 1.5).
     pub rotor_thrusts: [f64; 4],
     /// External forces on the UAV and the load (disturbances, pushes).
     pub external: ExternalWrench,
@@ -94,19 +97,54 @@ pub trait Plant {
     fn energy_balance(&self) -> EnergyBalance;
 }
 
-/// Builds the plant of `kind` at `initial`.
-pub fn build(
-    kind: crate::scenario::PlantKind,
-    params: &crate::model::Params,
-    initial: State,
-    rapier: &RapierOptions,
-) -> Box<dyn Plant> {
-    match kind {
-        crate::scenario::PlantKind::Analytic => {
-            Box::new(AnalyticPlant::new(params.clone(), initial))
-        }
-        crate::scenario::PlantKind::Rapier => {
-            Box::new(RapierPlant::new(params.clone(), initial, *rapier))
+/// Which plant runs a scenario.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlantKind {
+    /// The rapier3d rigid-body world (the independent engine).
+    #[default]
+    Rapier,
+    /// RK4 on the paper's Euler-Lagrange model.
+    Analytic,
+}
+
+impl PlantKind {
+    /// Both plants.
+    pub const ALL: [PlantKind; 2] = [PlantKind::Rapier, PlantKind::Analytic];
+
+    /// `"rapier"` or `"analytic"`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            PlantKind::Rapier => "rapier",
+            PlantKind::Analytic => "analytic",
         }
     }
+}
+
+impl std::str::FromStr for PlantKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| format!("unknown plant `{s}`, expected rapier or analytic"))
+    }
+}
+
+/// A trimmed hover at rest, `height` [m] above the origin (NED z = −height), level, the load
+/// hanging straight down, and the rotor thrusts that hold it there ([`hover_trim`] through
+/// the mixer): an equilibrium of both plants, so they can step it for ever (benches, tests).
+pub fn trimmed_hover(p: &Params, height: f64) -> (State, PlantInput) {
+    let mut q = Vector8::zeros();
+    q[2] = -height;
+    let state = State::new(q, Vector8::zeros());
+    let (up, torque) = hover_trim(p, &state);
+    let input = PlantInput {
+        rotor_thrusts: p.mixer().thrusts(&Wrench {
+            collective: -up,
+            torque,
+        }),
+        ..Default::default()
+    };
+    (state, input)
 }

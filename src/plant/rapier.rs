@@ -1,5 +1,5 @@
 //! The rapier plant: the same system built independently from rigid bodies and a joint
-//! (DESIGN.md 4). The UAV is one dynamic body; the load is a second, point-like body; the
+//! (docs/rapier.md 1). The UAV is one dynamic body; the load is a second, point-like body; the
 //! cable is an impulse `SphericalJoint` (a rigid link, the paper's model) or a `RopeJoint`
 //! (may go slack). Nothing of the analytic model is used while stepping: only the initial
 //! tension at t = 0, before any step exists to measure it, comes from the model.
@@ -336,7 +336,7 @@ impl RapierPlant {
     }
 
     /// Sets the user forces of one step: rotor thrusts along body −z at the rotors, yaw
-    /// reactions ±c_q F_i (EQUATIONS.md 1.5), external wrenches. Returns the UAV's total user
+    /// reactions ±c_q F_i (docs/conventions.md 1.5), external wrenches. Returns the UAV's total user
     /// force and torque (world axes).
     fn apply_forces(&mut self, input: &PlantInput, dt: f64, w_world: DVec3) -> (DVec3, DVec3) {
         let p = &self.params;
@@ -358,7 +358,7 @@ impl RapierPlant {
             let f_i = input.rotor_thrusts[i];
             let f = body_z * (-f_i);
             force += f;
-            // Arm × thrust, plus the yaw reaction ±c_q F_i (EQUATIONS.md 1.5).
+            // Arm × thrust, plus the yaw reaction ±c_q F_i (docs/conventions.md 1.5).
             torque += (q_force * to_glam(r_i)).cross(f)
                 + body_z * (ROTOR_YAW_SIGN[i] * p.torque_ratio * f_i);
         }
@@ -464,7 +464,7 @@ impl Plant for RapierPlant {
         let vel = self.velocities();
         let w_world = to_na(vel.uav_ang);
         let w = r.transpose() * w_world;
-        // η̇ = R_v⁻¹ ω (EQUATIONS.md 1.2)
+        // η̇ = R_v⁻¹ ω (docs/conventions.md 1.2)
         let eta_dot = euler_rates_from_body_rates(&eta, &w);
 
         let x_q = to_na(uav.translation());
@@ -485,7 +485,7 @@ impl Plant for RapierPlant {
         let n = d.normalize();
         let v_rel = load_vel - hook_vel;
         let n_dot = (v_rel - n * v_rel.dot(&n)) / d.norm();
-        // ṅ = N_σ σ̇ with orthogonal columns of norms 1 and cos α (EQUATIONS.md 2.1).
+        // ṅ = N_σ σ̇ with orthogonal columns of norms 1 and cos α (docs/model.md 2.1).
         let ns = swing_jacobian(&sigma);
         let ca = sigma.x.cos();
         let sigma_dot = Vector2::new(

@@ -1,11 +1,11 @@
 //! The recorded signals, once: each has its `trajectory.csv` column name and its `.rrd`
 //! time-series path, so the CSV and the recording never disagree. SI units, radians.
 
-use crate::sim::Sample;
+use super::Sample;
 
 /// One recorded signal.
 pub struct Column {
-    /// Column name in `trajectory.csv` (EQUATIONS.md names).
+    /// Column name in `trajectory.csv` (docs/model.md names).
     pub csv: &'static str,
     /// Entity path of its time series in the `.rrd`, under the run's root.
     pub rrd: &'static str,

@@ -1,5 +1,5 @@
 //! `trajectory.csv`: one row per sample, the columns of [`super::columns::COLUMNS`] after `t`
-//! (DESIGN.md 5); an undefined value (a controller internal in open loop) is an empty field.
+//! (docs/architecture.md 4); an undefined value (a controller internal in open loop) is an empty field.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -8,7 +8,7 @@ use anyhow::Context;
 
 use super::columns::COLUMNS;
 use super::AtomicFile;
-use crate::sim::{Recorder, Sample};
+use super::{Recorder, Sample};
 
 /// Streams samples to `trajectory.csv`, renamed into place by [`CsvRecorder::finish`].
 pub struct CsvRecorder {

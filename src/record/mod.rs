@@ -4,6 +4,9 @@ pub mod columns;
 pub mod csv;
 pub mod plots;
 pub mod rrd;
+mod sample;
+
+pub use sample::{Recorder, Sample, Tee, Trajectory};
 
 use std::fs::File;
 use std::io::{BufWriter, Write};

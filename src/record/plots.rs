@@ -7,8 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{anyhow, Context, Result};
 use plotters::prelude::*;
 
-use crate::experiment::RunOutput;
-use crate::sim::Sample;
+use super::Sample;
 
 /// Width and height of every figure [px].
 pub const SIZE: (u32, u32) = (1000, 560);
@@ -45,12 +44,20 @@ struct Line {
 /// A signal of a figure: its name, and how to read it (`None` when undefined).
 type Signal = (&'static str, fn(&Sample) -> Option<f64>, bool);
 
-fn lines(runs: &[&RunOutput], signals: &[Signal]) -> Vec<Line> {
+/// One run to plot: its label (a controller name) and its samples.
+#[derive(Clone, Copy)]
+pub struct PlotRun<'a> {
+    /// Shown in the legend when several runs share a figure.
+    pub label: &'a str,
+    /// The recorded samples, in time order.
+    pub samples: &'a [Sample],
+}
+
+fn lines(runs: &[PlotRun], signals: &[Signal]) -> Vec<Line> {
     let mut out = Vec::new();
     for (ri, run) in runs.iter().enumerate() {
         for (si, (name, f, desired)) in signals.iter().enumerate() {
             let points: Vec<(f64, f64)> = run
-                .trajectory
                 .samples
                 .iter()
                 .filter_map(|s| f(s).map(|v| (s.time, v)))
@@ -153,7 +160,7 @@ fn figure(path: &Path, title: &str, y_label: &str, lines: &[Line]) -> Result<()>
 
 /// Writes the paper-style figures of one or more runs of a scenario into `dir`; returns the
 /// files written.
-pub fn write_run_plots(dir: &Path, runs: &[&RunOutput]) -> Result<Vec<PathBuf>> {
+pub fn write_run_plots(dir: &Path, runs: &[PlotRun]) -> Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create plot directory {}", dir.display()))?;
     let figures: Vec<(&str, &str, &str, Vec<Signal>)> = vec![

@@ -13,8 +13,8 @@ use rerun::{RecordingStream, TimeColumn};
 use serde::{Deserialize, Serialize};
 
 use super::columns::COLUMNS;
+use super::{Recorder, Sample};
 use crate::model::Params;
-use crate::sim::{Recorder, Sample};
 
 /// Recording rates.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

@@ -20,3 +20,27 @@ pub fn tmpdir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&d).unwrap();
     d
 }
+
+/// The bundled vehicle (`assets/vehicles/paper_quad.toml`: the paper's Table I and the assumed
+/// values of docs/parameters.md 5.4), read through the library's own loader. The vehicle file is
+/// the one copy of Table I; tests read it rather than repeat its numbers.
+pub fn paper_params() -> uosl::model::Params {
+    uosl::config::load_vehicle(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/vehicles/paper_quad.toml"),
+    )
+    .expect("the bundled vehicle file loads")
+}
+
+/// A bundled scenario, loaded and validated.
+pub fn scenario(name: &str) -> uosl::config::Scenario {
+    uosl::config::Scenario::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join(format!("assets/scenarios/{name}.toml")),
+    )
+    .expect("bundled scenario loads")
+}
+
+/// A built-in controller by name.
+pub fn controller(name: &str) -> uosl::drive::ControllerKind {
+    uosl::drive::ControllerKind::from_name(name).expect("a built-in controller")
+}

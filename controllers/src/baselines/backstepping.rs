@@ -1,4 +1,4 @@
-//! Offset-agnostic backstepping ("BS", BASELINES.md 1): Bouabdallah & Siegwart's per-axis law
+//! Offset-agnostic backstepping ("BS", docs/baselines.md 1): Bouabdallah & Siegwart's per-axis law
 //! applied as if the load hung from the CoM. No cable-torque term anywhere; the velocity loop
 //! treats the vehicle as a point mass.
 
@@ -12,7 +12,7 @@ use crate::{Command, Controller, Estimate, Reference, VehicleModel};
 /// BS gains: `(α1, α2)` per axis and the velocity-loop gains.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BacksteppingGains {
-    /// `α1` for roll, pitch, yaw (BASELINES.md: 13.6, 13.6, 5.2 for the same bandwidth).
+    /// `α1` for roll, pitch, yaw (docs/baselines.md: 13.6, 13.6, 5.2 for the same bandwidth).
     pub alpha1: Vector3<f64>,
     /// `α2` for roll, pitch, yaw.
     pub alpha2: Vector3<f64>,
@@ -59,7 +59,7 @@ impl Backstepping {
 
     /// Body torque of the per-axis backstepping law for a desired attitude with rates and
     /// accelerations: `U = (1/b)(z1 − a ẋ ẏ − α1 (z2 + α1 z1) − α2 z2 + ẍ_d)`,
-    /// `z1 = x_d − x`, `z2 = ẋ − ẋ_d − α1 z1` (BASELINES.md 1; `ẍ_d = 0` there).
+    /// `z1 = x_d − x`, `z2 = ẋ − ẋ_d − α1 z1` (docs/baselines.md 1; `ẍ_d = 0` there).
     pub fn attitude_torque(
         &self,
         e: &Estimate,

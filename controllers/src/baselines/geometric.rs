@@ -1,5 +1,5 @@
 //! Zeng & Sreenath (ACC 2019), geometric control of a quadrotor with a load suspended from an
-//! offset, as in the authors' public code (BASELINES.md 2), with its simplification: the UAV's
+//! offset, as in the authors' public code (docs/baselines.md 2), with its simplification: the UAV's
 //! angular acceleration is taken as zero in the reference (`Ω_d = Ω̇_d = 0`, no `R (Ω̇)^ r`).
 //!
 //! Frames: the law is written with vectors and cross products only, so it holds in any
@@ -10,8 +10,8 @@
 use nalgebra::{Matrix3, Vector3};
 
 use crate::kinematics::{
-    body_to_inertial, cable_direction, euler_rate_matrix, euler_rate_matrix_dot, skew,
-    swing_jacobian,
+    body_to_inertial, cable_direction, euler_rate_matrix, euler_rate_matrix_dot, load_velocity,
+    skew, swing_jacobian,
 };
 use crate::mixer::saturate;
 use crate::{Command, Controller, Estimate, Reference, VehicleModel};
@@ -75,7 +75,7 @@ fn attitude_from_axis(b3: &Vector3<f64>, yaw: f64) -> Matrix3<f64> {
     Matrix3::from_columns(&[b1, b2, *b3])
 }
 
-/// The terms of the coupled model (BASELINES.md 2) at one state. `A12 = m_Q q q_bᵀ r^` is
+/// The terms of the coupled model (docs/baselines.md 2) at one state. `A12 = m_Q q q_bᵀ r^` is
 /// left out: it multiplies Ω̇, which the simplification sets to zero.
 struct Coupled {
     a11: Matrix3<f64>,
@@ -163,7 +163,15 @@ impl Controller for Geometric {
         let mut cmd = Command::default();
         let (mut w_d, mut w_dot_d) = (Vector3::zeros(), Vector3::zeros());
         let (r_d, w1, u_par, collective) = if self.outer_loops {
-            let load_velocity = e.uav_velocity + r * w.cross(&v.suspension_point) + q_dot * l;
+            let load_velocity = load_velocity(
+                &e.uav_velocity,
+                &r,
+                &w,
+                &v.suspension_point,
+                &swing_jacobian(&e.swing_angles),
+                &e.swing_rates,
+                l,
+            );
             // W1 = ẍ_Ld − g_vec − k_v e_v (velocity mode: no position error).
             let w1 = reference.load_acceleration
                 - g_vec
@@ -172,7 +180,7 @@ impl Controller for Geometric {
                     .k_v
                     .component_mul(&(load_velocity - reference.load_velocity));
             // F = A11 W1 + A12 W2 − d1 with W2 ≈ 0: the reference generator's Ω̇ ≈ 0
-            // simplification (BASELINES.md 2), which the paper criticises.
+            // simplification (docs/baselines.md 2), which the paper criticises.
             let f = c.a11 * w1 - c.d1;
             let u_par = q * (f.dot(&q) / (mq * l));
             let q_d = -f.normalize();

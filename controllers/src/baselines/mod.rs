@@ -1,4 +1,4 @@
-//! The controllers the paper compares against (BASELINES.md): offset-agnostic backstepping,
+//! The controllers the paper compares against (docs/baselines.md): offset-agnostic backstepping,
 //! Zeng & Sreenath's geometric controller, and a plain cascaded PID. Same bandwidths as the
 //! proposed loops unless told otherwise.
 
@@ -46,7 +46,7 @@ pub(crate) struct PointMass {
 
 /// Velocity loop that treats the vehicle as a point mass `m` at the CoM ("ignores the offset"):
 /// `F = m (a − g e3)`, `a = a_ref + k ∘ (v_ref − v_q)`, then the paper's thrust constraint and
-/// attitude inversion (EQUATIONS.md 3 steps 7-8), which are not offset-specific.
+/// attitude inversion (docs/controller.md 3 steps 7-8), which are not offset-specific.
 pub(crate) fn point_mass_thrust(
     e: &Estimate,
     r: &Reference,
@@ -55,7 +55,6 @@ pub(crate) fn point_mass_thrust(
     gravity: f64,
     limits: &ThrustLimits,
 ) -> PointMass {
-    let _ = r;
     let f = (accel_cmd - Vector3::z() * gravity) * mass;
     let (fr, mut limited) = thrust_constraint(&f, limits.min_collective, limits.max_collective);
     let (mut phi, mut theta) = attitude_from_thrust(&fr, e.attitude.z);

@@ -1,4 +1,4 @@
-//! A plain cascaded PID, PX4-style (BASELINES.md 4): velocity PI -> point-mass thrust vector ->
+//! A plain cascaded PID, PX4-style (docs/baselines.md 4): velocity PI -> point-mass thrust vector ->
 //! attitude P -> body-rate PD. Offset-agnostic. The paper flies it for take-off and landing.
 
 use nalgebra::Vector3;

@@ -1,5 +1,5 @@
 //! Steps 10, 12-14: inner attitude loop (acc_eta), cable torque (tauq, corrected F6) and the
-//! attitude law (taueta), EQUATIONS.md 3.
+//! attitude law (taueta), docs/controller.md 3.
 
 use nalgebra::Vector3;
 

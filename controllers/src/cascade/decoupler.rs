@@ -1,5 +1,5 @@
 //! Steps 5-8: hook acceleration (Solveddxi), thrust vector (Fld), the thrust constraint and the
-//! attitude inversion (solveFld1), EQUATIONS.md 3.
+//! attitude inversion (solveFld1), docs/controller.md 3.
 
 #[allow(unused_imports)] // supplies sin_cos etc. when built without std
 use nalgebra::ComplexField;

@@ -1,4 +1,4 @@
-//! The paper's cascade controller (EQUATIONS.md §3, steps 0-15), with the corrections F6, F12,
+//! The paper's cascade controller (docs/controller.md 3, steps 0-15), with the corrections F6, F12,
 //! F16, F19, F22 applied. Outer loop: load velocity -> desired tension (outer.rs); middle loop:
 //! swing angles (swing.rs); decoupler: hook acceleration -> thrust vector -> attitude
 //! (decoupler.rs); tension estimate (tension.rs); inner loop: attitude (attitude.rs).
@@ -19,11 +19,12 @@ use nalgebra::ComplexField;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
 
 use crate::kinematics::{
-    body_to_inertial, cable_direction, euler_rate_matrix, euler_rate_matrix_dot, swing_jacobian,
+    body_to_inertial, cable_direction, euler_rate_matrix, euler_rate_matrix_dot, hook_accel_bias,
+    load_velocity, swing_jacobian,
 };
 use crate::{Command, Controller, Estimate, Reference, VehicleModel};
 
-/// Gains of the three loops (EQUATIONS.md 5.2).
+/// Gains of the three loops (docs/controller.md 5.2).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CascadeGains {
     /// `K_η` (diagonal).
@@ -39,7 +40,7 @@ pub struct CascadeGains {
 }
 
 impl Default for CascadeGains {
-    /// The paper's gains (EQUATIONS.md 5.2).
+    /// The paper's gains (docs/controller.md 5.2).
     fn default() -> Self {
         Self {
             k_eta: Vector3::new(13.6, 13.6, 5.2),
@@ -51,7 +52,7 @@ impl Default for CascadeGains {
     }
 }
 
-/// How `K_ξp` is read (EQUATIONS.md F27).
+/// How `K_ξp` is read (docs/controller.md F27).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum VelocityGain {
     /// `F_td = K_ξp e` [N per m/s], as printed: outer pole −k/m_p (−21, −61 rad/s).
@@ -60,7 +61,7 @@ pub enum VelocityGain {
     PerUnitMass,
 }
 
-/// Which κ the decoupler uses (EQUATIONS.md F14).
+/// Which κ the decoupler uses (docs/controller.md F14).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Kappa {
     /// The paper's "steady state" κ, without the centripetal term.
@@ -69,7 +70,7 @@ pub enum Kappa {
     Exact,
 }
 
-/// Which tension estimate (EQUATIONS.md F23).
+/// Which tension estimate (docs/controller.md F23).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TensionEstimate {
     /// (xi_calculation) with σ̈ = σ̈_cmd.
@@ -78,7 +79,7 @@ pub enum TensionEstimate {
     Exact,
 }
 
-/// Desired-rate signals the paper leaves unspecified (EQUATIONS.md F32). Only one of the two
+/// Desired-rate signals the paper leaves unspecified (docs/controller.md F32). Only one of the two
 /// may be differentiated: chaining both amplifies steps and diverged in SIM (P8).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum DesiredRates {
@@ -90,7 +91,7 @@ pub enum DesiredRates {
     FilteredAttitude(f64),
 }
 
-/// Which angles `F_l` is computed from in (solveFld1) (EQUATIONS.md F18).
+/// Which angles `F_l` is computed from in (solveFld1) (docs/controller.md F18).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ThrustFrom {
     /// `F_l = u_z/(cφ_d cθ_d) = −‖F^r‖` (default, the exact inverse).
@@ -99,7 +100,7 @@ pub enum ThrustFrom {
     Actual,
 }
 
-/// Options for every place where EQUATIONS.md records an approximation or open question.
+/// Options for every place where docs/controller.md records a departure from the paper or an open question.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CascadeOptions {
     /// F27.
@@ -115,7 +116,7 @@ pub struct CascadeOptions {
     /// Outer and middle loops on; off runs the attitude loop alone on `Reference::attitude`
     /// and `Reference::collective` (the paper's E1).
     pub outer_loops: bool,
-    /// Upper bound of the collective `F_up` [N] (EQUATIONS.md 5.4: 25 N).
+    /// Upper bound of the collective `F_up` [N] (docs/parameters.md 5.4: 25 N).
     pub max_collective: f64,
     /// Lower bound of the collective `F_min` [N] (0.5 N).
     pub min_collective: f64,
@@ -124,7 +125,7 @@ pub struct CascadeOptions {
     /// Limit of |φ_d|, |θ_d| [rad] (35°).
     pub max_tilt: f64,
     /// Run the outer and middle loops and the decoupler every this many ticks (the paper's
-    /// inner loop may run faster than the outer ones, EQUATIONS.md 5.4); 1 = every tick.
+    /// inner loop may run faster than the outer ones, docs/parameters.md 5.4); 1 = every tick.
     pub outer_every: u32,
 }
 
@@ -206,7 +207,7 @@ pub(crate) struct Frame {
 }
 
 impl Frame {
-    /// Step 0: kinematics (EQUATIONS.md 3 step 0, 2.1).
+    /// Step 0: kinematics (docs/controller.md 3 step 0, docs/model.md 2.1).
     pub fn new(v: &VehicleModel, e: &Estimate) -> Self {
         let r = body_to_inertial(&e.attitude);
         let rv = euler_rate_matrix(&e.attitude);
@@ -215,8 +216,16 @@ impl Frame {
         let n = cable_direction(&e.swing_angles);
         let ns = swing_jacobian(&e.swing_angles);
         let l = v.suspension_point;
-        let load_velocity = e.uav_velocity + r * w.cross(&l) + ns * e.swing_rates * v.cable_length;
-        let hook_accel_vel = r * ((rv_dot * e.attitude_rates).cross(&l) + w.cross(&w.cross(&l)));
+        let load_velocity = load_velocity(
+            &e.uav_velocity,
+            &r,
+            &w,
+            &l,
+            &ns,
+            &e.swing_rates,
+            v.cable_length,
+        );
+        let hook_accel_vel = hook_accel_bias(&r, &rv_dot, &e.attitude_rates, &w, &l);
         Self {
             r,
             rv,
@@ -360,7 +369,7 @@ impl Controller for CascadeController {
     }
 }
 
-/// The backstepping tracking law shared by the inner and middle loops (EQUATIONS.md 3 steps 4
+/// The backstepping tracking law shared by the inner and middle loops (docs/controller.md 3 steps 4
 /// and 10, Theorems 1-2): with `e_p = ẋ_d − ẋ + K e`, the acceleration
 /// `(I − K²) e + (K + K_p) e_p` gives poles `−k ± j` per axis when `K = K_p`.
 pub(crate) fn tracking_law<const N: usize>(

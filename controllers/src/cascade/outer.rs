@@ -1,4 +1,4 @@
-//! Steps 1-2: outer loop on the load velocity, (Ftd) and (Ftd:solve) (EQUATIONS.md 3).
+//! Steps 1-2: outer loop on the load velocity, (Ftd) and (Ftd:solve) (docs/controller.md 3).
 
 #[allow(unused_imports)] // supplies atan etc. when built without std
 use nalgebra::ComplexField;
@@ -44,7 +44,7 @@ pub(crate) fn desired_tension(
         VelocityGain::Literal => g.k_xi,
         VelocityGain::PerUnitMass => g.k_xi * mp, // F27
     };
-    // (Ftd), EQUATIONS.md 3 step 1, without the C_ξ q̇ term (F19); D_ξp = 0.
+    // (Ftd), docs/controller.md 3 step 1, without the C_ξ q̇ term (F19); D_ξp = 0.
     let mut ftd = k.component_mul(&e) + r.load_acceleration * mp - Vector3::z() * (mp * v.gravity);
     let mut guarded = false;
     // P2: the cable can only pull, F_tzd ≤ −ε.

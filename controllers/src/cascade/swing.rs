@@ -1,4 +1,4 @@
-//! Steps 3-4: middle loop on the swing angles, (Fsigmad) with C̃_σ (F12), EQUATIONS.md 3.
+//! Steps 3-4: middle loop on the swing angles, (Fsigmad) with C̃_σ (F12), docs/controller.md 3.
 
 #[allow(unused_imports)] // supplies sin_cos etc. when built without std
 use nalgebra::ComplexField;
@@ -7,7 +7,7 @@ use nalgebra::Vector2;
 use super::{tracking_law, CascadeGains};
 use crate::{Estimate, VehicleModel};
 
-/// Smallest cos α the β row divides by (EQUATIONS.md P1).
+/// Smallest cos α the β row divides by (docs/controller.md P1).
 pub(crate) const MIN_COS: f64 = 0.05;
 
 /// Swing accelerations of one tick.
@@ -41,7 +41,7 @@ pub(crate) fn virtual_input(
     let (sb, cb) = e.swing_angles.y.sin_cos();
     let (ad, bd) = (e.swing_rates.x, e.swing_rates.y);
     let gl = v.gravity / v.cable_length;
-    // σ̈_v = σ̈_cmd + M_σ1⁻¹(C̃_σ q̃̇ + G_σ), D_σ = 0 (EQUATIONS.md 3 step 4).
+    // σ̈_v = σ̈_cmd + M_σ1⁻¹(C̃_σ q̃̇ + G_σ), D_σ = 0 (docs/controller.md 3 step 4).
     let accel_virtual = accel_cmd
         + Vector2::new(
             sa * ca * bd * bd + gl * sa * cb,

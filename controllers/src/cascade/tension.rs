@@ -1,17 +1,17 @@
-//! Step 11: tension estimate (xi_calculation)/(Ft), EQUATIONS.md 3 (F23, F24, P9).
+//! Step 11: tension estimate (xi_calculation)/(Ft), docs/controller.md 3 (F23, F24, P9).
 
 #[allow(unused_imports)] // supplies cos etc. when built without std
 use nalgebra::ComplexField;
 use nalgebra::Vector3;
 
 use super::Frame;
+use crate::kinematics::{cable_accel_bias, hook_acceleration};
 use crate::{Estimate, VehicleModel};
 
-/// `R̈_b^i L = R (ω̇ × L + ω × (ω × L))` for a body angular acceleration `ω̇` (F24: the
-/// proposed controller passes `ω̇_cmd = R_v η̈_cmd + Ṙ_v η̇`; the geometric baseline passes 0).
+/// `R̈_b^i L` for a body angular acceleration `ω̇` (F24: the proposed controller passes
+/// `ω̇_cmd = R_v η̈_cmd + Ṙ_v η̇`).
 fn hook_accel(v: &VehicleModel, f: &Frame, w_dot: &Vector3<f64>) -> Vector3<f64> {
-    let l = v.suspension_point;
-    f.r * (w_dot.cross(&l) + f.w.cross(&f.w.cross(&l)))
+    hook_acceleration(&f.r, w_dot, &f.w, &v.suspension_point)
 }
 
 /// Exact closed form (recommended): projects both Newton equations on `n`; needs only σ̇.
@@ -45,15 +45,7 @@ pub(crate) fn paper(
     sigma_dd: &nalgebra::Vector2<f64>,
 ) -> Vector3<f64> {
     let (mq, mp, l) = (v.uav_mass, v.load_mass, v.cable_length);
-    let (sa, ca) = (e.swing_angles.x.sin(), e.swing_angles.x.cos());
-    let (sb, cb) = (e.swing_angles.y.sin(), e.swing_angles.y.cos());
-    let (ad, bd) = (e.swing_rates.x, e.swing_rates.y);
-    let s2 = ad * ad + bd * bd;
-    let a_n = Vector3::new(
-        -ca * sb * s2 - 2.0 * sa * cb * ad * bd,
-        sa * ad * ad,
-        -ca * cb * s2 + 2.0 * sa * sb * ad * bd,
-    );
+    let a_n = cable_accel_bias(&e.swing_angles, &e.swing_rates);
     let cable_accel = (f.ns * sigma_dd + a_n) * l;
     let load_accel = (f.r.column(2) * collective + (hook_accel(v, f, w_dot) + cable_accel) * mq)
         / (mq + mp)

@@ -3,17 +3,35 @@
 use nalgebra::Vector3;
 use uosl_controllers::VehicleModel;
 
-/// The paper's Table I with the EQUATIONS.md 5.4 assumptions and L = [−0.12, 0, −0.05] m.
+/// The bundled vehicle file (the paper's Table I and the assumed values of
+/// docs/parameters.md 5.4), read as the controller knows it, with a rotor thrust limit of
+/// `max_rotor_thrust` [N]. The vehicle file is the one copy of Table I: this reads it rather
+/// than repeating its numbers.
 pub fn paper_vehicle(max_rotor_thrust: f64) -> VehicleModel {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../assets/vehicles/paper_quad.toml"
+    );
+    let text = std::fs::read_to_string(path).expect("the bundled vehicle file");
+    let file: toml::Table = toml::from_str(&text).expect("valid TOML");
+    let num = |table: &str, key: &str| -> f64 {
+        file[table][key]
+            .as_float()
+            .unwrap_or_else(|| panic!("{table}.{key} is a number"))
+    };
+    let vec3 = |table: &str, key: &str| -> Vector3<f64> {
+        let a = file[table][key].as_array().expect("an array");
+        Vector3::from_fn(|i, _| a[i].as_float().expect("a number"))
+    };
     VehicleModel {
-        gravity: 9.81,
-        uav_mass: 1.32,
-        uav_inertia: Vector3::new(12.71e-3, 12.71e-3, 2.37e-3),
-        load_mass: 0.066,
-        cable_length: 1.0,
-        suspension_point: Vector3::new(-0.12, 0.0, -0.05),
-        arm_length: 0.225,
-        torque_ratio: 0.016,
+        gravity: file["gravity"].as_float().expect("gravity"),
+        uav_mass: num("uav", "mass"),
+        uav_inertia: vec3("uav", "inertia"),
+        load_mass: num("load", "mass"),
+        cable_length: num("load", "cable_length"),
+        suspension_point: vec3("load", "suspension_point"),
+        arm_length: num("uav", "arm_length"),
+        torque_ratio: num("uav", "torque_ratio"),
         max_rotor_thrust,
     }
 }

@@ -1,4 +1,4 @@
-//! Aerodynamic drag: linear on the UAV, quadratic on the load (EQUATIONS.md 5.4), both relative
+//! Aerodynamic drag: linear on the UAV, quadratic on the load (docs/parameters.md 5.4), both relative
 //! to the local air velocity (wind, plus the rotor wake for the load).
 
 use nalgebra::Vector3;
@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DragModel {
-    /// Linear UAV drag `D_ξq = −diag(k) (ξ̇_q − v_air)` [N·s/m] (EQUATIONS.md 5.4: 0.25, 0.25, 0.35).
+    /// Linear UAV drag `D_ξq = −diag(k) (ξ̇_q − v_air)` [N·s/m] (docs/parameters.md 5.4: 0.25, 0.25, 0.35).
     pub uav_linear: [f64; 3],
     /// Load drag area `C_d A` [m²]: `D_ξp = ½ ρ C_d A |v_rel| v_rel` (5.4: ρ C_d A/2 ≈ 6e-4 kg/m).
     pub load_cd_area: f64,

@@ -3,17 +3,24 @@
 use std::path::Path;
 
 use nalgebra::Vector3;
-use serde::{Deserialize, Serialize};
+use serde::Deserialize;
 
 use super::error::{read_toml, Checker, ConfigError};
-use crate::model::Params;
+use crate::model::{Aero, Params};
+
+/// Reads and validates a vehicle file (`assets/vehicles/*.toml`) into model parameters.
+pub fn load_vehicle(file: &Path) -> Result<Params, ConfigError> {
+    let v: VehicleFile = read_toml(file)?;
+    v.to_params(file)
+}
 
 /// A vehicle file as written.
-#[derive(Clone, Debug, Deserialize, Serialize)]
+#[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct VehicleFile {
-    /// A name for reports.
-    pub name: String,
+struct VehicleFile {
+    /// A name for the reader (required by the format; the program does not use it).
+    #[serde(rename = "name")]
+    _name: String,
     /// Gravity `g` [m/s²] (NED: acts along +z).
     #[serde(default = "default_gravity")]
     pub gravity: f64,
@@ -23,7 +30,7 @@ pub struct VehicleFile {
     pub load: LoadSpec,
     /// Aerodynamics for drag and downwash.
     #[serde(default)]
-    pub aero: crate::model::Aero,
+    pub aero: Aero,
 }
 
 fn default_gravity() -> f64 {
@@ -31,9 +38,9 @@ fn default_gravity() -> f64 {
 }
 
 /// UAV parameters.
-#[derive(Clone, Debug, Deserialize, Serialize)]
+#[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct UavSpec {
+struct UavSpec {
     /// `m_q` [kg].
     pub mass: f64,
     /// Principal inertia `[I_xx, I_yy, I_zz]` [kg·m²], body FRD.
@@ -47,9 +54,9 @@ pub struct UavSpec {
 }
 
 /// Load and cable parameters.
-#[derive(Clone, Debug, Deserialize, Serialize)]
+#[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct LoadSpec {
+struct LoadSpec {
     /// `m_p` [kg].
     pub mass: f64,
     /// `l` [m].
@@ -66,15 +73,8 @@ fn default_load_inertia() -> f64 {
 }
 
 impl VehicleFile {
-    /// Reads and validates a vehicle file.
-    pub fn load(file: &Path) -> Result<(Self, Params), ConfigError> {
-        let v: Self = read_toml(file)?;
-        let params = v.to_params(file)?;
-        Ok((v, params))
-    }
-
     /// Validates and converts to model parameters.
-    pub fn to_params(&self, file: &Path) -> Result<Params, ConfigError> {
+    fn to_params(&self, file: &Path) -> Result<Params, ConfigError> {
         let c = Checker { file };
         c.finite("gravity", self.gravity)?;
         if self.gravity < 0.0 {

@@ -1,5 +1,5 @@
 //! Actuators: first-order motor lag and per-rotor thrust limits, between the mixer and the
-//! plant (DESIGN.md 1). The controllers already saturate with the priority of EQUATIONS.md P6
+//! plant (docs/architecture.md 1). The controllers already saturate with the priority of docs/controller.md P6
 //! (keep roll/pitch torque, give up the collective first); this clips what reaches the plant.
 
 use serde::{Deserialize, Serialize};
@@ -7,8 +7,8 @@ use serde::{Deserialize, Serialize};
 /// `[actuators]` in a scenario.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct ActuatorSpec {
-    /// Motor time constant [s] (EQUATIONS.md 5.4: 0.03); 0 = no lag.
+pub struct ActuatorSettings {
+    /// Motor time constant [s] (docs/parameters.md 5.4: 0.03); 0 = no lag.
     pub motor_time_constant_s: f64,
     /// Clip each rotor to [0, `max_rotor_thrust`] of the vehicle.
     pub limit_thrust: bool,
@@ -17,14 +17,14 @@ pub struct ActuatorSpec {
 /// Rotor states of one run.
 #[derive(Clone, Debug)]
 pub struct Actuators {
-    spec: ActuatorSpec,
+    spec: ActuatorSettings,
     max_thrust: f64,
     thrust: Option<[f64; 4]>,
 }
 
 impl Actuators {
     /// Motors that start at the first command (no spin-up transient).
-    pub fn new(spec: ActuatorSpec, max_thrust: f64) -> Self {
+    pub fn new(spec: ActuatorSettings, max_thrust: f64) -> Self {
         Self {
             spec,
             max_thrust,

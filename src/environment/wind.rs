@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 /// Wind settings (`[wind]` in a scenario).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct WindSpec {
+pub struct WindSettings {
     /// Mean wind [m/s], NED (the air's velocity).
     pub mean: [f64; 3],
     /// Wind speed at 20 ft `W20` [m/s] for the Dryden intensities; 0 turns turbulence off.
@@ -34,7 +34,7 @@ pub struct WindSpec {
     pub seed: u64,
 }
 
-impl Default for WindSpec {
+impl Default for WindSettings {
     fn default() -> Self {
         Self {
             mean: [0.0; 3],
@@ -60,7 +60,7 @@ pub fn dryden_scales(h_m: f64, w20: f64) -> ([f64; 3], [f64; 3]) {
 /// Wind state of one run.
 #[derive(Clone, Debug)]
 pub struct Wind {
-    spec: WindSpec,
+    spec: WindSettings,
     rng: Xoshiro256PlusPlus,
     /// AR(1) states (unit-variance-scaled outputs) for u, v, w.
     markov: [f64; 3],
@@ -72,7 +72,7 @@ pub struct Wind {
 
 impl Wind {
     /// Wind with its own random stream, seeded by `spec.seed` and the run's `seed`.
-    pub fn new(spec: WindSpec, seed: u64) -> Self {
+    pub fn new(spec: WindSettings, seed: u64) -> Self {
         let rng = Xoshiro256PlusPlus::seed_from_u64(
             spec.seed ^ seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0x5749_4E44,
         );

@@ -1,4 +1,4 @@
-//! Sensors: the controller sees an estimate, not the truth (DESIGN.md 1). Three sensors, each
+//! Sensors: the controller sees an estimate, not the truth (docs/disturbances.md 5). Three sensors, each
 //! with its own rate (sample and hold), delay, white Gaussian noise and constant bias, seeded:
 //! - IMU/AHRS: attitude `η` and Euler rates `η̇`;
 //! - optical flow: UAV velocity `ξ̇_q`;
@@ -12,51 +12,47 @@ use nalgebra::{SVector, Vector2, Vector3};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
-use serde::{Deserialize, Serialize};
 
 use crate::model::State;
-use crate::sim::perfect_estimate;
 use uosl_controllers::Estimate;
 
-/// One sensor's error model (units as its signal: rad, rad/s, m/s; degrees only in files).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ChannelSpec {
+/// One sensor's sampling: its rate and its delay.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SensorChannel {
     /// Rate [Hz]; 0 = every plant step.
     pub rate_hz: f64,
     /// Delay [s].
     pub delay_s: f64,
 }
 
-/// `[sensors]` in a scenario. Angles in degrees at this edge.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SensorSpec {
+/// The error model of the three sensors (SI units and radians).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SensorSettings {
     /// IMU rate and delay.
-    pub imu: ChannelSpec,
+    pub imu: SensorChannel,
     /// Optical-flow rate and delay.
-    pub flow: ChannelSpec,
+    pub flow: SensorChannel,
     /// Cable-encoder rate and delay.
-    pub swing: ChannelSpec,
-    /// Attitude noise σ [deg].
-    pub attitude_noise_deg: f64,
-    /// Attitude bias [deg].
-    pub attitude_bias_deg: [f64; 3],
-    /// Euler-rate noise σ [deg/s].
-    pub rate_noise_deg_s: f64,
-    /// Euler-rate bias [deg/s].
-    pub rate_bias_deg_s: [f64; 3],
+    pub swing: SensorChannel,
+    /// Attitude noise σ [rad].
+    pub attitude_noise: f64,
+    /// Attitude bias [rad].
+    pub attitude_bias: Vector3<f64>,
+    /// Euler-rate noise σ [rad/s].
+    pub rate_noise: f64,
+    /// Euler-rate bias [rad/s].
+    pub rate_bias: Vector3<f64>,
     /// Velocity noise σ [m/s].
     pub velocity_noise: f64,
-    /// Swing-angle noise σ [deg].
-    pub swing_noise_deg: f64,
-    /// Swing-rate noise σ [deg/s].
-    pub swing_rate_noise_deg_s: f64,
+    /// Swing-angle noise σ [rad].
+    pub swing_noise: f64,
+    /// Swing-rate noise σ [rad/s].
+    pub swing_rate_noise: f64,
     /// RNG seed (combined with the run's seed).
     pub seed: u64,
 }
 
-impl SensorSpec {
+impl SensorSettings {
     /// True when the sensors are perfect (no noise, bias, rate limit or delay).
     pub fn is_perfect(&self) -> bool {
         *self
@@ -65,19 +61,32 @@ impl SensorSpec {
                 ..Self::default()
             }
     }
+
+    /// True when a sensor adds random noise.
+    pub fn has_noise(&self) -> bool {
+        [
+            self.attitude_noise,
+            self.rate_noise,
+            self.velocity_noise,
+            self.swing_noise,
+            self.swing_rate_noise,
+        ]
+        .iter()
+        .any(|s| *s > 0.0)
+    }
 }
 
 /// A sampled, delayed measurement of N values.
 #[derive(Clone, Debug)]
 struct Channel<const N: usize> {
-    spec: ChannelSpec,
+    spec: SensorChannel,
     next_sample: f64,
     queue: VecDeque<(f64, SVector<f64, N>)>,
     current: Option<SVector<f64, N>>,
 }
 
 impl<const N: usize> Channel<N> {
-    fn new(spec: ChannelSpec) -> Self {
+    fn new(spec: SensorChannel) -> Self {
         Self {
             spec,
             next_sample: 0.0,
@@ -119,7 +128,7 @@ impl<const N: usize> Channel<N> {
 /// The sensors of one run.
 #[derive(Clone, Debug)]
 pub struct Sensors {
-    spec: SensorSpec,
+    spec: SensorSettings,
     rng: Xoshiro256PlusPlus,
     imu: Channel<6>,
     flow: Channel<3>,
@@ -128,7 +137,7 @@ pub struct Sensors {
 
 impl Sensors {
     /// Sensors with their own random stream, seeded by `spec.seed` and the run's `seed`.
-    pub fn new(spec: SensorSpec, seed: u64) -> Self {
+    pub fn new(spec: SensorSettings, seed: u64) -> Self {
         let rng = Xoshiro256PlusPlus::seed_from_u64(
             spec.seed ^ seed.wrapping_mul(0xD1B5_4A32_D192_ED03) ^ 0x5345_4E53,
         );
@@ -154,16 +163,13 @@ impl Sensors {
         let truth = perfect_estimate(state);
         let s = self.spec;
         let rng = &mut self.rng;
-        let d = f64::to_radians;
         let imu = self.imu.update(t, || {
-            let b = Vector3::from(s.attitude_bias_deg).map(d);
-            let br = Vector3::from(s.rate_bias_deg_s).map(d);
             let att = truth.attitude
-                + b
-                + Vector3::from_fn(|_, _| Self::noise(rng, d(s.attitude_noise_deg)));
+                + s.attitude_bias
+                + Vector3::from_fn(|_, _| Self::noise(rng, s.attitude_noise));
             let rates = truth.attitude_rates
-                + br
-                + Vector3::from_fn(|_, _| Self::noise(rng, d(s.rate_noise_deg_s)));
+                + s.rate_bias
+                + Vector3::from_fn(|_, _| Self::noise(rng, s.rate_noise));
             SVector::<f64, 6>::from_iterator(att.iter().chain(rates.iter()).copied())
         });
         let rng = &mut self.rng;
@@ -172,10 +178,9 @@ impl Sensors {
         });
         let rng = &mut self.rng;
         let swing = self.swing.update(t, || {
-            let a = truth.swing_angles
-                + Vector2::from_fn(|_, _| Self::noise(rng, d(s.swing_noise_deg)));
-            let r = truth.swing_rates
-                + Vector2::from_fn(|_, _| Self::noise(rng, d(s.swing_rate_noise_deg_s)));
+            let a = truth.swing_angles + Vector2::from_fn(|_, _| Self::noise(rng, s.swing_noise));
+            let r =
+                truth.swing_rates + Vector2::from_fn(|_, _| Self::noise(rng, s.swing_rate_noise));
             SVector::<f64, 4>::new(a.x, a.y, r.x, r.y)
         });
         Estimate {
@@ -186,5 +191,17 @@ impl Sensors {
             swing_angles: swing.fixed_rows::<2>(0).into_owned(),
             swing_rates: swing.fixed_rows::<2>(2).into_owned(),
         }
+    }
+}
+
+/// The estimate a perfect sensor suite gives: the true state in the controller's terms.
+pub fn perfect_estimate(state: &State) -> Estimate {
+    Estimate {
+        uav_velocity: state.uav_velocity(),
+        uav_position: state.uav_position(),
+        attitude: state.attitude(),
+        attitude_rates: state.attitude_rates(),
+        swing_angles: state.swing_angles(),
+        swing_rates: state.swing_rates(),
     }
 }

@@ -1,16 +1,21 @@
-//! Disturbances: external wrenches on the UAV and the load, added to the rotor forces before
-//! each plant step (DESIGN.md 1): pushes, wind (mean + Dryden gusts) with drag, and the rotors'
-//! downwash on the load.
+//! What surrounds the plant (docs/disturbances.md): disturbances, external wrenches on the UAV
+//! and the load added to the rotor forces before each plant step (pushes, wind with its Dryden
+//! gusts acting through drag, the rotors' downwash on the load); the sensors between the true
+//! state and the controller; and the motors between the mixer and the plant.
 
-pub mod downwash;
-pub mod drag;
-pub mod push;
-pub mod wind;
+mod actuators;
+mod downwash;
+mod drag;
+mod push;
+mod sensors;
+mod wind;
 
+pub use actuators::{ActuatorSettings, Actuators};
 pub use downwash::DownwashModel;
 pub use drag::DragModel;
 pub use push::{Push, PushTarget};
-pub use wind::{Wind, WindSpec};
+pub use sensors::{perfect_estimate, SensorChannel, SensorSettings, Sensors};
+pub use wind::{dryden_scales, Wind, WindSettings};
 
 use nalgebra::Vector3;
 
@@ -92,5 +97,28 @@ impl Disturbances {
     /// True when nothing disturbs the run (then [`Self::wrench`] is all zeros but for pushes).
     pub fn is_quiet(&self) -> bool {
         self.wind.is_none() && self.drag.is_none() && self.downwash.is_none()
+    }
+}
+
+/// What surrounds the plant: the vehicle (for the disturbance models), the disturbances and
+/// the actuators.
+#[derive(Clone, Debug)]
+pub struct Environment {
+    /// Vehicle.
+    pub params: Params,
+    /// Disturbances.
+    pub disturbances: Disturbances,
+    /// Motors.
+    pub actuators: Actuators,
+}
+
+impl Environment {
+    /// No disturbance, ideal motors.
+    pub fn quiet(params: &Params) -> Self {
+        Self {
+            params: params.clone(),
+            disturbances: Disturbances::default(),
+            actuators: Actuators::new(Default::default(), params.max_rotor_thrust),
+        }
     }
 }

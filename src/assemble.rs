@@ -1,0 +1,241 @@
+//! The composition root: the one place that names every stage and turns a validated
+//! [`Scenario`] into a runnable [`Run`]: the plant (with the roll bench and a delayed load), the
+//! driver (the open-loop schedule with its hover trim, or the controllers with their switch,
+//! sensors and reference), the environment (pushes, wind, drag, downwash, motors) and the
+//! timing. `simulate`, `compare`, `validate`, `sweep`, `bench`, the benchmarks and the tests all
+//! get their runs from here; nothing else builds a plant or a controller.
+
+use nalgebra::Vector3;
+
+use crate::config::{ConfigError, Drive, OpenLoopInput, Scenario};
+use crate::drive::{
+    ClosedLoopDriver, ControllerKind, ControllerSchedule, Driver, InputSchedule, InputSegment,
+    OpenLoop, ReferenceProfile, SegmentInput,
+};
+use crate::environment::{
+    Actuators, Disturbances, DownwashModel, DragModel, Environment, Sensors, Wind,
+};
+use crate::model::hover_trim;
+use crate::plant::{AnalyticPlant, Plant, PlantKind, RapierPlant};
+use crate::record::rrd::RrdSettings;
+use crate::sim::{sample_ratio, Run, RunTiming};
+
+/// How to run a scenario: what a command may change of the scenario's own settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunOptions {
+    /// Plant.
+    pub plant: PlantKind,
+    /// A controller for the whole run instead of the scenario's (and its switch).
+    pub controller: Option<ControllerKind>,
+    /// Step [s].
+    pub dt: f64,
+    /// Sample period [s].
+    pub sample: f64,
+}
+
+impl RunOptions {
+    /// The scenario's own settings.
+    pub fn of(sc: &Scenario) -> Self {
+        Self {
+            plant: sc.plant.kind,
+            controller: None,
+            dt: sc.dt(),
+            sample: sc.sample,
+        }
+    }
+}
+
+/// Why a scenario cannot be assembled with the given options.
+#[derive(Debug, thiserror::Error)]
+pub enum AssembleError {
+    /// A field of the scenario that this plant or these options cannot honour.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// A command's option that does not fit the scenario (e.g. `--sample`).
+    #[error("{0}")]
+    Options(String),
+}
+
+/// The label of what drives a run: a controller name, `a_then_b` for a switch, `open_loop`.
+pub fn label(sc: &Scenario, controller: Option<ControllerKind>) -> String {
+    match (&sc.drive, controller) {
+        (Drive::OpenLoop(_), _) => "open_loop".into(),
+        (Drive::ClosedLoop(_), Some(k)) => k.name().into(),
+        (Drive::ClosedLoop(cl), None) => match cl.switch {
+            Some(s) => format!("{}_then_{}", cl.controller.name(), s.to.name()),
+            None => cl.controller.name().into(),
+        },
+    }
+}
+
+/// The plant of `kind` for `sc`, with the roll bench and the delayed load when asked. The
+/// analytic model has neither (its q has all 8 degrees of freedom and a load from t = 0): it
+/// refuses such a scenario rather than run it with part of it dropped.
+pub fn plant(sc: &Scenario, kind: PlantKind) -> Result<Box<dyn Plant>, ConfigError> {
+    let p = &sc.plant;
+    let fail = |field: &str, reason: &str| ConfigError::Invalid {
+        file: sc.file.clone(),
+        field: field.into(),
+        reason: reason.into(),
+    };
+    match kind {
+        PlantKind::Analytic if p.roll_bench => Err(fail(
+            "plant.roll_bench",
+            "the analytic model has no roll bench (it is the free 8-DOF system): run it with --plant rapier",
+        )),
+        PlantKind::Analytic if p.load_attached_at > 0.0 => Err(fail(
+            "plant.load_attached_at",
+            "the analytic model carries its load from t = 0: run it with --plant rapier",
+        )),
+        PlantKind::Analytic => Ok(Box::new(AnalyticPlant::new(sc.params.clone(), sc.initial))),
+        PlantKind::Rapier => {
+            let mut r = RapierPlant::new(sc.params.clone(), sc.initial, p.rapier)
+                .with_load_attached_at(p.load_attached_at);
+            if p.roll_bench {
+                r = r.with_roll_bench();
+            }
+            Ok(Box::new(r))
+        }
+    }
+}
+
+/// The open-loop schedule, with each trimmed segment's hover trim at the initial attitude.
+fn input_schedule(sc: &Scenario, segments: &[crate::config::OpenLoopSegment]) -> InputSchedule {
+    let segments = segments
+        .iter()
+        .map(|s| InputSegment {
+            t_end: s.t_end,
+            input: match s.input {
+                OpenLoopInput::RotorThrusts(f) => SegmentInput::RotorThrusts(f),
+                OpenLoopInput::Wrench {
+                    collective_up,
+                    body_torque,
+                    trim,
+                } => {
+                    let (trim_collective, trim_torque) = if trim {
+                        hover_trim(&sc.params, &sc.initial)
+                    } else {
+                        (0.0, Vector3::zeros())
+                    };
+                    SegmentInput::Wrench {
+                        collective_up: collective_up.unwrap_or(trim_collective),
+                        body_torque: trim_torque + body_torque,
+                    }
+                }
+            },
+        })
+        .collect();
+    InputSchedule { segments }
+}
+
+/// The scenario's controllers (with the switch, if any), or `kind` alone for the whole run when
+/// given (what `uosl compare` does), each built for the vehicle the controller believes in.
+pub fn controllers(
+    cl: &crate::config::ClosedLoop,
+    sc: &Scenario,
+    kind: Option<ControllerKind>,
+) -> ControllerSchedule {
+    let model = sc.params.controller_model();
+    let first = kind.unwrap_or(cl.controller);
+    let mut s = ControllerSchedule::single(first.build(model, &cl.options));
+    if let (None, Some(sw)) = (kind, cl.switch) {
+        s.stages.push((sw.at, sw.to.build(model, &cl.options)));
+    }
+    s
+}
+
+/// The run's surroundings: pushes, wind, drag and downwash, and the motors, seeded by the
+/// scenario (docs/disturbances.md).
+pub fn environment(sc: &Scenario) -> Environment {
+    let a = sc.params.aero;
+    let d = &sc.disturbances;
+    let drag = DragModel {
+        uav_linear: a.uav_linear_drag,
+        load_cd_area: a.load_cd_area,
+        air_density: a.air_density,
+    };
+    // Downwash acts on the load through its drag; alone, it turns on the load's drag only.
+    let drag = match (d.drag, d.downwash) {
+        (true, _) => Some(drag),
+        (false, true) => Some(DragModel {
+            uav_linear: [0.0; 3],
+            ..drag
+        }),
+        (false, false) => None,
+    };
+    Environment {
+        params: sc.params.clone(),
+        disturbances: Disturbances {
+            pushes: d.pushes.clone(),
+            wind: d.wind.map(|w| Wind::new(w, sc.seed)),
+            drag,
+            downwash: d.downwash.then_some(DownwashModel {
+                rotor_radius: a.rotor_radius,
+                air_density: a.air_density,
+                ..DownwashModel::default()
+            }),
+            air: Default::default(),
+        },
+        actuators: Actuators::new(sc.actuators, sc.params.max_rotor_thrust),
+    }
+}
+
+/// The driver of `sc` at step `dt`: its open-loop schedule, or its controllers (or `controller`
+/// alone) behind its sensors, ticking at the scenario's rate.
+pub fn driver(
+    sc: &Scenario,
+    controller: Option<ControllerKind>,
+    dt: f64,
+) -> Result<Box<dyn Driver>, AssembleError> {
+    Ok(match &sc.drive {
+        Drive::OpenLoop(segments) => {
+            if controller.is_some() {
+                return Err(AssembleError::Options(format!(
+                    "{}: an open-loop scenario has no controller to replace",
+                    sc.file.display()
+                )));
+            }
+            Box::new(OpenLoop {
+                params: sc.params.clone(),
+                inputs: input_schedule(sc, segments),
+                dt,
+            })
+        }
+        Drive::ClosedLoop(cl) => {
+            let every = sample_ratio(1.0 / cl.rate_hz, dt).map_err(|e| {
+                AssembleError::Options(format!("{}: controller period: {e}", sc.file.display()))
+            })?;
+            let mut d = ClosedLoopDriver::new(
+                controllers(cl, sc, controller),
+                ReferenceProfile {
+                    segments: cl.reference.clone(),
+                },
+                every,
+                dt,
+            );
+            d.sensors = (!sc.sensors.is_perfect()).then(|| Sensors::new(sc.sensors, sc.seed));
+            Box::new(d)
+        }
+    })
+}
+
+/// The whole run of `sc` with options `o`: plant, driver, environment and timing.
+pub fn run(sc: &Scenario, o: &RunOptions) -> Result<Run, AssembleError> {
+    let timing = RunTiming::new(sc.duration, o.dt, o.sample)
+        .map_err(|e| AssembleError::Options(format!("sample period: {e}")))?;
+    let driver = driver(sc, o.controller, o.dt)?;
+    Ok(Run::new(
+        plant(sc, o.plant)?,
+        driver,
+        environment(sc),
+        timing,
+    ))
+}
+
+/// The `.rrd` rates of `sc`.
+pub fn rrd_settings(sc: &Scenario) -> RrdSettings {
+    RrdSettings {
+        scene_hz: sc.record.scene_hz,
+        scalar_every: sc.record.scalar_every,
+    }
+}

@@ -1,0 +1,119 @@
+//! `uosl bench`: each scenario's whole loop (controller, sensors, motors, disturbances, plant;
+//! nothing recorded) timed on a plant, beside the rapier cable world alone as the same-run
+//! reference.
+
+use serde::Serialize;
+
+use crate::assemble::{self, RunOptions};
+use crate::config::Scenario;
+use crate::model::Params;
+use crate::plant::{trimmed_hover, Plant, PlantKind, RapierOptions, RapierPlant};
+
+/// One row of `uosl bench`.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchRow {
+    /// Scenario name.
+    pub scenario: String,
+    /// Plant.
+    pub plant: String,
+    /// Steps timed per pass.
+    pub steps: u64,
+    /// Passes timed (the figures are their median).
+    pub passes: usize,
+    /// Steps per second (wall).
+    pub steps_per_s: f64,
+    /// Wall time per step [µs].
+    pub us_per_step: f64,
+    /// Simulated time / wall time.
+    pub real_time_factor: f64,
+    /// For rapier rows: µs/step over that of the rapier cable world alone, measured in the
+    /// same run ([`engine_reference`]).
+    pub vs_engine: Option<f64>,
+    /// Why it did not run, when it did not.
+    pub skipped: Option<String>,
+}
+
+/// At least this many passes per row...
+const BENCH_MIN_PASSES: usize = 5;
+/// ...and at least this much timed wall [s], so that a burst of load on a shared machine
+/// moves the median of a short scenario no more than it moves a long one's.
+const BENCH_MIN_WALL_S: f64 = 0.5;
+/// Cap on the passes of a very short scenario.
+const BENCH_MAX_PASSES: usize = 200;
+
+impl BenchRow {
+    fn new(scenario: &str, plant: &str, steps: u64) -> Self {
+        Self {
+            scenario: scenario.into(),
+            plant: plant.into(),
+            steps,
+            passes: 0,
+            steps_per_s: f64::NAN,
+            us_per_step: f64::NAN,
+            real_time_factor: f64::NAN,
+            vs_engine: None,
+            skipped: None,
+        }
+    }
+
+    /// Times `pass` (one pass of `steps` steps of `dt` [s], returning its wall time [s])
+    /// until both minimums are met, and fills the row from the median pass.
+    fn time_passes(mut self, dt: f64, mut pass: impl FnMut() -> Result<f64, String>) -> Self {
+        let mut times = Vec::new();
+        while times.len() < BENCH_MIN_PASSES
+            || (times.iter().sum::<f64>() < BENCH_MIN_WALL_S && times.len() < BENCH_MAX_PASSES)
+        {
+            match pass() {
+                Ok(t) => times.push(t),
+                Err(why) => {
+                    self.skipped = Some(why);
+                    return self;
+                }
+            }
+        }
+        times.sort_by(f64::total_cmp);
+        let wall = times[times.len() / 2];
+        self.passes = times.len();
+        self.steps_per_s = self.steps as f64 / wall;
+        self.us_per_step = wall * 1e6 / self.steps as f64;
+        self.real_time_factor = self.steps as f64 * dt / wall;
+        self
+    }
+}
+
+/// Times `sc`'s whole loop (nothing recorded) on `plant` over its duration: the median of at
+/// least 5 passes and 0.5 s of timed wall, each pass from a fresh start.
+pub fn bench(sc: &Scenario, plant: PlantKind) -> BenchRow {
+    let o = RunOptions {
+        plant,
+        ..RunOptions::of(sc)
+    };
+    let steps = (sc.duration / sc.dt()).round() as u64;
+    let row = BenchRow::new(&sc.name, plant.name(), steps);
+    row.time_passes(sc.dt(), || {
+        let mut run = assemble::run(sc, &o).map_err(|e| format!("{e:#}"))?;
+        let t0 = std::time::Instant::now();
+        for _ in 0..steps {
+            run.step().map_err(|e| e.to_string())?;
+        }
+        Ok(t0.elapsed().as_secs_f64())
+    })
+}
+
+/// The same-run reference for the rapier rows: the rapier cable world alone (the UAV of `p`,
+/// its load and the cable joint with the default solver settings, stepping a trimmed hover at
+/// 1 ms) with none of our force application, state reading, controller or disturbances.
+pub fn engine_reference(p: &Params, steps: u64) -> BenchRow {
+    let (s0, input) = trimmed_hover(p, 10.0);
+    let row = BenchRow::new("(rapier cable world alone)", "rapier", steps);
+    row.time_passes(1e-3, || {
+        let mut plant = RapierPlant::new(p.clone(), s0, RapierOptions::default());
+        // One full plant step sets the hover's forces (they persist in the engine).
+        plant.step(&input, 1e-3).map_err(|e| e.to_string())?;
+        let t0 = std::time::Instant::now();
+        for _ in 0..steps {
+            plant.engine_step_only();
+        }
+        Ok(t0.elapsed().as_secs_f64())
+    })
+}

@@ -1,0 +1,189 @@
+//! Reading and validating the files a user writes: scenarios, vehicles and sweeps.
+//!
+//! This module is the only one that knows the file formats. It reads TOML with serde
+//! (`deny_unknown_fields`), applies `--set KEY=VALUE` edits, checks every field, and hands the
+//! rest of the program typed, validated descriptions in SI units and radians: a [`Scenario`]
+//! (one run), a vehicle's [`Params`], a [`Sweep`]. Every error names the file, the field and the
+//! reason ([`ConfigError`]). It builds nothing that runs: the composition root
+//! (`crate::assemble`) turns a [`Scenario`] into a plant, a driver and an environment.
+
+mod error;
+mod scenario;
+mod schema;
+mod set;
+mod sweep;
+mod vehicle;
+
+use std::path::PathBuf;
+
+use nalgebra::Vector3;
+
+pub use error::ConfigError;
+pub use set::set_path;
+pub use sweep::{Sweep, SweepMode, Vary, VaryKind};
+pub use vehicle::load_vehicle;
+
+use crate::drive::{ControllerKind, ReferenceSegment};
+use crate::environment::{ActuatorSettings, Push, SensorSettings, WindSettings};
+use crate::metrics::MetricDef;
+use crate::model::{Params, State};
+use crate::plant::{PlantKind, RapierOptions};
+use uosl_controllers::CascadeOptions;
+
+/// A loaded and validated scenario: everything one run needs, in SI units and radians.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    /// The file it came from (for messages and relative paths).
+    pub file: PathBuf,
+    /// A short name for reports and output directories.
+    pub name: String,
+    /// What the scenario shows.
+    pub description: String,
+    /// The vehicle, after the scenario's overrides.
+    pub params: Params,
+    /// Simulated time [s].
+    pub duration: f64,
+    /// Seed of every random process of the run (wind, sensors).
+    pub seed: u64,
+    /// Initial state.
+    pub initial: State,
+    /// The plant and its step.
+    pub plant: PlantSettings,
+    /// Sample period of the recorded trajectory [s], a whole multiple of the step.
+    pub sample: f64,
+    /// What decides the rotor thrusts.
+    pub drive: Drive,
+    /// External forces: pushes, wind, drag, downwash.
+    pub disturbances: DisturbanceSettings,
+    /// What the controller's sensors add (perfect by default).
+    pub sensors: SensorSettings,
+    /// Motor lag and thrust limits.
+    pub actuators: ActuatorSettings,
+    /// Metrics computed over the run.
+    pub metrics: Vec<MetricDef>,
+    /// What a run writes besides its trajectory and metrics.
+    pub record: RecordSettings,
+}
+
+/// `[plant]`: which plant, its step and its options.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantSettings {
+    /// Plant used unless a command says otherwise.
+    pub kind: PlantKind,
+    /// Step [s].
+    pub dt: f64,
+    /// rapier solver settings.
+    pub rapier: RapierOptions,
+    /// Mount the UAV on the roll test bench (rapier only, the paper's E2).
+    pub roll_bench: bool,
+    /// Hang the load at this time [s] instead of at t = 0 (rapier only, E2).
+    pub load_attached_at: f64,
+}
+
+/// What decides the rotor thrusts of a run.
+#[derive(Clone, Debug)]
+pub enum Drive {
+    /// An open-loop input schedule.
+    OpenLoop(Vec<OpenLoopSegment>),
+    /// A controller in closed loop.
+    ClosedLoop(ClosedLoop),
+}
+
+/// One open-loop segment, active until `t_end`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OpenLoopSegment {
+    /// End time [s].
+    pub t_end: f64,
+    /// What it applies.
+    pub input: OpenLoopInput,
+}
+
+/// What an open-loop segment applies.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum OpenLoopInput {
+    /// Rotor thrusts [N].
+    RotorThrusts([f64; 4]),
+    /// Collective thrust and body torque, mixed into rotor thrusts.
+    Wrench {
+        /// Collective thrust [N, positive up]; `None`: the hover trim's.
+        collective_up: Option<f64>,
+        /// Body torque [N·m], FRD, added to the trim torque when `trim`.
+        body_torque: Vector3<f64>,
+        /// Start from the hover trim at the initial attitude (docs/model.md 2.5).
+        trim: bool,
+    },
+}
+
+/// A controller switch at a time (the paper's E2: BS, then the proposed controller).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControllerSwitch {
+    /// Time of the switch [s].
+    pub at: f64,
+    /// The controller from then on.
+    pub to: ControllerKind,
+}
+
+/// A validated closed-loop setup.
+#[derive(Clone, Debug)]
+pub struct ClosedLoop {
+    /// The controller from t = 0.
+    pub controller: ControllerKind,
+    /// An optional switch to another controller.
+    pub switch: Option<ControllerSwitch>,
+    /// Controller tick rate [Hz]; its period is a whole number of plant steps.
+    pub rate_hz: f64,
+    /// Options and limits (the proposed controller's options; the baselines take the limits).
+    pub options: CascadeOptions,
+    /// The reference, as segments in time order.
+    pub reference: Vec<ReferenceSegment>,
+}
+
+/// Disturbances of a run.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DisturbanceSettings {
+    /// Pushes on the load or the UAV.
+    pub pushes: Vec<Push>,
+    /// Mean wind and Dryden turbulence.
+    pub wind: Option<WindSettings>,
+    /// Drag on the UAV (linear) and the load (quadratic), relative to the air.
+    pub drag: bool,
+    /// Rotor downwash on the load (acts through the load's drag).
+    pub downwash: bool,
+}
+
+/// `[record]`: the `.rrd` playback and the figures.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RecordSettings {
+    /// Write `DIR/run.rrd`.
+    pub rrd: bool,
+    /// Rate of the 3-D scene in the `.rrd` [Hz].
+    pub scene_hz: f64,
+    /// Time series in the `.rrd` every this many samples.
+    pub scalar_every: u64,
+    /// Write `DIR/plots/*.png`.
+    pub plots: bool,
+}
+
+impl Scenario {
+    /// Step [s].
+    pub fn dt(&self) -> f64 {
+        self.plant.dt
+    }
+
+    /// The closed-loop setup, if the scenario has a controller.
+    pub fn closed_loop(&self) -> Option<&ClosedLoop> {
+        match &self.drive {
+            Drive::ClosedLoop(c) => Some(c),
+            Drive::OpenLoop(_) => None,
+        }
+    }
+
+    /// True when nothing in the run draws random numbers (no turbulence, no sensor noise), so
+    /// its solution converges as the step shrinks.
+    pub fn is_deterministic(&self) -> bool {
+        self.disturbances
+            .wind
+            .is_none_or(|w| w.turbulence_w20 <= 0.0)
+            && !self.sensors.has_noise()
+    }
+}

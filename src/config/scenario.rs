@@ -1,0 +1,489 @@
+//! Scenario files: read, edited by `--set`, checked field by field, converted to [`Scenario`].
+
+use std::path::Path;
+
+use nalgebra::{Vector2, Vector3};
+use serde::Deserialize;
+
+use super::error::{read_table, Checker, ConfigError};
+use super::schema::{
+    ControllerSpec, FormSpec, InitialSpec, InputSpec, ReferenceSpec, ScenarioFile, SensorSpec,
+    ThrustFromSpec, VelocityGainSpec,
+};
+use super::{
+    set_path, ClosedLoop, ControllerSwitch, DisturbanceSettings, Drive, OpenLoopInput,
+    OpenLoopSegment, PlantSettings, RecordSettings, Scenario,
+};
+use crate::drive::ReferenceSegment;
+use crate::environment::{Push, SensorChannel, SensorSettings};
+use crate::model::{Params, State, Vector8};
+use crate::sim::sample_ratio;
+
+impl Scenario {
+    /// Reads the scenario file, its vehicle file, applies overrides and validates everything.
+    pub fn load(file: &Path) -> Result<Self, ConfigError> {
+        Self::load_with(file, &[])
+    }
+
+    /// Like [`Scenario::load`], with fields set first (`("controller.velocity_gain",
+    /// "literal")`, see [`set_path`]); what is set is validated like the rest of the file.
+    pub fn load_with(file: &Path, sets: &[(String, String)]) -> Result<Self, ConfigError> {
+        let mut table = read_table(file)?;
+        for (k, v) in sets {
+            set_path(file, &mut table, k, v)?;
+        }
+        let spec: ScenarioFile =
+            ScenarioFile::deserialize(toml::Value::Table(table)).map_err(|e| {
+                ConfigError::Parse {
+                    file: file.to_path_buf(),
+                    message: e.to_string().trim_end().to_string(),
+                }
+            })?;
+        let vehicle_path = file.parent().unwrap_or(Path::new(".")).join(&spec.vehicle);
+        let mut params = super::load_vehicle(&vehicle_path)?;
+        let c = Checker { file };
+        let o = &spec.vehicle_overrides;
+        if let Some(l) = o.suspension_point {
+            c.finite_all("vehicle_overrides.suspension_point", &l)?;
+            params.suspension_point = Vector3::from(l);
+        }
+        if let Some(m) = o.load_mass {
+            params.load_mass = c.positive("vehicle_overrides.load_mass", m)?;
+        }
+        if let Some(l) = o.cable_length {
+            params.cable_length = c.positive("vehicle_overrides.cable_length", l)?;
+        }
+        c.positive("duration", spec.duration)?;
+        if spec.duration > 1e5 {
+            return Err(c.fail("duration", "longer than 1e5 s"));
+        }
+        let dt = c.open_range(
+            "plant.dt",
+            spec.plant.dt,
+            0.0,
+            0.1,
+            "a step must be positive and at most 0.1 s",
+        )?;
+        let r = &spec.plant.rapier;
+        if r.substeps == 0 || r.substeps > 1000 {
+            return Err(c.fail(
+                "plant.rapier.substeps",
+                format!("must be in 1..=1000, got {}", r.substeps),
+            ));
+        }
+        if r.pgs_iterations == 0 || r.pgs_iterations > 1000 {
+            return Err(c.fail(
+                "plant.rapier.pgs_iterations",
+                format!("must be in 1..=1000, got {}", r.pgs_iterations),
+            ));
+        }
+        if r.stabilization_iterations > 1000 {
+            return Err(c.fail(
+                "plant.rapier.stabilization_iterations",
+                "must be at most 1000",
+            ));
+        }
+        let sample = c.positive("output.sample", spec.output.sample)?;
+        sample_ratio(sample, dt).map_err(|e| c.fail("output.sample", e))?;
+        let initial = initial_state(&c, &spec.initial)?;
+        for (i, m) in spec.metrics.iter().enumerate() {
+            let f = |name: &str| format!("metrics[{i}].{name}");
+            c.finite(&f("t_start"), m.t_start)?;
+            c.finite(&f("t_end"), m.t_end)?;
+            c.after(&f("t_end"), m.t_end, m.t_start, "start")?;
+            c.finite(&f("target"), m.target)?;
+            c.positive(&f("band"), m.band)?;
+        }
+        let mut pushes = Vec::with_capacity(spec.pushes.len());
+        for (i, p) in spec.pushes.iter().enumerate() {
+            let f = |name: &str| format!("pushes[{i}].{name}");
+            c.finite(&f("t"), p.t)?;
+            c.finite_all(&f("impulse"), &p.impulse)?;
+            let d = c.finite(&f("duration_s"), p.duration_s)?;
+            if d < 0.0 {
+                return Err(c.fail(f("duration_s"), "must be >= 0"));
+            }
+            pushes.push(Push {
+                time: p.t,
+                duration: d,
+                impulse: Vector3::from(p.impulse),
+                target: p.body,
+            });
+        }
+        if let Some(w) = &spec.wind {
+            c.finite_all("wind.mean", &w.mean)?;
+            c.finite("wind.turbulence_w20", w.turbulence_w20)?;
+            if w.turbulence_w20 < 0.0 {
+                return Err(c.fail("wind.turbulence_w20", "must be >= 0"));
+            }
+            c.positive("wind.min_airspeed", w.min_airspeed)?;
+        }
+        let sensors = sensor_settings(&c, &spec.sensors)?;
+        let tau = c.finite(
+            "actuators.motor_time_constant_s",
+            spec.actuators.motor_time_constant_s,
+        )?;
+        if tau < 0.0 {
+            return Err(c.fail("actuators.motor_time_constant_s", "must be >= 0"));
+        }
+        c.positive("record.scene_hz", spec.record.scene_hz)?;
+        if spec.record.scalar_every == 0 {
+            return Err(c.fail("record.scalar_every", "must be at least 1"));
+        }
+        let attach = c.finite("plant.load_attached_at", spec.plant.load_attached_at)?;
+        if attach < 0.0 || attach >= spec.duration {
+            return Err(c.fail(
+                "plant.load_attached_at",
+                format!("{attach} s is outside [0, duration)"),
+            ));
+        }
+        let drive = match &spec.controller {
+            None => {
+                if !spec.reference.is_empty() {
+                    return Err(c.fail("reference", "a reference needs a [controller]"));
+                }
+                Drive::OpenLoop(input_schedule(&c, &spec.inputs, spec.duration)?)
+            }
+            Some(ctrl) => {
+                if !spec.inputs.is_empty() {
+                    return Err(c.fail(
+                        "inputs",
+                        "give either open-loop [[inputs]] or a [controller], not both",
+                    ));
+                }
+                let cl = closed_loop(&c, ctrl, &spec.reference, &params)?;
+                sample_ratio(1.0 / cl.rate_hz, dt)
+                    .map_err(|e| c.fail("controller.rate_hz", format!("controller period: {e}")))?;
+                Drive::ClosedLoop(cl)
+            }
+        };
+        Ok(Self {
+            file: file.to_path_buf(),
+            name: spec.name,
+            description: spec.description,
+            params,
+            duration: spec.duration,
+            seed: spec.seed,
+            initial,
+            plant: PlantSettings {
+                kind: spec.plant.kind,
+                dt,
+                rapier: spec.plant.rapier,
+                roll_bench: spec.plant.roll_bench,
+                load_attached_at: attach,
+            },
+            sample,
+            drive,
+            disturbances: DisturbanceSettings {
+                pushes,
+                wind: spec.wind,
+                drag: spec.disturbances.drag,
+                downwash: spec.disturbances.downwash,
+            },
+            sensors,
+            actuators: spec.actuators,
+            metrics: spec.metrics,
+            record: RecordSettings {
+                rrd: spec.record.rrd,
+                scene_hz: spec.record.scene_hz,
+                scalar_every: spec.record.scalar_every,
+                plots: spec.record.plots,
+            },
+        })
+    }
+}
+
+fn sensor_settings(c: &Checker, se: &SensorSpec) -> Result<SensorSettings, ConfigError> {
+    for (name, ch) in [("imu", se.imu), ("flow", se.flow), ("swing", se.swing)] {
+        for (field, v) in [("rate_hz", ch.rate_hz), ("delay_s", ch.delay_s)] {
+            c.finite(&format!("sensors.{name}.{field}"), v)?;
+            if v < 0.0 {
+                return Err(c.fail(format!("sensors.{name}.{field}"), "must be >= 0"));
+            }
+        }
+    }
+    for (field, v) in [
+        ("attitude_noise_deg", se.attitude_noise_deg),
+        ("rate_noise_deg_s", se.rate_noise_deg_s),
+        ("velocity_noise", se.velocity_noise),
+        ("swing_noise_deg", se.swing_noise_deg),
+        ("swing_rate_noise_deg_s", se.swing_rate_noise_deg_s),
+    ] {
+        c.finite(&format!("sensors.{field}"), v)?;
+        if v < 0.0 {
+            return Err(c.fail(format!("sensors.{field}"), "a noise level must be >= 0"));
+        }
+    }
+    c.finite_all("sensors.attitude_bias_deg", &se.attitude_bias_deg)?;
+    c.finite_all("sensors.rate_bias_deg_s", &se.rate_bias_deg_s)?;
+    let channel = |s: super::schema::ChannelSpec| SensorChannel {
+        rate_hz: s.rate_hz,
+        delay_s: s.delay_s,
+    };
+    let rad = f64::to_radians;
+    Ok(SensorSettings {
+        imu: channel(se.imu),
+        flow: channel(se.flow),
+        swing: channel(se.swing),
+        attitude_noise: rad(se.attitude_noise_deg),
+        attitude_bias: Vector3::from(se.attitude_bias_deg).map(rad),
+        rate_noise: rad(se.rate_noise_deg_s),
+        rate_bias: Vector3::from(se.rate_bias_deg_s).map(rad),
+        velocity_noise: se.velocity_noise,
+        swing_noise: rad(se.swing_noise_deg),
+        swing_rate_noise: rad(se.swing_rate_noise_deg_s),
+        seed: se.seed,
+    })
+}
+
+fn initial_state(c: &Checker, s: &InitialSpec) -> Result<State, ConfigError> {
+    c.finite_all("initial.position", &s.position)?;
+    c.finite_all("initial.velocity", &s.velocity)?;
+    c.finite_all("initial.attitude_rates_deg_s", &s.attitude_rates_deg_s)?;
+    c.finite_all("initial.swing_rates_deg_s", &s.swing_rates_deg_s)?;
+    c.finite_all("initial.attitude_deg", &s.attitude_deg)?;
+    let why =
+        "the model's ZYX Euler and swing coordinates are singular at ±90° (docs/conventions.md 1.1)";
+    c.open_range(
+        "initial.attitude_deg[0]",
+        s.attitude_deg[0],
+        -90.0,
+        90.0,
+        why,
+    )?;
+    c.open_range(
+        "initial.attitude_deg[1]",
+        s.attitude_deg[1],
+        -90.0,
+        90.0,
+        why,
+    )?;
+    c.open_range("initial.swing_deg[0]", s.swing_deg[0], -90.0, 90.0, why)?;
+    c.open_range("initial.swing_deg[1]", s.swing_deg[1], -90.0, 90.0, why)?;
+    let deg = |v: f64| v.to_radians();
+    let mut q = Vector8::zeros();
+    let mut qd = Vector8::zeros();
+    q.fixed_rows_mut::<3>(0)
+        .copy_from(&Vector3::from(s.position));
+    q.fixed_rows_mut::<3>(3)
+        .copy_from(&Vector3::from(s.attitude_deg).map(deg));
+    q.fixed_rows_mut::<2>(6)
+        .copy_from(&Vector2::from(s.swing_deg).map(deg));
+    qd.fixed_rows_mut::<3>(0)
+        .copy_from(&Vector3::from(s.velocity));
+    qd.fixed_rows_mut::<3>(3)
+        .copy_from(&Vector3::from(s.attitude_rates_deg_s).map(deg));
+    qd.fixed_rows_mut::<2>(6)
+        .copy_from(&Vector2::from(s.swing_rates_deg_s).map(deg));
+    Ok(State::new(q, qd))
+}
+
+fn input_schedule(
+    c: &Checker,
+    specs: &[InputSpec],
+    duration: f64,
+) -> Result<Vec<OpenLoopSegment>, ConfigError> {
+    let mut segments = Vec::with_capacity(specs.len());
+    let mut t_prev = 0.0;
+    for (i, s) in specs.iter().enumerate() {
+        let f = |name: &str| format!("inputs[{i}].{name}");
+        let t_end = c.positive(&f("t_end"), s.t_end)?;
+        c.after(&f("t_end"), t_end, t_prev, "end")?;
+        t_prev = t_end;
+        let input = if let Some(th) = s.rotor_thrusts {
+            if s.collective_thrust.is_some() || s.body_torque.is_some() || s.trim {
+                return Err(c.fail(
+                    f("rotor_thrusts"),
+                    "give either rotor_thrusts, or collective_thrust/body_torque/trim, not both",
+                ));
+            }
+            c.finite_all(&f("rotor_thrusts"), &th)?;
+            OpenLoopInput::RotorThrusts(th)
+        } else {
+            let torque = s.body_torque.unwrap_or([0.0; 3]);
+            c.finite_all(&f("body_torque"), &torque)?;
+            let collective_up = match (s.collective_thrust, s.trim) {
+                (Some(v), _) => Some(c.finite(&f("collective_thrust"), v)?),
+                (None, true) => None,
+                (None, false) => {
+                    return Err(c.fail(f("collective_thrust"), "missing: give rotor_thrusts, collective_thrust (with body_torque), or trim = true"));
+                }
+            };
+            OpenLoopInput::Wrench {
+                collective_up,
+                body_torque: Vector3::from(torque),
+                trim: s.trim,
+            }
+        };
+        segments.push(OpenLoopSegment { t_end, input });
+    }
+    if t_prev < duration - 1e-12 {
+        return Err(c.fail(
+            "inputs",
+            format!("the input schedule ends at {t_prev} s, before the scenario's duration {duration} s"),
+        ));
+    }
+    Ok(segments)
+}
+
+fn closed_loop(
+    c: &Checker,
+    s: &ControllerSpec,
+    refs: &[ReferenceSpec],
+    params: &Params,
+) -> Result<ClosedLoop, ConfigError> {
+    use uosl_controllers::cascade::{
+        DesiredRates, Kappa, TensionEstimate, ThrustFrom, VelocityGain,
+    };
+    c.positive("controller.rate_hz", s.rate_hz)?;
+    let switch = match (s.switch_to, s.switch_at) {
+        (Some(to), Some(t)) => Some(ControllerSwitch {
+            at: c.positive("controller.switch_at", t)?,
+            to,
+        }),
+        (None, None) => None,
+        (Some(_), None) => {
+            return Err(c.fail(
+                "controller.switch_at",
+                "missing: switch_to needs a switch time",
+            ))
+        }
+        (None, Some(_)) => {
+            return Err(c.fail(
+                "controller.switch_to",
+                "missing: switch_at needs a controller to switch to",
+            ))
+        }
+    };
+    let tau = c.finite("controller.swing_rate_filter_s", s.swing_rate_filter_s)?;
+    if tau < 0.0 {
+        return Err(c.fail("controller.swing_rate_filter_s", "must be >= 0"));
+    }
+    let tau_eta = c.finite(
+        "controller.attitude_rate_filter_s",
+        s.attitude_rate_filter_s,
+    )?;
+    if tau_eta < 0.0 {
+        return Err(c.fail("controller.attitude_rate_filter_s", "must be >= 0"));
+    }
+    let outer_every = match s.outer_rate_hz {
+        None => 1,
+        Some(hz) => {
+            c.positive("controller.outer_rate_hz", hz)?;
+            sample_ratio(1.0 / hz, 1.0 / s.rate_hz).map_err(|_| {
+                c.fail(
+                    "controller.outer_rate_hz",
+                    format!("{hz} Hz does not divide rate_hz = {} Hz", s.rate_hz),
+                )
+            })? as u32
+        }
+    };
+    let f_up = c.positive("controller.max_collective", s.max_collective)?;
+    let f_min = c.positive("controller.min_collective", s.min_collective)?;
+    if f_min >= f_up {
+        return Err(c.fail(
+            "controller.min_collective",
+            format!("{f_min} N is not below max_collective {f_up} N"),
+        ));
+    }
+    c.open_range(
+        "controller.max_swing_deg",
+        s.max_swing_deg,
+        0.0,
+        90.0,
+        "a swing limit must keep away from the ±90° singularity",
+    )?;
+    c.open_range(
+        "controller.max_tilt_deg",
+        s.max_tilt_deg,
+        0.0,
+        90.0,
+        "a tilt limit must keep away from the ±90° singularity",
+    )?;
+    let options = uosl_controllers::CascadeOptions {
+        velocity_gain: match s.velocity_gain {
+            VelocityGainSpec::Literal => VelocityGain::Literal,
+            VelocityGainSpec::PerUnitMass => VelocityGain::PerUnitMass,
+        },
+        kappa: match s.kappa {
+            FormSpec::Paper => Kappa::Paper,
+            FormSpec::Exact => Kappa::Exact,
+        },
+        tension: match s.tension {
+            FormSpec::Paper => TensionEstimate::Paper,
+            FormSpec::Exact => TensionEstimate::Exact,
+        },
+        desired_rates: match (tau > 0.0, tau_eta > 0.0) {
+            (true, true) => {
+                return Err(c.fail(
+                    "controller.attitude_rate_filter_s",
+                    "differentiate σ_d or η_d, not both: the chain amplifies steps and diverged in SIM (docs/controller.md P8)",
+                ))
+            }
+            (true, false) => DesiredRates::FilteredSwing(tau),
+            (false, true) => DesiredRates::FilteredAttitude(tau_eta),
+            (false, false) => DesiredRates::Zero,
+        },
+        thrust_from: match s.thrust_from {
+            ThrustFromSpec::Desired => ThrustFrom::Desired,
+            ThrustFromSpec::Actual => ThrustFrom::Actual,
+        },
+        outer_loops: s.outer_loops,
+        max_collective: f_up,
+        min_collective: f_min,
+        max_swing: s.max_swing_deg.to_radians(),
+        max_tilt: s.max_tilt_deg.to_radians(),
+        outer_every,
+    };
+    let mut segments = Vec::with_capacity(refs.len().max(1));
+    let mut t_prev = f64::NEG_INFINITY;
+    for (i, r) in refs.iter().enumerate() {
+        let f = |name: &str| format!("reference[{i}].{name}");
+        let t0 = c.finite(&f("t_start"), r.t_start)?;
+        c.after(&f("t_start"), t0, t_prev, "start")?;
+        t_prev = t0;
+        c.finite_all(&f("load_velocity"), &r.load_velocity)?;
+        c.finite(&f("yaw_deg"), r.yaw_deg)?;
+        c.finite_all(&f("attitude_deg"), &r.attitude_deg)?;
+        let why = "the Euler coordinates are singular at ±90°";
+        c.open_range(&f("attitude_deg[0]"), r.attitude_deg[0], -90.0, 90.0, why)?;
+        c.open_range(&f("attitude_deg[1]"), r.attitude_deg[1], -90.0, 90.0, why)?;
+        let up = match r.collective_thrust {
+            Some(v) => c.positive(&f("collective_thrust"), v)?,
+            None => params.total_mass() * params.gravity,
+        };
+        let ramp = c.finite(&f("ramp_s"), r.ramp_s)?;
+        if ramp < 0.0 {
+            return Err(c.fail(f("ramp_s"), "must be >= 0"));
+        }
+        let mut attitude = Vector3::from(r.attitude_deg).map(f64::to_radians);
+        attitude.z = r.yaw_deg.to_radians();
+        segments.push(ReferenceSegment {
+            t_start: t0,
+            ramp,
+            reference: uosl_controllers::Reference {
+                load_velocity: Vector3::from(r.load_velocity),
+                yaw: r.yaw_deg.to_radians(),
+                attitude,
+                collective: -up,
+                ..Default::default()
+            },
+        });
+    }
+    if segments.is_empty() {
+        segments.push(ReferenceSegment {
+            reference: uosl_controllers::Reference {
+                collective: -params.total_mass() * params.gravity,
+                ..Default::default()
+            },
+            ..Default::default()
+        });
+    }
+    Ok(ClosedLoop {
+        controller: s.kind,
+        switch,
+        rate_hz: s.rate_hz,
+        options,
+        reference: segments,
+    })
+}

@@ -1,0 +1,199 @@
+//! Sweep files: a base scenario, fields set for every run, and fields varied over a grid or
+//! random draws. Read and checked here; `crate::sweep` generates and runs the jobs.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use super::error::{read_toml, ConfigError};
+use crate::drive::ControllerKind;
+use crate::plant::PlantKind;
+
+/// How runs are generated.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SweepMode {
+    /// `runs` random draws.
+    #[default]
+    Random,
+    /// The Cartesian product of every `values` list.
+    Grid,
+}
+
+/// How one field is varied.
+#[derive(Clone, Debug, PartialEq)]
+pub enum VaryKind {
+    /// Random: uniform in `[lo, hi]`.
+    Uniform([f64; 2]),
+    /// Random: a vector `norm · direction` with the norm uniform in `range`.
+    Norm {
+        /// `[lo, hi]` of the norm.
+        range: [f64; 2],
+        /// Direction (normalised when drawn).
+        direction: [f64; 3],
+    },
+    /// Grid points, or a random pick among them: values as TOML text (`0.1`, `[1, 2, 3]`,
+    /// `literal`), the form `--set` takes.
+    Values(Vec<String>),
+}
+
+/// One varied field.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Vary {
+    /// Dotted scenario field (as for `--set`).
+    pub field: String,
+    /// How it varies.
+    pub kind: VaryKind,
+}
+
+/// A validated sweep file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sweep {
+    /// Name for reports and the default output directory.
+    pub name: String,
+    /// The base scenario file (resolved against the sweep file's directory).
+    pub scenario: PathBuf,
+    /// Random or grid.
+    pub mode: SweepMode,
+    /// Number of random draws.
+    pub runs: usize,
+    /// Sweep seed; every run's seed derives from it and the run index.
+    pub seed: u64,
+    /// Controllers, each run with every one (empty: the scenario's own).
+    pub controllers: Vec<ControllerKind>,
+    /// Plant (default: the scenario's).
+    pub plant: Option<PlantKind>,
+    /// Fields set for every run: key and TOML text.
+    pub set: Vec<(String, String)>,
+    /// Varied fields.
+    pub vary: Vec<Vary>,
+    /// Success bound: the largest swing a run may reach [deg].
+    pub max_swing_deg: f64,
+    /// Success bound: the largest tilt a run may reach [deg].
+    pub max_tilt_deg: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct VaryFile {
+    field: String,
+    uniform: Option<[f64; 2]>,
+    norm: Option<[f64; 2]>,
+    direction: Option<[f64; 3]>,
+    values: Option<Vec<toml::Value>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SweepFile {
+    name: String,
+    scenario: PathBuf,
+    #[serde(default)]
+    mode: SweepMode,
+    #[serde(default)]
+    runs: usize,
+    #[serde(default)]
+    seed: u64,
+    #[serde(default)]
+    controllers: Vec<ControllerKind>,
+    plant: Option<PlantKind>,
+    #[serde(default)]
+    set: BTreeMap<String, toml::Value>,
+    #[serde(default)]
+    vary: Vec<VaryFile>,
+    #[serde(default = "default_limit")]
+    max_swing_deg: f64,
+    #[serde(default = "default_limit")]
+    max_tilt_deg: f64,
+}
+
+fn default_limit() -> f64 {
+    45.0
+}
+
+/// A TOML value as `--set` takes it: strings bare, everything else as TOML writes it.
+fn toml_text(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+impl Sweep {
+    /// Reads and checks a sweep file.
+    pub fn load(file: &Path) -> Result<Self, ConfigError> {
+        let s: SweepFile = read_toml(file)?;
+        let bad = |field: String, reason: String| ConfigError::Invalid {
+            file: file.to_path_buf(),
+            field,
+            reason,
+        };
+        let mut vary = Vec::with_capacity(s.vary.len());
+        for (i, v) in s.vary.into_iter().enumerate() {
+            let kinds = [v.uniform.is_some(), v.norm.is_some(), v.values.is_some()]
+                .iter()
+                .filter(|x| **x)
+                .count();
+            if kinds != 1 {
+                return Err(bad(
+                    format!("vary[{i}]"),
+                    "give exactly one of uniform, norm (with direction), values".into(),
+                ));
+            }
+            if v.norm.is_some()
+                && v.direction
+                    .is_none_or(|d| d.iter().all(|x| *x == 0.0) || d.iter().any(|x| !x.is_finite()))
+            {
+                return Err(bad(
+                    format!("vary[{i}].direction"),
+                    "norm needs a finite, non-zero direction".into(),
+                ));
+            }
+            for r in [v.uniform, v.norm].into_iter().flatten() {
+                if !(r[0].is_finite() && r[1].is_finite() && r[0] <= r[1]) {
+                    return Err(bad(
+                        format!("vary[{i}]"),
+                        format!("range {r:?} must be finite with lo <= hi"),
+                    ));
+                }
+            }
+            if s.mode == SweepMode::Grid && v.values.is_none() {
+                return Err(bad(
+                    format!("vary[{i}]"),
+                    "a grid varies `values` lists only".into(),
+                ));
+            }
+            let kind = match (v.uniform, v.norm, v.direction, v.values) {
+                (Some(r), _, _, _) => VaryKind::Uniform(r),
+                (_, Some(range), Some(direction), _) => VaryKind::Norm { range, direction },
+                (_, _, _, Some(vals)) => VaryKind::Values(vals.iter().map(toml_text).collect()),
+                _ => unreachable!("exactly one kind, checked above"),
+            };
+            vary.push(Vary {
+                field: v.field,
+                kind,
+            });
+        }
+        if s.mode == SweepMode::Random && s.runs == 0 {
+            return Err(bad("runs".into(), "a random sweep needs runs >= 1".into()));
+        }
+        Ok(Self {
+            name: s.name,
+            scenario: file.parent().unwrap_or(Path::new(".")).join(&s.scenario),
+            mode: s.mode,
+            runs: s.runs,
+            seed: s.seed,
+            controllers: s.controllers,
+            plant: s.plant,
+            set: s
+                .set
+                .iter()
+                .map(|(k, v)| (k.clone(), toml_text(v)))
+                .collect(),
+            vary,
+            max_swing_deg: s.max_swing_deg,
+            max_tilt_deg: s.max_tilt_deg,
+        })
+    }
+}

@@ -1,0 +1,124 @@
+//! Drivers: what decides the rotor thrusts of each step. The open-loop schedule, or the
+//! controllers (by time, with the paper's switch) behind the sensors, following a reference.
+//! The controller registry (name → constructor) is here too.
+
+mod reference;
+mod registry;
+mod schedule;
+
+pub use reference::{ReferenceProfile, ReferenceSegment};
+pub use registry::ControllerKind;
+pub use schedule::{InputSchedule, InputSegment, SegmentInput};
+
+use crate::environment::{perfect_estimate, Sensors};
+use crate::model::{Params, State};
+use uosl_controllers::{Command, Controller, Reference};
+
+/// What decides the rotor thrusts: an input schedule or a controller.
+pub trait Driver {
+    /// Rotor thrusts for the step that starts at step `k` (time `t`), and the controller's
+    /// command when one was computed.
+    fn drive(&mut self, k: u64, t: f64, state: &State) -> ([f64; 4], Option<Command>);
+    /// The reference at `t`, when there is one.
+    fn reference(&self, _t: f64) -> Option<Reference> {
+        None
+    }
+}
+
+/// Open-loop driver: the schedule's thrusts at each step's start.
+pub struct OpenLoop {
+    /// Vehicle (for the mixer).
+    pub params: Params,
+    /// The schedule.
+    pub inputs: InputSchedule,
+    /// Step [s].
+    pub dt: f64,
+}
+
+impl Driver for OpenLoop {
+    fn drive(&mut self, _k: u64, t: f64, _state: &State) -> ([f64; 4], Option<Command>) {
+        (self.inputs.rotor_thrusts(&self.params, t, self.dt), None)
+    }
+}
+
+/// Controllers by time: each stage runs from its start time on (the paper's E2 switches from
+/// BS to the proposed controller mid-run).
+pub struct ControllerSchedule {
+    /// `(t_start [s], controller)` in time order; the first runs from t = 0.
+    pub stages: Vec<(f64, Box<dyn Controller>)>,
+}
+
+impl ControllerSchedule {
+    /// One controller for the whole run.
+    pub fn single(c: Box<dyn Controller>) -> Self {
+        Self {
+            stages: vec![(0.0, c)],
+        }
+    }
+
+    /// The controller active at `t`.
+    pub fn active(&mut self, t: f64) -> &mut dyn Controller {
+        let i = self
+            .stages
+            .iter()
+            .rposition(|(t0, _)| *t0 <= t + 1e-12)
+            .unwrap_or(0);
+        self.stages[i].1.as_mut()
+    }
+}
+
+/// Closed-loop driver: every `control_every` steps the true state goes through the sensors
+/// (perfect for now) to the active controller, whose rotor thrusts are held until its next tick.
+pub struct ClosedLoopDriver {
+    /// The controllers.
+    pub controllers: ControllerSchedule,
+    /// The reference.
+    pub reference: ReferenceProfile,
+    /// Plant steps per controller tick.
+    pub control_every: u64,
+    /// Step [s].
+    pub dt: f64,
+    /// What the controllers see; `None` is perfect state feedback.
+    pub sensors: Option<Sensors>,
+    held: Option<Command>,
+}
+
+impl ClosedLoopDriver {
+    /// A driver ticking the scheduled controllers every `control_every` steps of `dt`.
+    pub fn new(
+        controllers: ControllerSchedule,
+        reference: ReferenceProfile,
+        control_every: u64,
+        dt: f64,
+    ) -> Self {
+        Self {
+            controllers,
+            reference,
+            control_every: control_every.max(1),
+            dt,
+            sensors: None,
+            held: None,
+        }
+    }
+}
+
+impl Driver for ClosedLoopDriver {
+    fn drive(&mut self, k: u64, t: f64, state: &State) -> ([f64; 4], Option<Command>) {
+        // The sensors run at every step (their own rates and delays), the controller at its tick.
+        let estimate = match self.sensors.as_mut() {
+            Some(s) => s.measure(t, state),
+            None => perfect_estimate(state),
+        };
+        if k % self.control_every == 0 || self.held.is_none() {
+            let period = self.dt * self.control_every as f64;
+            let c = self.controllers.active(t);
+            self.held = Some(c.update(&estimate, &self.reference.at(t), period));
+        }
+        let cmd = self.held.expect("set above");
+        (cmd.rotor_thrusts, Some(cmd))
+    }
+
+    fn reference(&self, t: f64) -> Option<Reference> {
+        Some(self.reference.at(t))
+    }
+}
