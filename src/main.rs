@@ -134,6 +134,9 @@ enum Command {
     Validate {
         /// Scenario file (TOML).
         scenario: PathBuf,
+        /// Set a scenario field before validating, `KEY=VALUE` (repeatable), as for simulate.
+        #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_set)]
+        set: Vec<(String, String)>,
         /// Output directory (default: out/<scenario name>).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -218,7 +221,9 @@ fn dispatch(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Bench { scenarios, json } => bench_cmd(scenarios, json, cli.quiet),
-        Command::Validate { scenario, out } => validate(&scenario, out, cli.quiet),
+        Command::Validate { scenario, set, out } => {
+            validate(&Scenario::load_with(&scenario, &set)?, out, cli.quiet)
+        }
         Command::Model {
             vehicle,
             q,
@@ -516,16 +521,16 @@ fn bench_cmd(scenarios: Vec<PathBuf>, json: bool, quiet: bool) -> Result<()> {
     Ok(())
 }
 
-fn validate(file: &Path, out: Option<PathBuf>, quiet: bool) -> Result<()> {
-    let sc = Scenario::load(file)?;
-    let dir = out_dir(out, &sc);
+fn validate(sc: &Scenario, out: Option<PathBuf>, quiet: bool) -> Result<()> {
+    let file = &sc.file;
+    let dir = out_dir(out, sc);
     ensure_dir(&dir)?;
     let bar = if quiet {
         ProgressBar::hidden()
     } else {
         ProgressBar::new_spinner()
     };
-    let report = uosl::validate::validate(&sc, &mut |m| bar.set_message(m.to_string()))
+    let report = uosl::validate::validate(sc, &mut |m| bar.set_message(m.to_string()))
         .with_context(|| format!("validating {}", file.display()))?;
     bar.finish_and_clear();
     let md = report.to_markdown();

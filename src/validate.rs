@@ -287,7 +287,9 @@ pub struct ValidationReport {
     /// rapier vs analytic at `dt`, in ten equal windows of the run.
     pub over_time: Vec<WindowDifferences>,
     /// The converged reference and the convergence table; `None` when the scenario draws
-    /// random numbers (turbulence, sensor noise), whose sequence is tied to the step.
+    /// random numbers (turbulence, sensor noise), whose sequence is tied to the step. Its
+    /// fields sit at the top level of `validation.json`.
+    #[serde(flatten)]
     pub reference: Option<ReferenceComparison>,
     /// Why there is no reference, when there is none.
     pub no_reference_because: Option<String>,

@@ -103,28 +103,86 @@ fn same_scenario_gives_identical_bytes() {
     assert_eq!(files[0], files[1]);
 }
 
+/// Runs `uosl validate SCENARIO [--set ...]` into a fresh directory; its validation.json.
+fn validate_json(test: &str, scenario: &str, sets: &[&str]) -> serde_json::Value {
+    let out = tmpdir(test);
+    let mut args = vec!["validate", scenario, "--out", out.to_str().unwrap(), "-q"];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    let o = uosl(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("validation.md").exists());
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("over time"), "{stdout}");
+    serde_json::from_str(&std::fs::read_to_string(out.join("validation.json")).unwrap()).unwrap()
+}
+
 #[test]
 fn validate_writes_markdown_and_json() {
-    let out = tmpdir("val");
-    let o = uosl(&[
-        "validate",
-        "assets/scenarios/open_loop_pulses.toml",
-        "--out",
-        out.to_str().unwrap(),
-        "-q",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(stdout.contains("dt convergence"));
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("validation.json")).unwrap())
-            .unwrap();
+    let json = validate_json("val", "assets/scenarios/open_loop_pulses.toml", &[]);
     let pos = json["analytic_vs_reference"]["uav_position_m"]["max"]
         .as_f64()
         .unwrap();
     assert!(pos < 1e-6, "analytic at 1 ms vs converged: {pos}");
     assert_eq!(json["convergence"].as_array().unwrap().len(), 4);
-    assert!(out.join("validation.md").exists());
+}
+
+/// A closed-loop scenario validates through the same assembly as simulate: both plants fly the
+/// controller, the report has the window-by-window table, and a deterministic scenario gets its
+/// converged reference (only the steps that divide the controller period: 1 and 0.5 ms).
+#[test]
+fn validate_flies_the_closed_loop_on_both_plants() {
+    let json = validate_json(
+        "val-cl",
+        "assets/scenarios/hover_swing.toml",
+        &["duration=1.0"],
+    );
+    assert_eq!(json["driver"], "proposed");
+    assert_eq!(json["over_time"].as_array().unwrap().len(), 10);
+    let conv: Vec<f64> = json["convergence"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["dt"].as_f64().unwrap())
+        .collect();
+    assert_eq!(conv, [1e-3, 5e-4]);
+    // The controller keeps the plants together: measured 5e-5 m, 4.5e-3° over 6 s.
+    let d = &json["rapier_vs_analytic"];
+    assert!(d["load_position_m"]["max"].as_f64().unwrap() < 1e-3, "{d}");
+    assert!(d["rotor_thrusts_n"]["max"].as_f64().unwrap() > 0.0, "{d}");
+    // With turbulence and sensor noise there is no converged reference, and the report says why.
+    let json = validate_json(
+        "val-gust",
+        "assets/scenarios/gust_step.toml",
+        &["duration=2.0"],
+    );
+    assert!(json["convergence"].is_null());
+    assert!(json["no_reference_because"]
+        .as_str()
+        .unwrap()
+        .contains("random"));
+}
+
+/// A scenario that one plant cannot run as written is an error, not a run with part of it
+/// dropped: the roll bench on the analytic plant.
+#[test]
+fn validate_refuses_what_a_plant_cannot_run() {
+    let out = tmpdir("val-bench");
+    let o = uosl(&[
+        "validate",
+        "assets/scenarios/roll_bench.toml",
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(
+        e.contains("plant.roll_bench") && e.contains("roll_bench.toml"),
+        "{e}"
+    );
+    assert!(!out.join("validation.json").exists());
 }
 
 #[test]
