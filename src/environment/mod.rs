@@ -93,11 +93,6 @@ impl Disturbances {
         }
         w
     }
-
-    /// True when nothing disturbs the run (then [`Self::wrench`] is all zeros but for pushes).
-    pub fn is_quiet(&self) -> bool {
-        self.wind.is_none() && self.drag.is_none() && self.downwash.is_none()
-    }
 }
 
 /// What surrounds the plant: the vehicle (for the disturbance models), the disturbances and
@@ -110,15 +105,4 @@ pub struct Environment {
     pub disturbances: Disturbances,
     /// Motors.
     pub actuators: Actuators,
-}
-
-impl Environment {
-    /// No disturbance, ideal motors.
-    pub fn quiet(params: &Params) -> Self {
-        Self {
-            params: params.clone(),
-            disturbances: Disturbances::default(),
-            actuators: Actuators::new(Default::default(), params.max_rotor_thrust),
-        }
-    }
 }

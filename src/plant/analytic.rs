@@ -54,11 +54,6 @@ impl AnalyticPlant {
         }
     }
 
-    /// The parameters this plant was built with.
-    pub fn params(&self) -> &Params {
-        &self.params
-    }
-
     fn check(&self) -> Result<(), PlantError> {
         if !self.state.is_finite() || !self.input_work.is_finite() {
             return Err(PlantError::Diverged {

@@ -416,11 +416,6 @@ impl RapierPlant {
         self.world.step();
     }
 
-    /// The solver options in use.
-    pub fn options(&self) -> &RapierOptions {
-        &self.options
-    }
-
     /// Distance between the hook on the UAV and the cable's anchor on the load [m]: the joint's
     /// constraint error (0 for an exact rigid link; for a rope it is the slack).
     pub fn joint_gap(&self) -> f64 {

@@ -375,13 +375,7 @@ impl Writer {
                 .columns_of_unit_batches()?,
         )?;
         // Rotor thrust arrows in the body frame: 4 per frame.
-        let rotors: Vec<[f32; 3]> = self
-            .params
-            .mixer()
-            .rotor_positions()
-            .iter()
-            .map(f32s)
-            .collect();
+        let rotors = self.rotor_positions();
         rec.send_columns(
             self.path("world/uav/thrust"),
             [times()],
@@ -431,16 +425,20 @@ impl Writer {
         Ok(())
     }
 
-    /// Airframe (in the UAV's frame) and the ground grid, static.
-    fn log_static_geometry(&self) -> Result<()> {
-        let rec = &self.stream;
-        let rotors: Vec<[f32; 3]> = self
-            .params
+    /// The rotor positions in the body frame [m], for the viewer.
+    fn rotor_positions(&self) -> Vec<[f32; 3]> {
+        self.params
             .mixer()
             .rotor_positions()
             .iter()
             .map(f32s)
-            .collect();
+            .collect()
+    }
+
+    /// Airframe (in the UAV's frame) and the ground grid, static.
+    fn log_static_geometry(&self) -> Result<()> {
+        let rec = &self.stream;
+        let rotors = self.rotor_positions();
         rec.log_static(
             self.path("world/uav/frame"),
             &rerun::Boxes3D::from_half_sizes([[0.08, 0.08, 0.03]]),

@@ -83,11 +83,6 @@ impl Run {
         }
     }
 
-    /// Steps taken so far.
-    pub fn steps_taken(&self) -> u64 {
-        self.k
-    }
-
     /// One step of the whole loop, nothing recorded (what the benchmarks time).
     pub fn step(&mut self) -> Result<(), PlantError> {
         let dt = self.timing.dt;
