@@ -45,6 +45,39 @@ impl RunOptions {
     }
 }
 
+impl RunOptions {
+    /// The scenario's settings with a command's overrides (`--plant`, `--dt`, `--sample`),
+    /// checked: a step in (0, 0.1] s, a sample period that is a whole number of steps, and a
+    /// run within the scenario's `[limits]`. The error names the option.
+    pub fn with_overrides(
+        sc: &Scenario,
+        plant: Option<PlantKind>,
+        dt: Option<f64>,
+        sample: Option<f64>,
+    ) -> Result<Self, String> {
+        let mut o = Self::of(sc);
+        if let Some(p) = plant {
+            o.plant = p;
+        }
+        if let Some(dt) = dt {
+            if !(dt > 0.0 && dt <= 0.1) {
+                return Err(format!("--dt: {dt} is outside (0, 0.1] s"));
+            }
+            o.dt = dt;
+        }
+        if let Some(s) = sample {
+            if !(s > 0.0 && s.is_finite()) {
+                return Err(format!("--sample: {s} is not a positive number of seconds"));
+            }
+            o.sample = s;
+        }
+        RunTiming::new(sc.duration, o.dt, o.sample).map_err(|e| format!("--sample: {e}"))?;
+        sc.check_work(o.dt, o.sample)
+            .map_err(|e| format!("--dt/--sample: {e}"))?;
+        Ok(o)
+    }
+}
+
 /// Why a scenario cannot be assembled with the given options.
 #[derive(Debug, thiserror::Error)]
 pub enum AssembleError {
@@ -223,6 +256,8 @@ pub fn driver(
 pub fn run(sc: &Scenario, o: &RunOptions) -> Result<Run, AssembleError> {
     let timing = RunTiming::new(sc.duration, o.dt, o.sample)
         .map_err(|e| AssembleError::Options(format!("sample period: {e}")))?;
+    sc.check_work(o.dt, o.sample)
+        .map_err(|e| AssembleError::Options(format!("{}: {e}", sc.file.display())))?;
     let driver = driver(sc, o.controller, o.dt)?;
     Ok(Run::new(
         plant(sc, o.plant)?,

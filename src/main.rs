@@ -17,7 +17,6 @@ use uosl::model::{self, Kinematics, State, Vector8};
 use uosl::plant::PlantKind;
 use uosl::record::rrd::RrdFile;
 use uosl::record::{ensure_dir, write_atomic};
-use uosl::sim::RunTiming;
 
 /// `--plant`: the plant names, mapped onto the library's `PlantKind`.
 fn plant_parser() -> impl TypedValueParser<Value = PlantKind> {
@@ -256,21 +255,7 @@ fn run_options(
     dt: Option<f64>,
     sample: Option<f64>,
 ) -> Result<RunOptions> {
-    let mut o = RunOptions::of(sc);
-    if let Some(p) = plant {
-        o.plant = p;
-    }
-    if let Some(dt) = dt {
-        if !(dt > 0.0 && dt <= 0.1) {
-            bail!("--dt: {dt} is outside (0, 0.1] s");
-        }
-        o.dt = dt;
-    }
-    if let Some(s) = sample {
-        o.sample = s;
-    }
-    RunTiming::new(sc.duration, o.dt, o.sample).map_err(|e| anyhow::anyhow!("--sample: {e}"))?;
-    Ok(o)
+    RunOptions::with_overrides(sc, plant, dt, sample).map_err(anyhow::Error::msg)
 }
 
 fn run_one(

@@ -164,23 +164,43 @@ fn same_input_same_bits() {
     }
 }
 
+/// Both plants report the state in the same coordinates, singular at θ = ±90° and α = ±90°,
+/// and both stop there with the same out-of-domain error (one shared check,
+/// `plant::check_domain`) rather than report angles that no longer mean anything.
 #[test]
-fn analytic_plant_refuses_the_euler_singularity() {
+fn both_plants_refuse_the_euler_singularity() {
+    use uosl::plant::PlantError;
     // Pitch straight up at a fast rate: θ reaches 90°, where R_v is singular.
     let mut qd = Vector8::zeros();
     qd[4] = 10.0;
     let s = State::new(Vector8::zeros(), qd);
-    let mut plant = AnalyticPlant::new(paper_params(), s);
     let zero = PlantInput::default();
-    let err = (0..1000)
-        .try_for_each(|_| plant.step(&zero, 1e-3))
-        .expect_err("must stop at the singularity");
-    assert!(err.to_string().contains("domain"), "{err}");
-    // rapier has no such singularity and runs through.
+    let mut plants: Vec<Box<dyn Plant>> = vec![
+        Box::new(AnalyticPlant::new(paper_params(), s)),
+        Box::new(RapierPlant::new(paper_params(), s, RapierOptions::default())),
+    ];
+    let mut stops = Vec::new();
+    for plant in plants.iter_mut() {
+        let err = (0..1000)
+            .try_for_each(|_| plant.step(&zero, 1e-3))
+            .expect_err("must stop at the singularity");
+        assert!(err.to_string().contains("domain"), "{err}");
+        let PlantError::OutOfDomain { time, .. } = err else {
+            panic!("{err}")
+        };
+        stops.push(time);
+    }
+    // θ = 90° at about 0.157 s (10 rad/s, slowed a little by the load); both see it within a
+    // few steps of each other.
+    assert!((stops[0] - stops[1]).abs() <= 5e-3, "{stops:?}");
+    assert!((0.1..0.3).contains(&stops[0]), "{stops:?}");
+    // Up to there the rigid link holds: the hook-to-anchor gap stays at solver residue.
     let mut r = RapierPlant::new(paper_params(), s, RapierOptions::default());
-    (0..1000).try_for_each(|_| r.step(&zero, 1e-3)).unwrap();
-    // Through the flip the rigid link holds: the hook-to-anchor gap stays at solver residue.
-    assert!(r.joint_gap() < 1e-5, "gap {}", r.joint_gap());
+    let mut gap: f64 = 0.0;
+    while r.step(&zero, 1e-3).is_ok() {
+        gap = gap.max(r.joint_gap());
+    }
+    assert!(gap < 1e-5, "gap {gap}");
 }
 
 /// A NaN or infinite input is refused by both plants, and the state is left as it was.

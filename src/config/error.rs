@@ -6,13 +6,14 @@ use thiserror::Error;
 /// A vehicle or scenario file that cannot be used.
 #[derive(Debug, Error)]
 pub enum ConfigError {
-    /// The file could not be read.
-    #[error("{}: cannot read the file: {source}", file.display())]
+    /// The file could not be read (or is not a regular file, or is too large).
+    #[error("{}: cannot read the file: {reason}", file.display())]
     Read {
         /// The file.
         file: PathBuf,
-        /// What the OS said.
-        source: std::io::Error,
+        /// Why: what the OS said, or which limit it breaks. (Kept in the message rather than as
+        /// an error source, so an error chain prints it once.)
+        reason: String,
     },
     /// The file is not valid TOML for its schema (toml names the field and line).
     #[error("{}: {message}", file.display())]
@@ -84,6 +85,32 @@ impl Checker<'_> {
         Ok(())
     }
 
+    /// Finite and within the closed interval [lo, hi] (a plausible physical range).
+    pub fn within(&self, field: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<f64, ConfigError> {
+        self.finite(field, v)?;
+        if v < lo || v > hi {
+            return Err(self.fail(
+                field,
+                format!("{v} {unit} is outside the plausible range [{lo:e}, {hi:e}] {unit}"),
+            ));
+        }
+        Ok(v)
+    }
+
+    /// Every component finite and at most `max` in magnitude.
+    pub fn bounded_all<const N: usize>(
+        &self,
+        field: &str,
+        v: &[f64; N],
+        max: f64,
+        unit: &str,
+    ) -> Result<(), ConfigError> {
+        for (i, x) in v.iter().enumerate() {
+            self.within(&format!("{field}[{i}]"), *x, -max, max, unit)?;
+        }
+        Ok(())
+    }
+
     /// Finite and within the open interval (lo, hi).
     pub fn open_range(
         &self,
@@ -106,13 +133,123 @@ pub(crate) fn read_table(file: &Path) -> Result<toml::Table, ConfigError> {
     read_toml(file)
 }
 
+/// Largest input file read [bytes]: scenario, vehicle and sweep files are a few kB.
+pub const MAX_FILE_BYTES: u64 = 1 << 20;
+/// Deepest nesting of arrays and inline tables accepted in a file or a `--set` value.
+pub const MAX_NESTING: usize = 64;
+/// Largest magnitude of a number anywhere in a file (a scenario has none near it; beyond it,
+/// sums and squares of the value overflow).
+pub const MAX_MAGNITUDE: f64 = 1e15;
+
+/// Reads a whole text file, refusing what is not a regular file (a FIFO or a device would be
+/// read for ever) and what is larger than [`MAX_FILE_BYTES`].
+pub(crate) fn read_text(file: &Path) -> Result<String, ConfigError> {
+    use std::io::Read;
+    let fail = |reason: String| ConfigError::Read {
+        file: file.to_path_buf(),
+        reason,
+    };
+    let meta = std::fs::metadata(file).map_err(|e| fail(e.to_string()))?;
+    if !meta.is_file() {
+        return Err(fail("not a regular file".into()));
+    }
+    if meta.len() > MAX_FILE_BYTES {
+        return Err(fail(format!(
+            "{} bytes, larger than the {MAX_FILE_BYTES}-byte limit of an input file",
+            meta.len()
+        )));
+    }
+    let mut text = String::new();
+    std::fs::File::open(file)
+        .and_then(|f| f.take(MAX_FILE_BYTES + 1).read_to_string(&mut text))
+        .map_err(|e| fail(e.to_string()))?;
+    if text.len() as u64 > MAX_FILE_BYTES {
+        return Err(fail(format!(
+            "larger than the {MAX_FILE_BYTES}-byte limit of an input file"
+        )));
+    }
+    Ok(text)
+}
+
+/// The deepest nesting of `[`/`{` in TOML text, outside strings and comments (a guard against
+/// input that would exhaust the parser's stack).
+pub(crate) fn nesting_depth(text: &str) -> usize {
+    let (mut depth, mut max) = (0usize, 0usize);
+    let mut in_string: Option<char> = None;
+    let mut chars = text.chars().peekable();
+    while let Some(c) = chars.next() {
+        match (in_string, c) {
+            (Some(q), '\\') if q == '"' => {
+                chars.next();
+            }
+            (Some(q), c) if c == q => in_string = None,
+            (Some(_), _) => {}
+            (None, '"' | '\'') => in_string = Some(c),
+            (None, '#') => {
+                for n in chars.by_ref() {
+                    if n == '\n' {
+                        break;
+                    }
+                }
+            }
+            (None, '[' | '{') => {
+                depth += 1;
+                max = max.max(depth);
+            }
+            (None, ']' | '}') => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+    }
+    max
+}
+
+/// Every number of a TOML value finite and at most [`MAX_MAGNITUDE`] in size; the error names
+/// the dotted path of the first that is not.
+pub(crate) fn check_numbers(file: &Path, v: &toml::Value, path: &str) -> Result<(), ConfigError> {
+    let fail = |reason: String| ConfigError::Invalid {
+        file: file.to_path_buf(),
+        field: path.to_string(),
+        reason,
+    };
+    match v {
+        toml::Value::Float(x) if !x.is_finite() => {
+            Err(fail(format!("must be a finite number, got {x}")))
+        }
+        toml::Value::Float(x) if x.abs() > MAX_MAGNITUDE => Err(fail(format!(
+            "{x} is beyond any physical value (|x| ≤ {MAX_MAGNITUDE:e})"
+        ))),
+        toml::Value::Table(t) => t.iter().try_for_each(|(k, v)| {
+            let p = if path.is_empty() {
+                k.clone()
+            } else {
+                format!("{path}.{k}")
+            };
+            check_numbers(file, v, &p)
+        }),
+        toml::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .try_for_each(|(i, v)| check_numbers(file, v, &format!("{path}[{i}]"))),
+        _ => Ok(()),
+    }
+}
+
 /// Reads and parses a TOML file into `T`, naming the file in every error.
 pub(crate) fn read_toml<T: serde::de::DeserializeOwned>(file: &Path) -> Result<T, ConfigError> {
-    let text = std::fs::read_to_string(file).map_err(|source| ConfigError::Read {
+    let text = read_text(file)?;
+    if nesting_depth(&text) > MAX_NESTING {
+        return Err(ConfigError::Parse {
+            file: file.to_path_buf(),
+            message: format!("arrays or tables nested deeper than {MAX_NESTING} levels"),
+        });
+    }
+    let value: toml::Table = toml::from_str(&text).map_err(|e| ConfigError::Parse {
         file: file.to_path_buf(),
-        source,
+        message: e.to_string().trim_end().to_string(),
     })?;
-    toml::from_str(&text).map_err(|e| ConfigError::Parse {
+    let value = toml::Value::Table(value);
+    check_numbers(file, &value, "")?;
+    T::deserialize(value).map_err(|e| ConfigError::Parse {
         file: file.to_path_buf(),
         message: e.to_string().trim_end().to_string(),
     })

@@ -63,6 +63,23 @@ pub struct Scenario {
     pub metrics: Vec<MetricDef>,
     /// What a run writes besides its trajectory and metrics.
     pub record: RecordSettings,
+    /// Bounds on the work of one run.
+    pub limits: Limits,
+}
+
+/// Default of `[limits] max_steps`: 1e8 engine steps, minutes of wall time.
+pub const DEFAULT_MAX_STEPS: u64 = 100_000_000;
+/// Default of `[limits] max_samples`: 1e7 recorded samples, about 10 GB of CSV.
+pub const DEFAULT_MAX_SAMPLES: u64 = 10_000_000;
+
+/// `[limits]`: a run refuses to start when it would do more work than this (so no accepted
+/// input can hang the program or fill the disk). Raise them in the scenario when you mean it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Limits {
+    /// Most engine steps (plant steps × rapier's `engine_steps`) of one run.
+    pub max_steps: u64,
+    /// Most recorded samples of one run.
+    pub max_samples: u64,
 }
 
 /// `[plant]`: which plant, its step and its options.
@@ -176,6 +193,31 @@ impl Scenario {
             Drive::ClosedLoop(c) => Some(c),
             Drive::OpenLoop(_) => None,
         }
+    }
+
+    /// Checks that a run of this scenario at step `dt`, sampled every `sample` s, stays within
+    /// [`Limits`]; the error gives the estimate and the limit it breaks.
+    pub fn check_work(&self, dt: f64, sample: f64) -> Result<(), String> {
+        if !(dt.is_finite() && dt > 0.0 && sample.is_finite() && sample > 0.0) {
+            return Err(format!(
+                "the step ({dt} s) and the sample period ({sample} s) must be positive numbers"
+            ));
+        }
+        let steps = self.duration / dt * self.plant.rapier.engine_steps.max(1) as f64;
+        if steps > self.limits.max_steps as f64 {
+            return Err(format!(
+                "the run needs {steps:.3e} engine steps ({} s at dt = {dt} s, {} engine steps each), more than limits.max_steps = {}",
+                self.duration, self.plant.rapier.engine_steps, self.limits.max_steps
+            ));
+        }
+        let samples = self.duration / sample;
+        if samples > self.limits.max_samples as f64 {
+            return Err(format!(
+                "the run would record {samples:.3e} samples ({} s every {sample} s), more than limits.max_samples = {}",
+                self.duration, self.limits.max_samples
+            ));
+        }
+        Ok(())
     }
 
     /// True when nothing in the run draws random numbers (no turbulence, no sensor noise), so

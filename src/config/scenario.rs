@@ -5,7 +5,7 @@ use std::path::Path;
 use nalgebra::{Vector2, Vector3};
 use serde::Deserialize;
 
-use super::error::{read_table, Checker, ConfigError};
+use super::error::{check_numbers, read_table, Checker, ConfigError};
 use super::schema::{
     ControllerSpec, FormSpec, InitialSpec, InputSpec, ReferenceSpec, ScenarioFile, SensorSpec,
     ThrustFromSpec, VelocityGainSpec,
@@ -32,6 +32,9 @@ impl Scenario {
         for (k, v) in sets {
             set_path(file, &mut table, k, v)?;
         }
+        if !sets.is_empty() {
+            check_numbers(file, &toml::Value::Table(table.clone()), "")?;
+        }
         let spec: ScenarioFile =
             ScenarioFile::deserialize(toml::Value::Table(table)).map_err(|e| {
                 ConfigError::Parse {
@@ -48,10 +51,23 @@ impl Scenario {
             params.suspension_point = Vector3::from(l);
         }
         if let Some(m) = o.load_mass {
-            params.load_mass = c.positive("vehicle_overrides.load_mass", m)?;
+            c.positive("vehicle_overrides.load_mass", m)?;
+            let (lo, hi) = super::vehicle::LOAD_MASS_RANGE;
+            params.load_mass = c.within("vehicle_overrides.load_mass", m, lo, hi, "kg")?;
         }
         if let Some(l) = o.cable_length {
-            params.cable_length = c.positive("vehicle_overrides.cable_length", l)?;
+            c.positive("vehicle_overrides.cable_length", l)?;
+            let (lo, hi) = super::vehicle::CABLE_RANGE;
+            params.cable_length = c.within("vehicle_overrides.cable_length", l, lo, hi, "m")?;
+        }
+        if let Some(l) = o.suspension_point {
+            let n = Vector3::from(l).norm();
+            if n >= params.cable_length * 10.0 + 10.0 {
+                return Err(c.fail(
+                    "vehicle_overrides.suspension_point",
+                    format!("|L| = {n} m is implausibly large"),
+                ));
+            }
         }
         c.positive("duration", spec.duration)?;
         if spec.duration > 1e5 {
@@ -77,6 +93,12 @@ impl Scenario {
                 format!("must be in 1..=1000, got {}", r.pgs_iterations),
             ));
         }
+        if r.engine_steps == 0 || r.engine_steps > 1000 {
+            return Err(c.fail(
+                "plant.rapier.engine_steps",
+                format!("must be in 1..=1000, got {}", r.engine_steps),
+            ));
+        }
         if r.stabilization_iterations > 1000 {
             return Err(c.fail(
                 "plant.rapier.stabilization_iterations",
@@ -85,6 +107,9 @@ impl Scenario {
         }
         let sample = c.positive("output.sample", spec.output.sample)?;
         sample_ratio(sample, dt).map_err(|e| c.fail("output.sample", e))?;
+        if spec.limits.max_steps == 0 || spec.limits.max_samples == 0 {
+            return Err(c.fail("limits", "max_steps and max_samples must be at least 1"));
+        }
         let initial = initial_state(&c, &spec.initial)?;
         for (i, m) in spec.metrics.iter().enumerate() {
             let f = |name: &str| format!("metrics[{i}].{name}");
@@ -103,6 +128,9 @@ impl Scenario {
             if d < 0.0 {
                 return Err(c.fail(f("duration_s"), "must be >= 0"));
             }
+            c.within(&f("t"), p.t, -1e6, 1e6, "s")?;
+            c.bounded_all(&f("impulse"), &p.impulse, 1e6, "N·s")?;
+            c.within(&f("duration_s"), d, 0.0, 1e6, "s")?;
             pushes.push(Push {
                 time: p.t,
                 duration: d,
@@ -117,6 +145,9 @@ impl Scenario {
                 return Err(c.fail("wind.turbulence_w20", "must be >= 0"));
             }
             c.positive("wind.min_airspeed", w.min_airspeed)?;
+            c.bounded_all("wind.mean", &w.mean, 1e3, "m/s")?;
+            c.within("wind.turbulence_w20", w.turbulence_w20, 0.0, 1e3, "m/s")?;
+            c.within("wind.min_airspeed", w.min_airspeed, 0.0, 1e3, "m/s")?;
         }
         let sensors = sensor_settings(&c, &spec.sensors)?;
         let tau = c.finite(
@@ -126,9 +157,11 @@ impl Scenario {
         if tau < 0.0 {
             return Err(c.fail("actuators.motor_time_constant_s", "must be >= 0"));
         }
+        c.within("actuators.motor_time_constant_s", tau, 0.0, 1e5, "s")?;
         c.positive("record.scene_hz", spec.record.scene_hz)?;
-        if spec.record.scalar_every == 0 {
-            return Err(c.fail("record.scalar_every", "must be at least 1"));
+        c.within("record.scene_hz", spec.record.scene_hz, 0.0, 1e6, "Hz")?;
+        if spec.record.scalar_every == 0 || spec.record.scalar_every > 1 << 32 {
+            return Err(c.fail("record.scalar_every", "must be in 1..=2^32"));
         }
         let attach = c.finite("plant.load_attached_at", spec.plant.load_attached_at)?;
         if attach < 0.0 || attach >= spec.duration {
@@ -189,6 +222,15 @@ impl Scenario {
                 scalar_every: spec.record.scalar_every,
                 plots: spec.record.plots,
             },
+            limits: super::Limits {
+                max_steps: spec.limits.max_steps,
+                max_samples: spec.limits.max_samples,
+            },
+        })
+        .and_then(|sc: Scenario| {
+            sc.check_work(dt, sample)
+                .map_err(|e| c.fail("plant.dt", e))?;
+            Ok(sc)
         })
     }
 }
@@ -216,6 +258,12 @@ fn sensor_settings(c: &Checker, se: &SensorSpec) -> Result<SensorSettings, Confi
     }
     c.finite_all("sensors.attitude_bias_deg", &se.attitude_bias_deg)?;
     c.finite_all("sensors.rate_bias_deg_s", &se.rate_bias_deg_s)?;
+    for (name, ch) in [("imu", se.imu), ("flow", se.flow), ("swing", se.swing)] {
+        c.within(&format!("sensors.{name}.rate_hz"), ch.rate_hz, 0.0, 1e9, "Hz")?;
+        c.within(&format!("sensors.{name}.delay_s"), ch.delay_s, 0.0, 1e5, "s")?;
+    }
+    c.bounded_all("sensors.attitude_bias_deg", &se.attitude_bias_deg, 1e6, "deg")?;
+    c.bounded_all("sensors.rate_bias_deg_s", &se.rate_bias_deg_s, 1e6, "deg/s")?;
     let channel = |s: super::schema::ChannelSpec| SensorChannel {
         rate_hz: s.rate_hz,
         delay_s: s.delay_s,
@@ -242,6 +290,11 @@ fn initial_state(c: &Checker, s: &InitialSpec) -> Result<State, ConfigError> {
     c.finite_all("initial.attitude_rates_deg_s", &s.attitude_rates_deg_s)?;
     c.finite_all("initial.swing_rates_deg_s", &s.swing_rates_deg_s)?;
     c.finite_all("initial.attitude_deg", &s.attitude_deg)?;
+    c.bounded_all("initial.position", &s.position, 1e5, "m")?;
+    c.bounded_all("initial.velocity", &s.velocity, 1e3, "m/s")?;
+    c.bounded_all("initial.attitude_rates_deg_s", &s.attitude_rates_deg_s, 1e5, "deg/s")?;
+    c.bounded_all("initial.swing_rates_deg_s", &s.swing_rates_deg_s, 1e5, "deg/s")?;
+    c.within("initial.attitude_deg[2]", s.attitude_deg[2], -1e5, 1e5, "deg")?;
     let why =
         "the model's ZYX Euler and swing coordinates are singular at ±90° (docs/conventions.md 1.1)";
     c.open_range(
@@ -298,12 +351,14 @@ fn input_schedule(
                 ));
             }
             c.finite_all(&f("rotor_thrusts"), &th)?;
+            c.bounded_all(&f("rotor_thrusts"), &th, 1e6, "N")?;
             OpenLoopInput::RotorThrusts(th)
         } else {
             let torque = s.body_torque.unwrap_or([0.0; 3]);
             c.finite_all(&f("body_torque"), &torque)?;
+            c.bounded_all(&f("body_torque"), &torque, 1e6, "N·m")?;
             let collective_up = match (s.collective_thrust, s.trim) {
-                (Some(v), _) => Some(c.finite(&f("collective_thrust"), v)?),
+                (Some(v), _) => Some(c.within(&f("collective_thrust"), v, -1e6, 1e6, "N")?),
                 (None, true) => None,
                 (None, false) => {
                     return Err(c.fail(f("collective_thrust"), "missing: give rotor_thrusts, collective_thrust (with body_torque), or trim = true"));
@@ -336,6 +391,7 @@ fn closed_loop(
         DesiredRates, Kappa, TensionEstimate, ThrustFrom, VelocityGain,
     };
     c.positive("controller.rate_hz", s.rate_hz)?;
+    c.within("controller.rate_hz", s.rate_hz, 0.0, 1e7, "Hz")?;
     let switch = match (s.switch_to, s.switch_at) {
         (Some(to), Some(t)) => Some(ControllerSwitch {
             at: c.positive("controller.switch_at", t)?,
@@ -380,6 +436,9 @@ fn closed_loop(
     };
     let f_up = c.positive("controller.max_collective", s.max_collective)?;
     let f_min = c.positive("controller.min_collective", s.min_collective)?;
+    c.within("controller.max_collective", f_up, 0.0, 1e6, "N")?;
+    c.within("controller.swing_rate_filter_s", tau, 0.0, 1e5, "s")?;
+    c.within("controller.attitude_rate_filter_s", tau_eta, 0.0, 1e5, "s")?;
     if f_min >= f_up {
         return Err(c.fail(
             "controller.min_collective",
@@ -443,7 +502,9 @@ fn closed_loop(
         c.after(&f("t_start"), t0, t_prev, "start")?;
         t_prev = t0;
         c.finite_all(&f("load_velocity"), &r.load_velocity)?;
+        c.bounded_all(&f("load_velocity"), &r.load_velocity, 1e3, "m/s")?;
         c.finite(&f("yaw_deg"), r.yaw_deg)?;
+        c.within(&f("yaw_deg"), r.yaw_deg, -1e5, 1e5, "deg")?;
         c.finite_all(&f("attitude_deg"), &r.attitude_deg)?;
         let why = "the Euler coordinates are singular at ±90°";
         c.open_range(&f("attitude_deg[0]"), r.attitude_deg[0], -90.0, 90.0, why)?;
@@ -456,6 +517,7 @@ fn closed_loop(
         if ramp < 0.0 {
             return Err(c.fail(f("ramp_s"), "must be >= 0"));
         }
+        c.within(&f("ramp_s"), ramp, 0.0, 1e6, "s")?;
         let mut attitude = Vector3::from(r.attitude_deg).map(f64::to_radians);
         attitude.z = r.yaw_deg.to_radians();
         segments.push(ReferenceSegment {

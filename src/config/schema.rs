@@ -66,6 +66,26 @@ pub(crate) struct ScenarioFile {
     /// Motor lag and thrust limits.
     #[serde(default)]
     pub actuators: ActuatorSettings,
+    /// Bounds on the work of one run.
+    #[serde(default)]
+    pub limits: LimitsSpec,
+}
+
+/// `[limits]`.
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub(crate) struct LimitsSpec {
+    pub max_steps: u64,
+    pub max_samples: u64,
+}
+
+impl Default for LimitsSpec {
+    fn default() -> Self {
+        Self {
+            max_steps: super::DEFAULT_MAX_STEPS,
+            max_samples: super::DEFAULT_MAX_SAMPLES,
+        }
+    }
 }
 
 /// `[disturbances]`.

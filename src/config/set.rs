@@ -2,7 +2,12 @@
 
 use std::path::Path;
 
-use super::error::ConfigError;
+use super::error::{nesting_depth, ConfigError, MAX_NESTING};
+
+/// Most dotted segments a `--set` key may have (the deepest scenario field has 4).
+pub const MAX_KEY_SEGMENTS: usize = 16;
+/// Longest `--set` value [bytes].
+pub const MAX_VALUE_BYTES: usize = 1 << 16;
 
 /// Sets `path` (dotted, e.g. `controller.velocity_gain` or `vehicle_overrides.load_mass`) in
 /// `table` to `value`, parsed as a TOML value (`0.1`, `[1, 2, 3]`, `true`) or else taken as a
@@ -18,6 +23,16 @@ pub fn set_path(
         field: path.to_string(),
         reason,
     };
+    if path.split('.').count() > MAX_KEY_SEGMENTS {
+        return Err(bad(format!(
+            "more than {MAX_KEY_SEGMENTS} dotted segments: no scenario field is that deep"
+        )));
+    }
+    if value.len() > MAX_VALUE_BYTES || nesting_depth(value) > MAX_NESTING {
+        return Err(bad(format!(
+            "the value is longer than {MAX_VALUE_BYTES} bytes or nested deeper than {MAX_NESTING} levels"
+        )));
+    }
     let parsed: toml::Value = toml::from_str::<toml::Table>(&format!("v = {value}"))
         .ok()
         .and_then(|mut t| t.remove("v"))

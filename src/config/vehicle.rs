@@ -8,6 +8,13 @@ use serde::Deserialize;
 use super::error::{read_toml, Checker, ConfigError};
 use crate::model::{Aero, Params};
 
+/// Plausible UAV mass [kg].
+pub(crate) const MASS_RANGE: (f64, f64) = (1e-3, 1e4);
+/// Plausible load mass [kg].
+pub(crate) const LOAD_MASS_RANGE: (f64, f64) = (1e-6, 1e4);
+/// Plausible cable length [m].
+pub(crate) const CABLE_RANGE: (f64, f64) = (1e-3, 1e3);
+
 /// Reads and validates a vehicle file (`assets/vehicles/*.toml`) into model parameters.
 pub fn load_vehicle(file: &Path) -> Result<Params, ConfigError> {
     let v: VehicleFile = read_toml(file)?;
@@ -106,6 +113,26 @@ impl VehicleFile {
         c.positive("load.mass", self.load.mass)?;
         c.positive("load.cable_length", self.load.cable_length)?;
         c.positive("load.inertia", self.load.inertia)?;
+        // Plausible physical ranges: wide enough for any vehicle a user may model, narrow enough
+        // that the dynamics stay in double precision (a 1e-300 kg load or a 1e30 N rotor would
+        // leave the solvers with nothing but round-off).
+        c.within("gravity", self.gravity, 0.0, 1e3, "m/s²")?;
+        c.within("uav.mass", self.uav.mass, MASS_RANGE.0, MASS_RANGE.1, "kg")?;
+        for (i, x) in self.uav.inertia.iter().enumerate() {
+            c.within(&format!("uav.inertia[{i}]"), *x, 1e-9, 1e4, "kg·m²")?;
+        }
+        c.within("uav.arm_length", self.uav.arm_length, 1e-3, 1e2, "m")?;
+        c.within("uav.torque_ratio", self.uav.torque_ratio, 1e-6, 10.0, "m")?;
+        c.within("uav.max_rotor_thrust", self.uav.max_rotor_thrust, 1e-6, 1e6, "N")?;
+        c.within("load.mass", self.load.mass, LOAD_MASS_RANGE.0, LOAD_MASS_RANGE.1, "kg")?;
+        c.within(
+            "load.cable_length",
+            self.load.cable_length,
+            CABLE_RANGE.0,
+            CABLE_RANGE.1,
+            "m",
+        )?;
+        c.within("load.inertia", self.load.inertia, 1e-15, 1e3, "kg·m²")?;
         c.finite_all("load.suspension_point", &self.load.suspension_point)?;
         let l = Vector3::from(self.load.suspension_point);
         if l.norm() >= self.load.cable_length * 10.0 + 10.0 {
@@ -129,12 +156,15 @@ impl VehicleFile {
                 let a = &self.aero;
                 c.positive("aero.rotor_radius", a.rotor_radius)?;
                 c.positive("aero.air_density", a.air_density)?;
+                c.within("aero.rotor_radius", a.rotor_radius, 1e-3, 1e2, "m")?;
+                c.within("aero.air_density", a.air_density, 1e-3, 1e2, "kg/m³")?;
+                c.within("aero.load_cd_area", a.load_cd_area, -1e3, 1e3, "m²")?;
                 c.finite("aero.load_cd_area", a.load_cd_area)?;
                 if a.load_cd_area < 0.0 {
                     return Err(c.fail("aero.load_cd_area", "must be >= 0"));
                 }
                 for (i, k) in a.uav_linear_drag.iter().enumerate() {
-                    c.finite(&format!("aero.uav_linear_drag[{i}]"), *k)?;
+                    c.within(&format!("aero.uav_linear_drag[{i}]"), *k, -1e4, 1e4, "N·s/m")?;
                     if *k < 0.0 {
                         return Err(c.fail(format!("aero.uav_linear_drag[{i}]"), "must be >= 0"));
                     }

@@ -31,9 +31,6 @@ fn derivative(
     Ok((qdd, q_gen.dot(&s.qdot)))
 }
 
-/// Largest |θ| or |α| (as cosine) the analytic coordinates accept before we stop.
-const MIN_COS: f64 = 1e-3;
-
 impl AnalyticPlant {
     /// A plant at `initial`.
     pub fn new(params: Params, initial: State) -> Self {
@@ -55,25 +52,13 @@ impl AnalyticPlant {
     }
 
     fn check(&self) -> Result<(), PlantError> {
-        if !self.state.is_finite() || !self.input_work.is_finite() {
-            return Err(PlantError::Diverged {
-                plant: "analytic",
-                time: self.time,
-            });
-        }
-        let (theta, alpha) = (self.state.q[4], self.state.q[6]);
-        if theta.cos() < MIN_COS || alpha.cos() < MIN_COS {
-            return Err(PlantError::OutOfDomain {
-                plant: "analytic",
-                time: self.time,
-                reason: format!(
-                    "θ = {:.2}°, α = {:.2}° (the ZYX Euler and swing coordinates are singular at ±90°)",
-                    theta.to_degrees(),
-                    alpha.to_degrees()
-                ),
-            });
-        }
-        Ok(())
+        super::check_domain(
+            "analytic",
+            self.time,
+            &self.state,
+            &self.load_velocity,
+            self.input_work,
+        )
     }
 }
 

@@ -69,6 +69,64 @@ pub enum PlantError {
     },
 }
 
+/// Smallest cos θ and cos α the model's coordinates accept (docs/model.md 2.9): at ±90° the
+/// Euler-rate matrix and the swing block of the mass matrix are singular.
+pub const MIN_COS: f64 = 1e-3;
+/// Farthest the UAV may be from the origin [m]: beyond it the run has left any flight.
+pub const MAX_DISTANCE_M: f64 = 1e6;
+/// Fastest the UAV or the load may move [m/s].
+pub const MAX_SPEED_M_S: f64 = 1e4;
+/// Fastest the attitude or the swing may turn [rad/s].
+pub const MAX_RATE_RAD_S: f64 = 1e4;
+
+/// The one domain check of both plants, after every step: the state (and the load velocity and
+/// the input work) finite, θ and α away from ±90°, and positions, speeds and rates within
+/// physical bounds. Both plants fail the same way, with the time and the cause.
+pub fn check_domain(
+    plant: &'static str,
+    time: f64,
+    state: &State,
+    load_velocity: &Vector3<f64>,
+    input_work: f64,
+) -> Result<(), PlantError> {
+    if !state.is_finite() || !load_velocity.iter().all(|v| v.is_finite()) || !input_work.is_finite()
+    {
+        return Err(PlantError::Diverged { plant, time });
+    }
+    let out = |reason: String| PlantError::OutOfDomain {
+        plant,
+        time,
+        reason,
+    };
+    let (theta, alpha) = (state.q[4], state.q[6]);
+    if theta.cos() < MIN_COS || alpha.cos() < MIN_COS {
+        return Err(out(format!(
+            "θ = {:.2}°, α = {:.2}° (the ZYX Euler and swing coordinates are singular at ±90°)",
+            theta.to_degrees(),
+            alpha.to_degrees()
+        )));
+    }
+    let distance = state.uav_position().norm();
+    if distance > MAX_DISTANCE_M {
+        return Err(out(format!(
+            "the UAV is {distance:.3e} m from the origin, beyond {MAX_DISTANCE_M:e} m"
+        )));
+    }
+    let speed = state.uav_velocity().norm().max(load_velocity.norm());
+    if speed > MAX_SPEED_M_S {
+        return Err(out(format!(
+            "a body moves at {speed:.3e} m/s, beyond the physical bound {MAX_SPEED_M_S:e} m/s"
+        )));
+    }
+    let rate = state.qdot.fixed_rows::<5>(3).amax();
+    if rate > MAX_RATE_RAD_S {
+        return Err(out(format!(
+            "an angle turns at {rate:.3e} rad/s, beyond the physical bound {MAX_RATE_RAD_S:e} rad/s"
+        )));
+    }
+    Ok(())
+}
+
 /// Work done on the system by the inputs, for energy balance checks.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct EnergyBalance {

@@ -564,7 +564,15 @@ impl Plant for RapierPlant {
         let q = uav.rotation();
         let yaw = (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z));
         self.last_yaw += wrap_angle(yaw - self.last_yaw);
-        Ok(())
+        // The same domain as the analytic plant: the state it reports is in the same
+        // coordinates, singular at the same angles.
+        super::check_domain(
+            "rapier",
+            self.time,
+            &self.state(),
+            &self.load_velocity(),
+            self.input_work,
+        )
     }
 
     fn cable_tension(&self) -> Vector3<f64> {

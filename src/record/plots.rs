@@ -84,7 +84,10 @@ fn lines(runs: &[PlotRun], signals: &[Signal]) -> Vec<Line> {
     out
 }
 
-/// The bounding box `(x0, x1, y0, y1)` of some points, never empty or degenerate.
+/// The bounding box `(x0, x1, y0, y1)` of some points, never empty or degenerate: a span that
+/// round-off would absorb is widened to a millionth of the value (at least 1 s in x, 1e-6 in
+/// y), so that an axis of huge but constant values still has ticks to draw (an empty span made
+/// the tick search of the plotting library run for ever).
 fn bounds<'a>(points: impl Iterator<Item = &'a (f64, f64)>) -> (f64, f64, f64, f64) {
     let (mut x0, mut x1, mut y0, mut y1) = (
         f64::INFINITY,
@@ -98,15 +101,17 @@ fn bounds<'a>(points: impl Iterator<Item = &'a (f64, f64)>) -> (f64, f64, f64, f
         y0 = y0.min(y);
         y1 = y1.max(y);
     }
-    if !x0.is_finite() {
+    if !(x0.is_finite() && x1.is_finite() && y0.is_finite() && y1.is_finite()) {
         return (0.0, 1.0, 0.0, 1.0);
     }
-    (
-        x0,
-        if x1 > x0 { x1 } else { x0 + 1.0 },
-        y0,
-        if y1 > y0 { y1 } else { y0 + 1e-6 },
-    )
+    let span = |lo: f64, hi: f64, min: f64| {
+        if hi - lo > 1e-9 * lo.abs().max(hi.abs()) {
+            hi
+        } else {
+            lo + min.max(1e-6 * lo.abs())
+        }
+    };
+    (x0, span(x0, x1, 1.0), y0, span(y0, y1, 1e-6))
 }
 
 /// Draws one figure into `path`.

@@ -28,7 +28,8 @@ impl RunTiming {
 pub fn sample_ratio(period: f64, dt: f64) -> Result<u64, String> {
     let r = period / dt;
     let n = r.round();
-    if n < 1.0 || (r - n).abs() > 1e-6 * n {
+    // Written so that NaN fails too (every comparison with NaN is false).
+    if !(n >= 1.0 && n <= 1e15) || (r - n).abs() > 1e-6 * n {
         return Err(format!(
             "{period} s is not a whole multiple of the step dt = {dt} s"
         ));
