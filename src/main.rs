@@ -15,8 +15,9 @@ use uosl::drive::ControllerKind;
 use uosl::experiment::{run_recorded, write_report, RrdTarget, RunOutput};
 use uosl::model::{self, Kinematics, State, Vector8};
 use uosl::plant::PlantKind;
+use uosl::record::output::{slug, OutputDir};
 use uosl::record::rrd::RrdFile;
-use uosl::record::{ensure_dir, write_atomic};
+use uosl::record::write_atomic;
 
 /// `--plant`: the plant names, mapped onto the library's `PlantKind`.
 fn plant_parser() -> impl TypedValueParser<Value = PlantKind> {
@@ -103,6 +104,13 @@ enum Command {
         /// Output directory (default: out/sweep-<name>, or .../shard-K-of-N).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Continue a sweep that was interrupted (its journal is beside the output directory);
+        /// the result is byte-identical to an uninterrupted sweep.
+        #[arg(long)]
+        resume: bool,
+        /// Also write each run's trajectory.csv and metrics.json under DIR/runs/.
+        #[arg(long)]
+        keep_runs: bool,
     },
     /// Join shard outputs (results.csv files or their directories) into one results.csv and
     /// summary.md.
@@ -202,14 +210,29 @@ fn dispatch(cli: Cli) -> Result<()> {
             threads,
             shard,
             out,
-        } => sweep_cmd(&sweep, threads, shard, out, cli.quiet),
+            resume,
+            keep_runs,
+        } => sweep_cmd(
+            &sweep,
+            SweepArgs {
+                threads,
+                shard,
+                out,
+                resume,
+                keep_runs,
+            },
+            cli.quiet,
+        ),
         Command::SweepMerge { inputs, out, name } => {
             let files: Vec<PathBuf> = inputs
                 .into_iter()
                 .map(|p| if p.is_dir() { p.join("results.csv") } else { p })
                 .collect();
             let rows = uosl::sweep::merge(&files)?;
-            uosl::sweep::write_outputs(&name, &rows, &out)?;
+            let dir = OutputDir::create(&out)?;
+            uosl::sweep::write_outputs(&name, &rows, dir.path())?;
+            let input = files.first().cloned().unwrap_or_default();
+            dir.finish("sweep-merge", &input)?;
             if !cli.quiet {
                 println!(
                     "merged {} rows into {}/results.csv and summary.md",
@@ -232,8 +255,9 @@ fn dispatch(cli: Cli) -> Result<()> {
     }
 }
 
+/// `--out`, or `out/<the scenario's name as a safe path component>`.
 fn out_dir(out: Option<PathBuf>, scenario: &Scenario) -> PathBuf {
-    out.unwrap_or_else(|| Path::new("out").join(&scenario.name))
+    out.unwrap_or_else(|| Path::new("out").join(slug(&scenario.name)))
 }
 
 fn progress_bar(quiet: bool, len: u64) -> ProgressBar {
@@ -279,8 +303,17 @@ fn run_one(
 }
 
 /// The `.rrd` path: `--rrd FILE`, else `DIR/run.rrd` when the scenario asks for one.
-fn rrd_path(sc: &Scenario, rrd: Option<PathBuf>, dir: &Path) -> Option<PathBuf> {
-    rrd.or_else(|| sc.record.rrd.then(|| dir.join("run.rrd")))
+/// The `.rrd` path: `--rrd FILE`, else `run.rrd` in the output when the scenario asks for one.
+/// A `--rrd` inside the output directory is written into its temporary copy, so it is renamed
+/// into place with the rest.
+fn rrd_path(sc: &Scenario, rrd: Option<PathBuf>, out: &OutputDir) -> Option<PathBuf> {
+    match rrd {
+        Some(p) => Some(match p.strip_prefix(out.dest()) {
+            Ok(inside) => out.path().join(inside),
+            Err(_) => p,
+        }),
+        None => sc.record.rrd.then(|| out.path().join("run.rrd")),
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -294,10 +327,10 @@ fn simulate(
     quiet: bool,
 ) -> Result<()> {
     let o = run_options(sc, plant, dt, sample)?;
-    let dir = out_dir(out, sc);
-    ensure_dir(&dir)?;
+    let out = OutputDir::create(&out_dir(out, sc))?;
+    let dir = out.path().to_path_buf();
     let root = assemble::label(sc, o.controller);
-    let file = match rrd_path(sc, rrd, &dir) {
+    let file = match rrd_path(sc, rrd, &out) {
         Some(p) => Some(RrdFile::create(
             &p,
             &format!("uosl-{}", sc.name),
@@ -315,13 +348,23 @@ fn simulate(
         uosl::record::plots::write_run_plots(&dir.join("plots"), &[run.plot_run()])?;
     }
     let rrd_written = file.map(|f| f.finish()).transpose()?;
+    drop(run);
+    let dest = out.finish("simulate", &sc.file)?;
     if !quiet {
-        println!("wrote {}/trajectory.csv, metrics.json", run.dir.display());
+        println!("wrote {}/trajectory.csv, metrics.json", dest.display());
         if let Some(p) = rrd_written {
-            println!("wrote {}", p.display());
+            println!("wrote {}", moved(&p, &dir, &dest).display());
         }
     }
     Ok(())
+}
+
+/// Where `p`, written under the temporary `tmp`, is once `tmp` is renamed to `dest`.
+fn moved(p: &Path, tmp: &Path, dest: &Path) -> PathBuf {
+    match p.strip_prefix(tmp) {
+        Ok(inside) => dest.join(inside),
+        Err(_) => p.to_path_buf(),
+    }
 }
 
 fn compare(
@@ -339,14 +382,14 @@ fn compare(
         );
     }
     let o = run_options(sc, plant, None, None)?;
-    let dir = out_dir(out, sc);
-    ensure_dir(&dir)?;
+    let out = OutputDir::create(&out_dir(out, sc))?;
+    let dir = out.path().to_path_buf();
     let kinds: Vec<Option<ControllerKind>> = match controllers {
         Some(list) => list.into_iter().map(Some).collect(),
         None => vec![None],
     };
     let roots: Vec<String> = kinds.iter().map(|k| assemble::label(sc, *k)).collect();
-    let file = match rrd_path(sc, rrd, &dir) {
+    let file = match rrd_path(sc, rrd, &out) {
         Some(p) => Some(RrdFile::create(
             &p,
             &format!("uosl-{}-compare", sc.name),
@@ -373,25 +416,29 @@ fn compare(
         uosl::record::plots::write_run_plots(&dir.join("plots"), &plots)?;
     }
     let rrd_written = file.map(|f| f.finish()).transpose()?;
+    let dest = out.finish("compare", &sc.file)?;
     print!("{md}");
     if !quiet {
-        println!("\nwrote {}/report.md and metrics.json", dir.display());
+        println!("\nwrote {}/report.md and metrics.json", dest.display());
         if let Some(p) = rrd_written {
-            println!("wrote {}", p.display());
+            println!("wrote {}", moved(&p, &dir, &dest).display());
         }
     }
     Ok(())
 }
 
-fn sweep_cmd(
-    file: &Path,
+/// `uosl sweep`'s options.
+struct SweepArgs {
     threads: Option<usize>,
     shard: Option<uosl::sweep::Shard>,
     out: Option<PathBuf>,
-    quiet: bool,
-) -> Result<()> {
+    resume: bool,
+    keep_runs: bool,
+}
+
+fn sweep_cmd(file: &Path, a: SweepArgs, quiet: bool) -> Result<()> {
     let sweep = Sweep::load(file)?;
-    let threads = threads.unwrap_or_else(|| {
+    let threads = a.threads.unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map(|n| n.get())
             .unwrap_or(1)
@@ -399,30 +446,51 @@ fn sweep_cmd(
     if threads == 0 {
         bail!("--threads: must be at least 1");
     }
-    let dir = out.unwrap_or_else(|| {
-        let base = Path::new("out").join(format!("sweep-{}", sweep.name));
+    let shard = a.shard;
+    let dest = a.out.unwrap_or_else(|| {
+        let base = Path::new("out").join(format!("sweep-{}", slug(&sweep.name)));
         match shard {
             Some(s) => base.join(format!("shard-{}-of-{}", s.index, s.count)),
             None => base,
         }
     });
-    let total = uosl::sweep::jobs(&sweep)
-        .iter()
-        .filter(|j| shard.is_none_or(|s| j.run % s.count == s.index))
-        .count() as u64;
+    let runs =
+        uosl::sweep::points(&sweep).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+    let per_run = sweep.controllers.len().max(1) as u64;
+    let total = match shard {
+        Some(s) => (0..runs)
+            .filter(|r| *r as usize % s.count == s.index)
+            .count() as u64,
+        None => runs,
+    } * per_run;
+    // Refuse a destination that is not ours before any work.
+    drop(OutputDir::create(&dest)?);
+    let journal = uosl::sweep::Journal::open(&dest, &sweep, shard, a.resume)?;
     let bar = progress_bar(quiet, total);
     bar.set_message(format!("sweep {} on {threads} threads", sweep.name));
-    let start = std::time::Instant::now();
-    let rows = uosl::sweep::run(&sweep, shard, threads, &|| bar.inc(1))?;
-    let wall = start.elapsed().as_secs_f64();
+    let (rows, timing) = uosl::sweep::run(&sweep, shard, threads, &journal, a.keep_runs, &|| {
+        bar.inc(1)
+    })?;
     bar.finish_and_clear();
-    uosl::sweep::write_outputs(&sweep.name, &rows, &dir)?;
+    let out = OutputDir::create(&dest)?;
+    uosl::sweep::write_outputs(&sweep.name, &rows, out.path())?;
+    if a.keep_runs && journal.runs_dir().exists() {
+        std::fs::rename(journal.runs_dir(), out.path().join("runs"))
+            .context("cannot move the kept runs into the output")?;
+    }
+    let dest = out.finish("sweep", file)?;
+    journal.close()?;
     if !quiet {
+        let busy = timing.stepping_s / (timing.wall_s * threads as f64).max(1e-12);
         println!(
-            "{} simulations in {wall:.2} s on {threads} threads ({:.1} simulations/s); wrote {}/results.csv and summary.md",
+            "{} simulations ({} run now) in {:.2} s on {threads} threads ({:.1} simulations/s); stepping {:.2} s, {:.1} % of the threads' time; wrote {}/results.csv and summary.md",
             rows.len(),
-            rows.len() as f64 / wall,
-            dir.display()
+            timing.simulations,
+            timing.wall_s,
+            timing.simulations as f64 / timing.wall_s.max(1e-12),
+            timing.stepping_s,
+            100.0 * busy,
+            dest.display()
         );
     }
     Ok(())
@@ -508,8 +576,8 @@ fn bench_cmd(scenarios: Vec<PathBuf>, json: bool, quiet: bool) -> Result<()> {
 
 fn validate(sc: &Scenario, out: Option<PathBuf>, quiet: bool) -> Result<()> {
     let file = &sc.file;
-    let dir = out_dir(out, sc);
-    ensure_dir(&dir)?;
+    let out = OutputDir::create(&out_dir(out, sc))?;
+    let dir = out.path().to_path_buf();
     let bar = if quiet {
         ProgressBar::hidden()
     } else {
@@ -523,10 +591,11 @@ fn validate(sc: &Scenario, out: Option<PathBuf>, quiet: bool) -> Result<()> {
     write_atomic(&dir.join("validation.md"), md.as_bytes())?;
     let json = serde_json::to_string_pretty(&report)?;
     write_atomic(&dir.join("validation.json"), json.as_bytes())?;
+    let dest = out.finish("validate", &sc.file)?;
     if !quiet {
         println!(
             "\nwrote {}/validation.md and validation.json",
-            dir.display()
+            dest.display()
         );
     }
     Ok(())

@@ -1,22 +1,32 @@
 //! Monte Carlo sweeps and grids over scenario fields, run in parallel (rayon), seeded and
 //! shardable, with one row of metrics per run in `results.csv` and a `summary.md`.
 //!
-//! Determinism: every run's scenario (its varied fields and its `seed`) is a function of the
+//! Determinism: every run's scenario (its varied fields and its seed) is a function of the
 //! sweep file and the run index only, runs share nothing, and rows are written in index order,
-//! so the same sweep gives the same bytes for any thread count and any sharding.
+//! so the same sweep gives the same bytes for any thread count, any sharding, and any number of
+//! interruptions resumed with `--resume`.
+//!
+//! Jobs are generated lazily from their index (a sweep of a million runs allocates nothing up
+//! front) and run in memory: only their rows are kept. Each finished row is appended to a
+//! journal beside the output (`.NAME.sweep-journal/`), so a killed sweep continues where it
+//! stopped.
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
 
 use anyhow::{bail, Context, Result};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
-use crate::assemble::RunOptions;
+use crate::assemble::{self, RunOptions};
 use crate::config::{Scenario, Sweep, SweepMode, VaryKind};
 use crate::drive::ControllerKind;
-use crate::experiment::run_to_dir;
-use crate::record::write_atomic;
+use crate::metrics::run_metrics;
+use crate::record::{write_atomic, Trajectory};
 
 /// One simulation of a sweep.
 #[derive(Clone, Debug, PartialEq)]
@@ -32,7 +42,7 @@ pub struct Job {
 }
 
 /// One row of `results.csv`.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Row {
     /// Run index.
     pub run: usize,
@@ -44,10 +54,10 @@ pub struct Row {
     pub values: Vec<(String, String)>,
     /// Finished within the bounds.
     pub success: bool,
-    /// Why not.
+    /// Why not (one line).
     pub reason: String,
-    /// Metric name → value.
-    pub metrics: Vec<(String, f64)>,
+    /// Metric name → value (`None`: undefined, e.g. a step that never settled).
+    pub metrics: Vec<(String, Option<f64>)>,
 }
 
 fn fnum(x: f64) -> String {
@@ -55,84 +65,94 @@ fn fnum(x: f64) -> String {
     format!("{x}")
 }
 
-/// Every job of `sweep`, in order (run, then controller): a pure function of the sweep and the
-/// run index, so any thread count and any sharding give the same jobs.
-pub fn jobs(sweep: &Sweep) -> Vec<Job> {
-    let s = sweep;
-    {
-        let points: Vec<Vec<(String, String)>> = match s.mode {
-            SweepMode::Random => (0..s.runs)
-                .map(|i| {
-                    let mut rng = Xoshiro256PlusPlus::seed_from_u64(
-                        s.seed ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
-                    );
-                    s.vary
-                        .iter()
-                        .map(|v| {
-                            let text = match &v.kind {
-                                VaryKind::Uniform([lo, hi]) => {
-                                    fnum(lo + (hi - lo) * rng.random::<f64>())
-                                }
-                                VaryKind::Norm {
-                                    range: [lo, hi],
-                                    direction,
-                                } => {
-                                    let n = nalgebra::Vector3::from(*direction).normalize()
-                                        * (lo + (hi - lo) * rng.random::<f64>());
-                                    format!("[{}, {}, {}]", fnum(n.x), fnum(n.y), fnum(n.z))
-                                }
-                                VaryKind::Values(vals) => {
-                                    vals[rng.random_range(0..vals.len())].clone()
-                                }
-                            };
-                            (v.field.clone(), text)
-                        })
-                        .collect()
-                })
-                .collect(),
-            SweepMode::Grid => {
-                let mut pts: Vec<Vec<(String, String)>> = vec![Vec::new()];
-                for v in &s.vary {
-                    let vals: &[String] = match &v.kind {
-                        VaryKind::Values(vals) => vals,
-                        _ => &[],
+/// The run seed of run `run` of a sweep seeded `seed`: every u64 is valid (it is set on the
+/// scenario directly, never written back through the TOML).
+pub fn run_seed(seed: u64, run: usize) -> u64 {
+    seed.wrapping_add(1)
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(run as u64)
+}
+
+/// Number of runs (draws or grid points) of `sweep`, checked against its `max_jobs` before
+/// anything is allocated.
+pub fn points(sweep: &Sweep) -> Result<u64, String> {
+    let n = match sweep.mode {
+        SweepMode::Random => sweep.runs as u64,
+        SweepMode::Grid => sweep
+            .vary
+            .iter()
+            .try_fold(1u64, |n, v| match &v.kind {
+                VaryKind::Values(vals) => n.checked_mul(vals.len() as u64),
+                _ => Some(n),
+            })
+            .ok_or("the grid has more points than fit in 64 bits")?,
+    };
+    let jobs = n.saturating_mul(sweep.controllers.len().max(1) as u64);
+    if jobs > sweep.max_jobs {
+        return Err(format!(
+            "{n} runs × {} controllers = {jobs} simulations, more than max_jobs = {} (raise it in the sweep file if you mean it)",
+            sweep.controllers.len().max(1),
+            sweep.max_jobs
+        ));
+    }
+    Ok(n)
+}
+
+/// Job `index` of `sweep` (in run-then-controller order), computed from the index alone.
+pub fn job(sweep: &Sweep, index: u64) -> Job {
+    let per_run = sweep.controllers.len().max(1) as u64;
+    let run = (index / per_run) as usize;
+    let controller = sweep.controllers.get((index % per_run) as usize).copied();
+    let values = match sweep.mode {
+        SweepMode::Random => {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(
+                sweep.seed ^ (run as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+            );
+            sweep
+                .vary
+                .iter()
+                .map(|v| {
+                    let text = match &v.kind {
+                        VaryKind::Uniform([lo, hi]) => fnum(lo + (hi - lo) * rng.random::<f64>()),
+                        VaryKind::Norm {
+                            range: [lo, hi],
+                            direction,
+                        } => {
+                            let n = nalgebra::Vector3::from(*direction).normalize()
+                                * (lo + (hi - lo) * rng.random::<f64>());
+                            format!("[{}, {}, {}]", fnum(n.x), fnum(n.y), fnum(n.z))
+                        }
+                        VaryKind::Values(vals) => vals[rng.random_range(0..vals.len())].clone(),
                     };
-                    pts = pts
-                        .into_iter()
-                        .flat_map(|p| {
-                            vals.iter().map(move |x| {
-                                let mut q = p.clone();
-                                q.push((v.field.clone(), x.clone()));
-                                q
-                            })
-                        })
-                        .collect();
-                }
-                pts
-            }
-        };
-        let controllers: Vec<Option<ControllerKind>> = if s.controllers.is_empty() {
-            vec![None]
-        } else {
-            s.controllers.iter().copied().map(Some).collect()
-        };
-        let mut jobs = Vec::new();
-        for (run, values) in points.into_iter().enumerate() {
-            let seed = s
-                .seed
-                .wrapping_add(1)
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(run as u64);
-            for c in &controllers {
-                jobs.push(Job {
-                    run,
-                    controller: *c,
-                    seed,
-                    values: values.clone(),
-                });
-            }
+                    (v.field.clone(), text)
+                })
+                .collect()
         }
-        jobs
+        SweepMode::Grid => {
+            // The first varied field changes slowest, the last fastest.
+            let mut rest = run;
+            let mut values: Vec<(String, String)> = sweep
+                .vary
+                .iter()
+                .rev()
+                .map(|v| {
+                    let VaryKind::Values(vals) = &v.kind else {
+                        unreachable!("a grid varies values lists only (checked on load)")
+                    };
+                    let x = vals[rest % vals.len()].clone();
+                    rest /= vals.len();
+                    (v.field.clone(), x)
+                })
+                .collect();
+            values.reverse();
+            values
+        }
+    };
+    Job {
+        run,
+        controller,
+        seed: run_seed(sweep.seed, run),
+        values,
     }
 }
 
@@ -166,30 +186,34 @@ impl std::str::FromStr for Shard {
     }
 }
 
-/// Runs one job.
-fn run_job(sweep: &Sweep, job: &Job) -> Row {
+/// Runs one job in memory: its scenario (the sweep's fields, the job's values, its seed), the
+/// whole loop with nothing written, and its metrics. `keep` writes the run's trajectory and
+/// metrics into that directory too.
+fn run_job(sweep: &Sweep, job: &Job, keep: Option<&Path>, stepping_ns: &AtomicU64) -> Row {
     let mut sets: Vec<(String, String)> = sweep.set.clone();
     sets.extend(job.values.iter().cloned());
-    sets.push(("seed".into(), job.seed.to_string()));
-    sets.push(("record.plots".into(), "false".into()));
-    sets.push(("record.rrd".into(), "false".into()));
     let label = job
         .controller
         .map(|c| c.name().to_string())
         .unwrap_or_else(|| "scenario".into());
+    // One line, whatever the error chain says: rows are CSV records.
+    let one_line = |s: String| s.lines().map(str::trim).collect::<Vec<_>>().join("; ");
     let fail = |reason: String| Row {
         run: job.run,
         controller: label.clone(),
         seed: job.seed,
         values: job.values.clone(),
         success: false,
-        reason,
+        reason: one_line(reason),
         metrics: Vec::new(),
     };
-    let sc = match Scenario::load_with(&sweep.scenario, &sets) {
+    let mut sc = match Scenario::load_with(&sweep.scenario, &sets) {
         Ok(sc) => sc,
         Err(e) => return fail(format!("{e}")),
     };
+    sc.seed = job.seed;
+    sc.record.plots = false;
+    sc.record.rrd = false;
     let mut o = RunOptions {
         controller: job.controller,
         ..RunOptions::of(&sc)
@@ -197,34 +221,57 @@ fn run_job(sweep: &Sweep, job: &Job) -> Row {
     if let Some(p) = sweep.plant {
         o.plant = p;
     }
-    let dir = std::env::temp_dir().join(format!(
-        "uosl-sweep-{}-{}-{}-{label}",
-        std::process::id(),
-        sweep.name,
-        job.run
-    ));
-    let out = run_to_dir(&sc, &o, &dir, &mut |_, _| {});
-    let _ = std::fs::remove_dir_all(&dir);
-    let out = match out {
-        Ok(o) => o,
-        Err(e) => return fail(format!("{e:#}").replace(['\n', ','], " ")),
+    let label = assemble::label(&sc, o.controller);
+    let result = match keep {
+        Some(dir) => {
+            let dir = dir.join(format!("{}-{label}", job.run));
+            crate::experiment::run_to_dir(&sc, &o, &dir, &mut |_, _| {})
+                .map(|out| (out.trajectory, out.metrics))
+        }
+        None => assemble::run(&sc, &o)
+            .map_err(anyhow::Error::from)
+            .and_then(|mut run| {
+                let mut traj = Trajectory::default();
+                let t0 = std::time::Instant::now();
+                run.run(&mut traj, &mut |_, _| {})?;
+                stepping_ns.fetch_add(t0.elapsed().as_nanos() as u64, Ordering::Relaxed);
+                let m = run_metrics(&traj.samples, &sc.metrics, &label, o.plant.name());
+                Ok((traj, m))
+            }),
     };
-    let m = &out.metrics;
-    let max_swing = out
-        .trajectory
+    let (traj, m) = match result {
+        Ok(x) => x,
+        Err(e) => {
+            return Row {
+                controller: label.clone(),
+                ..fail(format!("{e:#}"))
+            }
+        }
+    };
+    let max_swing = traj
         .samples
         .iter()
         .map(|s| s.state.swing_angles().amax().to_degrees())
         .fold(0.0, f64::max);
+    let defined = |x: f64| x.is_finite().then_some(x);
     let mut metrics = vec![
-        ("swing_rms_alpha_deg".to_string(), m.swing_rms_alpha_deg),
-        ("swing_rms_beta_deg".to_string(), m.swing_rms_beta_deg),
-        ("max_swing_deg".to_string(), max_swing),
-        ("max_tilt_deg".to_string(), m.max_tilt_deg),
+        (
+            "swing_rms_alpha_deg".to_string(),
+            defined(m.swing_rms_alpha_deg),
+        ),
+        (
+            "swing_rms_beta_deg".to_string(),
+            defined(m.swing_rms_beta_deg),
+        ),
+        ("max_swing_deg".to_string(), defined(max_swing)),
+        ("max_tilt_deg".to_string(), defined(m.max_tilt_deg)),
     ];
     for mv in &m.metrics {
         for (k, v) in &mv.values {
-            metrics.push((format!("{}.{k}", mv.name.replace([' ', ','], "_")), *v));
+            metrics.push((
+                format!("{}.{k}", mv.name.replace([' ', ','], "_")),
+                defined(*v),
+            ));
         }
     }
     let (success, reason) = if max_swing > sweep.max_swing_deg {
@@ -242,7 +289,7 @@ fn run_job(sweep: &Sweep, job: &Job) -> Row {
     };
     Row {
         run: job.run,
-        controller: out.label,
+        controller: label,
         seed: job.seed,
         values: job.values.clone(),
         success,
@@ -251,37 +298,179 @@ fn run_job(sweep: &Sweep, job: &Job) -> Row {
     }
 }
 
-/// Runs the jobs of `shard` on `threads` threads; rows in job order.
+/// The journal of a sweep being written into `dest`: `.NAME.sweep-journal/` beside it, with the
+/// sweep's identity, the finished rows (one JSON line each, appended as each job finishes) and
+/// the kept runs. Numbers read back exactly (serde_json's `float_roundtrip`), so a resumed sweep
+/// writes the same bytes.
+pub struct Journal {
+    dir: PathBuf,
+    file: Mutex<std::fs::File>,
+    /// Rows finished by earlier, interrupted invocations (with `--resume`).
+    pub done: Vec<Row>,
+}
+
+impl Journal {
+    /// The journal directory for output `dest`.
+    pub fn dir_for(dest: &Path) -> PathBuf {
+        let name = dest
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "sweep".into());
+        dest.with_file_name(format!(".{name}.sweep-journal"))
+    }
+
+    /// Opens the journal of `sweep` (with `shard`) into `dest`. A journal left by an
+    /// interrupted sweep is continued with `resume`, and refused without it (or when it belongs
+    /// to another sweep).
+    pub fn open(dest: &Path, sweep: &Sweep, shard: Option<Shard>, resume: bool) -> Result<Self> {
+        let dir = Self::dir_for(dest);
+        let identity = format!("{sweep:?} {shard:?}");
+        let id_file = dir.join("sweep.id");
+        let rows_file = dir.join("rows.jsonl");
+        let mut done = Vec::new();
+        if dir.exists() {
+            if !resume {
+                bail!(
+                    "{}: an interrupted sweep left its journal here; continue it with --resume, or remove that directory to start again",
+                    dir.display()
+                );
+            }
+            let id = std::fs::read_to_string(&id_file).unwrap_or_default();
+            if id != identity {
+                bail!(
+                    "{}: this journal belongs to a different sweep (or shard); remove it or choose another --out",
+                    dir.display()
+                );
+            }
+            let text = std::fs::read_to_string(&rows_file).unwrap_or_default();
+            // A kill may cut the last line short: only whole lines count.
+            for line in text.split_inclusive('\n').filter(|l| l.ends_with('\n')) {
+                if let Ok(row) = serde_json::from_str::<Row>(line) {
+                    done.push(row);
+                }
+            }
+        } else {
+            std::fs::create_dir_all(&dir)
+                .with_context(|| format!("cannot create {}", dir.display()))?;
+            write_atomic(&id_file, identity.as_bytes())?;
+        }
+        // Rewrite the rows file from the whole lines only, so appends start on a clean line.
+        let mut body = String::new();
+        for r in &done {
+            body.push_str(&serde_json::to_string(r)?);
+            body.push('\n');
+        }
+        write_atomic(&rows_file, body.as_bytes())?;
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&rows_file)
+            .with_context(|| format!("cannot open {}", rows_file.display()))?;
+        Ok(Self {
+            dir,
+            file: Mutex::new(file),
+            done,
+        })
+    }
+
+    /// Where kept runs go.
+    pub fn runs_dir(&self) -> PathBuf {
+        self.dir.join("runs")
+    }
+
+    fn append(&self, row: &Row) -> Result<()> {
+        let mut line = serde_json::to_string(row)?;
+        line.push('\n');
+        let mut f = self.file.lock().expect("journal lock");
+        // One write per row: a kill leaves at most a partial last line, which resume drops.
+        f.write_all(line.as_bytes())
+            .with_context(|| format!("cannot write the journal in {}", self.dir.display()))
+    }
+
+    /// Removes the journal once the outputs are complete.
+    pub fn close(self) -> Result<()> {
+        drop(self.file);
+        std::fs::remove_dir_all(&self.dir)
+            .with_context(|| format!("cannot remove {}", self.dir.display()))
+    }
+}
+
+/// What [`run`] measured.
+#[derive(Clone, Copy, Debug)]
+pub struct SweepTiming {
+    /// Simulations run by this invocation (not counting resumed rows).
+    pub simulations: u64,
+    /// Wall time [s].
+    pub wall_s: f64,
+    /// Time spent stepping simulations, summed over the threads [s].
+    pub stepping_s: f64,
+}
+
+/// Runs the jobs of `shard` not yet in `journal` on `threads` threads, appending each row to
+/// the journal; returns every row (earlier and new) in job order.
 pub fn run(
     sweep: &Sweep,
     shard: Option<Shard>,
     threads: usize,
+    journal: &Journal,
+    keep_runs: bool,
     progress: &(dyn Fn() + Sync),
-) -> Result<Vec<Row>> {
+) -> Result<(Vec<Row>, SweepTiming)> {
     // Fail early, with the file's own error, if the base scenario does not load.
     Scenario::load(&sweep.scenario)?;
-    let jobs: Vec<Job> = jobs(sweep)
-        .into_iter()
-        .filter(|j| shard.is_none_or(|s| j.run % s.count == s.index))
+    let n_runs = points(sweep).map_err(|e| anyhow::anyhow!("{}", e))?;
+    let total = n_runs * sweep.controllers.len().max(1) as u64;
+    let done: std::collections::BTreeSet<(usize, String)> = journal
+        .done
+        .iter()
+        .map(|r| (r.run, r.controller.clone()))
         .collect();
+    let label_of = |j: &Job| j.controller.map(|c| c.name().to_string());
+    let keep = keep_runs.then(|| journal.runs_dir());
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.max(1))
         .build()
         .context("cannot start the thread pool")?;
-    let rows = pool.install(|| {
-        jobs.par_iter()
-            .map(|j| {
-                let r = run_job(sweep, j);
-                progress();
-                r
+    let stepping_ns = AtomicU64::new(0);
+    let start = std::time::Instant::now();
+    let new_rows: Vec<Row> = pool.install(|| {
+        (0..total)
+            .into_par_iter()
+            .filter(|i| {
+                let run = (i / sweep.controllers.len().max(1) as u64) as usize;
+                shard.is_none_or(|s| run % s.count == s.index)
             })
-            .collect::<Vec<Row>>()
-    });
-    Ok(rows)
+            .filter_map(|i| {
+                let j = job(sweep, i);
+                // A resumed row is known by run and controller (the scenario's own label is
+                // known only once it ran; those rows match on the run alone).
+                let finished = match label_of(&j) {
+                    Some(l) => done.contains(&(j.run, l)),
+                    None => done.iter().any(|(r, _)| *r == j.run),
+                };
+                if finished {
+                    progress();
+                    return None;
+                }
+                let row = run_job(sweep, &j, keep.as_deref(), &stepping_ns);
+                let appended = journal.append(&row);
+                progress();
+                Some(appended.map(|_| row))
+            })
+            .collect::<Result<Vec<Row>>>()
+    })?;
+    let timing = SweepTiming {
+        simulations: new_rows.len() as u64,
+        wall_s: start.elapsed().as_secs_f64(),
+        stepping_s: stepping_ns.load(Ordering::Relaxed) as f64 * 1e-9,
+    };
+    let mut rows = journal.done.clone();
+    rows.extend(new_rows);
+    Ok((rows, timing))
 }
 
-/// `results.csv` text for `rows` (header from the first row's fields).
-pub fn results_csv(rows: &[Row]) -> String {
+/// The header of `results.csv` for `rows`: run, controller, seed, the varied fields, success,
+/// reason, then every metric in order of first appearance.
+fn header(rows: &[Row]) -> (Vec<String>, Vec<String>) {
     let mut names: Vec<String> = Vec::new();
     for r in rows {
         for (k, _) in &r.metrics {
@@ -294,53 +483,48 @@ pub fn results_csv(rows: &[Row]) -> String {
         .first()
         .map(|r| r.values.iter().map(|(k, _)| k.clone()).collect())
         .unwrap_or_default();
-    let quote = |s: &str| {
-        if s.contains([',', '"']) {
-            format!("\"{}\"", s.replace('"', "\"\""))
-        } else {
-            s.to_string()
-        }
-    };
-    let mut out = String::new();
-    out.push_str("run,controller,seed");
-    for f in &fields {
-        out.push(',');
-        out.push_str(&quote(f));
-    }
-    out.push_str(",success,reason");
-    for n in &names {
-        out.push(',');
-        out.push_str(&quote(n));
-    }
-    out.push('\n');
-    for r in rows {
-        out.push_str(&format!("{},{},{}", r.run, r.controller, r.seed));
-        for (_, v) in &r.values {
-            out.push(',');
-            out.push_str(&quote(v));
-        }
-        out.push_str(&format!(",{},{}", r.success, quote(&r.reason)));
-        for n in &names {
-            out.push(',');
-            if let Some((_, v)) = r.metrics.iter().find(|(k, _)| k == n) {
-                out.push_str(&fnum(*v));
-            }
-        }
-        out.push('\n');
-    }
-    out
+    (fields, names)
 }
 
-/// Parses a `results.csv` back into rows (for `sweep-merge`).
-pub fn parse_results(file: &Path) -> Result<Vec<Row>> {
-    let text =
-        std::fs::read_to_string(file).with_context(|| format!("cannot read {}", file.display()))?;
-    let mut lines = text.lines();
-    let header = split_csv(
-        lines
-            .next()
-            .with_context(|| format!("{}: empty", file.display()))?,
-    );
+/// `results.csv` text for `rows` (CSV written by the `csv` crate; an undefined metric is an
+/// empty field).
+pub fn results_csv(rows: &[Row]) -> Result<String> {
+    let (fields, names) = header(rows);
+    let mut w = csv::WriterBuilder::new().from_writer(Vec::new());
+    let mut head = vec!["run".to_string(), "controller".into(), "seed".into()];
+    head.extend(fields.iter().cloned());
+    head.extend(["success".to_string(), "reason".into()]);
+    head.extend(names.iter().cloned());
+    w.write_record(&head)?;
+    for r in rows {
+        let mut rec = vec![r.run.to_string(), r.controller.clone(), r.seed.to_string()];
+        rec.extend(r.values.iter().map(|(_, v)| v.clone()));
+        rec.extend([r.success.to_string(), r.reason.clone()]);
+        for n in &names {
+            rec.push(
+                r.metrics
+                    .iter()
+                    .find(|(k, _)| k == n)
+                    .and_then(|(_, v)| *v)
+                    .map(fnum)
+                    .unwrap_or_default(),
+            );
+        }
+        w.write_record(&rec)?;
+    }
+    Ok(String::from_utf8(w.into_inner()?)?)
+}
+
+/// Parses a `results.csv` back into rows (for `sweep-merge`), with its header.
+pub fn parse_results(file: &Path) -> Result<(Vec<String>, Vec<Row>)> {
+    let text = crate::config::read_results(file)?;
+    let mut rd = csv::ReaderBuilder::new().from_reader(text.as_bytes());
+    let header: Vec<String> = rd
+        .headers()
+        .with_context(|| format!("{}: not a CSV file", file.display()))?
+        .iter()
+        .map(String::from)
+        .collect();
     let si = header
         .iter()
         .position(|h| h == "success")
@@ -355,73 +539,55 @@ pub fn parse_results(file: &Path) -> Result<Vec<Row>> {
         bail!("{}: not a uosl results.csv", file.display());
     }
     let mut rows = Vec::new();
-    for (ln, line) in lines.enumerate() {
-        let c = split_csv(line);
+    for (ln, rec) in rd.records().enumerate() {
+        let at = || format!("{}: line {}", file.display(), ln + 2);
+        let c = rec.with_context(at)?;
         if c.len() != header.len() {
             bail!(
-                "{}: line {}: {} fields, the header has {}",
-                file.display(),
-                ln + 2,
+                "{}: {} fields, the header has {}",
+                at(),
                 c.len(),
                 header.len()
             );
         }
         let num = |s: &str, what: &str| -> Result<u64> {
-            s.parse().with_context(|| {
-                format!(
-                    "{}: line {}: `{s}` is not a valid {what}",
-                    file.display(),
-                    ln + 2
-                )
-            })
+            s.parse()
+                .with_context(|| format!("{}: `{s}` is not a valid {what}", at()))
+        };
+        let success = match &c[si] {
+            "true" => true,
+            "false" => false,
+            other => bail!("{}: success is `{other}`, not true or false", at()),
         };
         rows.push(Row {
             run: num(&c[0], "run")? as usize,
-            controller: c[1].clone(),
+            controller: c[1].to_string(),
             seed: num(&c[2], "seed")?,
             values: header[3..si]
                 .iter()
                 .cloned()
-                .zip(c[3..si].iter().cloned())
+                .zip(c.iter().skip(3).take(si - 3).map(String::from))
                 .collect(),
-            success: c[si] == "true",
-            reason: c[si + 1].clone(),
+            success,
+            reason: c[si + 1].to_string(),
+            // Every metric column, an empty field as undefined, so that a merge writes the
+            // same header as the whole sweep.
             metrics: header[si + 2..]
                 .iter()
-                .zip(&c[si + 2..])
-                .filter(|(_, v)| !v.is_empty())
+                .zip(c.iter().skip(si + 2))
                 .map(|(k, v)| {
-                    Ok((
-                        k.clone(),
-                        v.parse::<f64>().with_context(|| {
-                            format!("{}: line {}: `{v}`", file.display(), ln + 2)
-                        })?,
-                    ))
+                    if v.is_empty() {
+                        return Ok((k.clone(), None));
+                    }
+                    let x = v
+                        .parse::<f64>()
+                        .with_context(|| format!("{}: `{v}` is not a number", at()))?;
+                    Ok((k.clone(), Some(x)))
                 })
                 .collect::<Result<_>>()?,
         });
     }
-    Ok(rows)
-}
-
-fn split_csv(line: &str) -> Vec<String> {
-    let mut out = Vec::new();
-    let mut cur = String::new();
-    let mut quoted = false;
-    let mut chars = line.chars().peekable();
-    while let Some(ch) = chars.next() {
-        match (ch, quoted) {
-            ('"', true) if chars.peek() == Some(&'"') => {
-                cur.push('"');
-                chars.next();
-            }
-            ('"', _) => quoted = !quoted,
-            (',', false) => out.push(std::mem::take(&mut cur)),
-            (c, _) => cur.push(c),
-        }
-    }
-    out.push(cur);
-    out
+    Ok((header, rows))
 }
 
 /// Percentile (nearest rank) of sorted values.
@@ -471,7 +637,7 @@ pub fn summary(name: &str, rows: &[Row], dir: &Path) -> Result<String> {
         for (i, k) in keys.iter().enumerate() {
             let mut v: Vec<f64> = rs
                 .iter()
-                .filter_map(|r| r.metrics.iter().find(|(n, _)| n == k).map(|x| x.1))
+                .filter_map(|r| r.metrics.iter().find(|(n, _)| n == k).and_then(|x| x.1))
                 .filter(|x| x.is_finite())
                 .collect();
             v.sort_by(f64::total_cmp);
@@ -520,7 +686,11 @@ pub fn summary(name: &str, rows: &[Row], dir: &Path) -> Result<String> {
                         .filter(|r| &r.controller == c && r.success)
                         .filter_map(|r| {
                             let x = scalar_of(&r.values[0].1)?;
-                            let y = r.metrics.iter().find(|(n, _)| n == "swing_rms_beta_deg")?.1;
+                            let y = r
+                                .metrics
+                                .iter()
+                                .find(|(n, _)| n == "swing_rms_beta_deg")?
+                                .1?;
                             Some((x, y))
                         })
                         .collect();
@@ -550,21 +720,35 @@ fn scalar_of(text: &str) -> Option<f64> {
 /// Writes `results.csv` and `summary.md` (+ `summary.png`) into `dir`.
 pub fn write_outputs(name: &str, rows: &[Row], dir: &Path) -> Result<()> {
     crate::record::ensure_dir(dir)?;
-    // One order for every way the rows were produced (threads, shards, merges).
+    // One order for every way the rows were produced (threads, shards, merges, resumes).
     let mut rows = rows.to_vec();
     rows.sort_by(|a, b| (a.run, &a.controller).cmp(&(b.run, &b.controller)));
     let rows = &rows[..];
-    write_atomic(&dir.join("results.csv"), results_csv(rows).as_bytes())?;
+    write_atomic(&dir.join("results.csv"), results_csv(rows)?.as_bytes())?;
     let md = summary(name, rows, dir)?;
     write_atomic(&dir.join("summary.md"), md.as_bytes())?;
     Ok(())
 }
 
-/// Joins shard outputs: rows sorted by run and controller; a run present twice is an error.
+/// Joins shard outputs: every file must have the same header (the same varied fields and
+/// metrics); rows sorted by run and controller; a run present twice is an error.
 pub fn merge(files: &[PathBuf]) -> Result<Vec<Row>> {
     let mut rows = Vec::new();
+    let mut first: Option<(PathBuf, Vec<String>)> = None;
     for f in files {
-        rows.extend(parse_results(f)?);
+        let (header, r) = parse_results(f)?;
+        match &first {
+            None => first = Some((f.clone(), header)),
+            Some((f0, h0)) if *h0 != header => bail!(
+                "{}: its columns ({}) differ from those of {} ({}): shards of one sweep have the same header",
+                f.display(),
+                header.join(","),
+                f0.display(),
+                h0.join(",")
+            ),
+            Some(_) => {}
+        }
+        rows.extend(r);
     }
     rows.sort_by(|a, b| (a.run, &a.controller).cmp(&(b.run, &b.controller)));
     for w in rows.windows(2) {

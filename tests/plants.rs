@@ -177,7 +177,11 @@ fn both_plants_refuse_the_euler_singularity() {
     let zero = PlantInput::default();
     let mut plants: Vec<Box<dyn Plant>> = vec![
         Box::new(AnalyticPlant::new(paper_params(), s)),
-        Box::new(RapierPlant::new(paper_params(), s, RapierOptions::default())),
+        Box::new(RapierPlant::new(
+            paper_params(),
+            s,
+            RapierOptions::default(),
+        )),
     ];
     let mut stops = Vec::new();
     for plant in plants.iter_mut() {

@@ -163,3 +163,87 @@ fn grid_covers_the_product_and_bad_files_are_named() {
     let o = uosl(&["sweep", f.to_str().unwrap(), "--shard", "3/2", "-q"]);
     assert_eq!(o.status.code(), Some(2)); // clap rejects the value
 }
+
+/// Every sweep seed gives valid run seeds (seed 1 made every run's seed overflow i64 in TOML and
+/// fail, with exit 0); absurd sizes and empty value lists are named errors before any work;
+/// shards of different sweeps are refused by sweep-merge; and failure reasons stay on one line.
+#[test]
+fn hostile_sweeps_are_named_errors_or_correct_runs() {
+    let dir = tmpdir("hostile");
+    let out = |n: &str| dir.join(n).to_str().unwrap().to_string();
+    let f = sweep_file(
+        &dir,
+        "runs = 3\nseed = 1\nset = { duration = 1.0 }\n[[vary]]\nfield = \"wind.turbulence_w20\"\nuniform = [0.0, 5.0]\n",
+    );
+    ok(&uosl(&[
+        "sweep",
+        f.to_str().unwrap(),
+        "--out",
+        &out("seed1"),
+        "-q",
+    ]));
+    let csv = std::fs::read_to_string(dir.join("seed1/results.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 4, "{csv}");
+    assert!(csv.lines().skip(1).all(|l| l.contains(",true,")), "{csv}");
+    for (body, needle) in [
+        ("runs = 9223372036854775807\n", "max_jobs"),
+        ("runs = 1000000000\n", "max_jobs"),
+        (
+            "mode = \"grid\"\n[[vary]]\nfield = \"seed\"\nvalues = []\n",
+            "vary[0].values",
+        ),
+        (
+            "runs = 2\n[[vary]]\nfield = \"seed\"\nvalues = []\n",
+            "vary[0].values",
+        ),
+    ] {
+        let f = sweep_file(&dir, body);
+        let o = uosl(&["sweep", f.to_str().unwrap(), "--out", &out("bad"), "-q"]);
+        assert_eq!(o.status.code(), Some(1), "{body}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            e.contains(needle) && e.contains("sweep.toml"),
+            "{body}: {e}"
+        );
+        assert!(!dir.join("bad").exists());
+    }
+    // A run whose error has several lines keeps one CSV line.
+    let f = sweep_file(
+        &dir,
+        "runs = 1\nset = { duration = 1.0, seed = \"many\" }\n",
+    );
+    ok(&uosl(&[
+        "sweep",
+        f.to_str().unwrap(),
+        "--out",
+        &out("fail"),
+        "-q",
+    ]));
+    let csv = std::fs::read_to_string(dir.join("fail/results.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 2, "{csv}");
+    assert!(csv.contains(",false,"), "{csv}");
+    // Shards of two different sweeps (other varied fields) do not merge.
+    let g = sweep_file(
+        &dir,
+        "runs = 2\nset = { duration = 1.0 }\n[[vary]]\nfield = \"vehicle_overrides.load_mass\"\nuniform = [0.05, 0.08]\n",
+    );
+    ok(&uosl(&[
+        "sweep",
+        g.to_str().unwrap(),
+        "--out",
+        &out("other"),
+        "-q",
+    ]));
+    let o = uosl(&[
+        "sweep-merge",
+        &out("seed1"),
+        &out("other"),
+        "--out",
+        &out("mixed"),
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("differ") && e.contains("results.csv"), "{e}");
+    assert!(!dir.join("mixed").exists());
+}

@@ -86,7 +86,14 @@ impl Checker<'_> {
     }
 
     /// Finite and within the closed interval [lo, hi] (a plausible physical range).
-    pub fn within(&self, field: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<f64, ConfigError> {
+    pub fn within(
+        &self,
+        field: &str,
+        v: f64,
+        lo: f64,
+        hi: f64,
+        unit: &str,
+    ) -> Result<f64, ConfigError> {
         self.finite(field, v)?;
         if v < lo || v > hi {
             return Err(self.fail(
@@ -144,6 +151,11 @@ pub const MAX_MAGNITUDE: f64 = 1e15;
 /// Reads a whole text file, refusing what is not a regular file (a FIFO or a device would be
 /// read for ever) and what is larger than [`MAX_FILE_BYTES`].
 pub(crate) fn read_text(file: &Path) -> Result<String, ConfigError> {
+    read_text_limited(file, MAX_FILE_BYTES)
+}
+
+/// [`read_text`] with another size limit.
+pub(crate) fn read_text_limited(file: &Path, limit: u64) -> Result<String, ConfigError> {
     use std::io::Read;
     let fail = |reason: String| ConfigError::Read {
         file: file.to_path_buf(),
@@ -153,19 +165,19 @@ pub(crate) fn read_text(file: &Path) -> Result<String, ConfigError> {
     if !meta.is_file() {
         return Err(fail("not a regular file".into()));
     }
-    if meta.len() > MAX_FILE_BYTES {
+    if meta.len() > limit {
         return Err(fail(format!(
-            "{} bytes, larger than the {MAX_FILE_BYTES}-byte limit of an input file",
+            "{} bytes, larger than the {limit}-byte limit of this kind of file",
             meta.len()
         )));
     }
     let mut text = String::new();
     std::fs::File::open(file)
-        .and_then(|f| f.take(MAX_FILE_BYTES + 1).read_to_string(&mut text))
+        .and_then(|f| f.take(limit + 1).read_to_string(&mut text))
         .map_err(|e| fail(e.to_string()))?;
-    if text.len() as u64 > MAX_FILE_BYTES {
+    if text.len() as u64 > limit {
         return Err(fail(format!(
-            "larger than the {MAX_FILE_BYTES}-byte limit of an input file"
+            "larger than the {limit}-byte limit of this kind of file"
         )));
     }
     Ok(text)
@@ -179,7 +191,7 @@ pub(crate) fn nesting_depth(text: &str) -> usize {
     let mut chars = text.chars().peekable();
     while let Some(c) = chars.next() {
         match (in_string, c) {
-            (Some(q), '\\') if q == '"' => {
+            (Some('"'), '\\') => {
                 chars.next();
             }
             (Some(q), c) if c == q => in_string = None,

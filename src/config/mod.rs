@@ -23,6 +23,26 @@ pub use set::set_path;
 pub use sweep::{Sweep, SweepMode, Vary, VaryKind};
 pub use vehicle::load_vehicle;
 
+/// Largest `results.csv` read back (by `sweep-merge`) [bytes].
+pub const MAX_RESULTS_BYTES: u64 = 1 << 30;
+
+/// Reads a sweep's `results.csv` for merging: a regular file of at most
+/// [`MAX_RESULTS_BYTES`], in a complete output directory (one with its manifest), so a shard
+/// that was still being written, or was killed, is refused by name.
+pub fn read_results(file: &std::path::Path) -> Result<String, ConfigError> {
+    let dir = file.parent().unwrap_or(std::path::Path::new("."));
+    if !crate::record::output::is_complete(dir) {
+        return Err(ConfigError::Read {
+            file: file.to_path_buf(),
+            reason: format!(
+                "its directory has no {}: the sweep that wrote it did not finish",
+                crate::record::output::MANIFEST
+            ),
+        });
+    }
+    error::read_text_limited(file, MAX_RESULTS_BYTES)
+}
+
 use crate::drive::{ControllerKind, ReferenceSegment};
 use crate::environment::{ActuatorSettings, Push, SensorSettings, WindSettings};
 use crate::metrics::MetricDef;

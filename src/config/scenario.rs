@@ -43,7 +43,16 @@ impl Scenario {
                 }
             })?;
         let vehicle_path = file.parent().unwrap_or(Path::new(".")).join(&spec.vehicle);
-        let mut params = super::load_vehicle(&vehicle_path)?;
+        // A vehicle file that cannot be read is the scenario's `vehicle` field's error; one
+        // that is read but wrong names its own file and field.
+        let mut params = super::load_vehicle(&vehicle_path).map_err(|e| match e {
+            ConfigError::Read { .. } => ConfigError::Invalid {
+                file: file.to_path_buf(),
+                field: "vehicle".into(),
+                reason: e.to_string(),
+            },
+            other => other,
+        })?;
         let c = Checker { file };
         let o = &spec.vehicle_overrides;
         if let Some(l) = o.suspension_point {
@@ -259,10 +268,27 @@ fn sensor_settings(c: &Checker, se: &SensorSpec) -> Result<SensorSettings, Confi
     c.finite_all("sensors.attitude_bias_deg", &se.attitude_bias_deg)?;
     c.finite_all("sensors.rate_bias_deg_s", &se.rate_bias_deg_s)?;
     for (name, ch) in [("imu", se.imu), ("flow", se.flow), ("swing", se.swing)] {
-        c.within(&format!("sensors.{name}.rate_hz"), ch.rate_hz, 0.0, 1e9, "Hz")?;
-        c.within(&format!("sensors.{name}.delay_s"), ch.delay_s, 0.0, 1e5, "s")?;
+        c.within(
+            &format!("sensors.{name}.rate_hz"),
+            ch.rate_hz,
+            0.0,
+            1e9,
+            "Hz",
+        )?;
+        c.within(
+            &format!("sensors.{name}.delay_s"),
+            ch.delay_s,
+            0.0,
+            1e5,
+            "s",
+        )?;
     }
-    c.bounded_all("sensors.attitude_bias_deg", &se.attitude_bias_deg, 1e6, "deg")?;
+    c.bounded_all(
+        "sensors.attitude_bias_deg",
+        &se.attitude_bias_deg,
+        1e6,
+        "deg",
+    )?;
     c.bounded_all("sensors.rate_bias_deg_s", &se.rate_bias_deg_s, 1e6, "deg/s")?;
     let channel = |s: super::schema::ChannelSpec| SensorChannel {
         rate_hz: s.rate_hz,
@@ -292,9 +318,25 @@ fn initial_state(c: &Checker, s: &InitialSpec) -> Result<State, ConfigError> {
     c.finite_all("initial.attitude_deg", &s.attitude_deg)?;
     c.bounded_all("initial.position", &s.position, 1e5, "m")?;
     c.bounded_all("initial.velocity", &s.velocity, 1e3, "m/s")?;
-    c.bounded_all("initial.attitude_rates_deg_s", &s.attitude_rates_deg_s, 1e5, "deg/s")?;
-    c.bounded_all("initial.swing_rates_deg_s", &s.swing_rates_deg_s, 1e5, "deg/s")?;
-    c.within("initial.attitude_deg[2]", s.attitude_deg[2], -1e5, 1e5, "deg")?;
+    c.bounded_all(
+        "initial.attitude_rates_deg_s",
+        &s.attitude_rates_deg_s,
+        1e5,
+        "deg/s",
+    )?;
+    c.bounded_all(
+        "initial.swing_rates_deg_s",
+        &s.swing_rates_deg_s,
+        1e5,
+        "deg/s",
+    )?;
+    c.within(
+        "initial.attitude_deg[2]",
+        s.attitude_deg[2],
+        -1e5,
+        1e5,
+        "deg",
+    )?;
     let why =
         "the model's ZYX Euler and swing coordinates are singular at ±90° (docs/conventions.md 1.1)";
     c.open_range(

@@ -18,9 +18,15 @@ pub fn set_path(
     path: &str,
     value: &str,
 ) -> Result<(), ConfigError> {
+    // An absurd key is named by its start only.
+    let shown: String = if path.chars().count() > 80 {
+        path.chars().take(80).chain("…".chars()).collect()
+    } else {
+        path.to_string()
+    };
     let bad = |reason: String| ConfigError::Invalid {
         file: file.to_path_buf(),
-        field: path.to_string(),
+        field: shown.clone(),
         reason,
     };
     if path.split('.').count() > MAX_KEY_SEGMENTS {

@@ -72,7 +72,12 @@ pub struct Sweep {
     pub max_swing_deg: f64,
     /// Success bound: the largest tilt a run may reach [deg].
     pub max_tilt_deg: f64,
+    /// Most simulations (runs × controllers) the sweep may have.
+    pub max_jobs: u64,
 }
+
+/// Default of a sweep's `max_jobs`.
+pub const DEFAULT_MAX_JOBS: u64 = 1_000_000;
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -106,6 +111,12 @@ struct SweepFile {
     max_swing_deg: f64,
     #[serde(default = "default_limit")]
     max_tilt_deg: f64,
+    #[serde(default = "default_max_jobs")]
+    max_jobs: u64,
+}
+
+fn default_max_jobs() -> u64 {
+    DEFAULT_MAX_JOBS
 }
 
 fn default_limit() -> f64 {
@@ -158,6 +169,12 @@ impl Sweep {
                     ));
                 }
             }
+            if v.values.as_ref().is_some_and(|vals| vals.is_empty()) {
+                return Err(bad(
+                    format!("vary[{i}].values"),
+                    "must list at least one value".into(),
+                ));
+            }
             if s.mode == SweepMode::Grid && v.values.is_none() {
                 return Err(bad(
                     format!("vary[{i}]"),
@@ -178,6 +195,20 @@ impl Sweep {
         if s.mode == SweepMode::Random && s.runs == 0 {
             return Err(bad("runs".into(), "a random sweep needs runs >= 1".into()));
         }
+        if s.max_jobs == 0 {
+            return Err(bad("max_jobs".into(), "must be at least 1".into()));
+        }
+        for (field, v) in [
+            ("max_swing_deg", s.max_swing_deg),
+            ("max_tilt_deg", s.max_tilt_deg),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(bad(
+                    field.into(),
+                    format!("must be a positive angle, got {v}"),
+                ));
+            }
+        }
         Ok(Self {
             name: s.name,
             scenario: file.parent().unwrap_or(Path::new(".")).join(&s.scenario),
@@ -194,6 +225,7 @@ impl Sweep {
             vary,
             max_swing_deg: s.max_swing_deg,
             max_tilt_deg: s.max_tilt_deg,
+            max_jobs: s.max_jobs,
         })
     }
 }

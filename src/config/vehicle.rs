@@ -123,8 +123,20 @@ impl VehicleFile {
         }
         c.within("uav.arm_length", self.uav.arm_length, 1e-3, 1e2, "m")?;
         c.within("uav.torque_ratio", self.uav.torque_ratio, 1e-6, 10.0, "m")?;
-        c.within("uav.max_rotor_thrust", self.uav.max_rotor_thrust, 1e-6, 1e6, "N")?;
-        c.within("load.mass", self.load.mass, LOAD_MASS_RANGE.0, LOAD_MASS_RANGE.1, "kg")?;
+        c.within(
+            "uav.max_rotor_thrust",
+            self.uav.max_rotor_thrust,
+            1e-6,
+            1e6,
+            "N",
+        )?;
+        c.within(
+            "load.mass",
+            self.load.mass,
+            LOAD_MASS_RANGE.0,
+            LOAD_MASS_RANGE.1,
+            "kg",
+        )?;
         c.within(
             "load.cable_length",
             self.load.cable_length,
@@ -164,7 +176,13 @@ impl VehicleFile {
                     return Err(c.fail("aero.load_cd_area", "must be >= 0"));
                 }
                 for (i, k) in a.uav_linear_drag.iter().enumerate() {
-                    c.within(&format!("aero.uav_linear_drag[{i}]"), *k, -1e4, 1e4, "N·s/m")?;
+                    c.within(
+                        &format!("aero.uav_linear_drag[{i}]"),
+                        *k,
+                        -1e4,
+                        1e4,
+                        "N·s/m",
+                    )?;
                     if *k < 0.0 {
                         return Err(c.fail(format!("aero.uav_linear_drag[{i}]"), "must be >= 0"));
                     }

@@ -109,7 +109,7 @@ impl Driver for ClosedLoopDriver {
             Some(s) => s.measure(t, state),
             None => perfect_estimate(state),
         };
-        if k % self.control_every == 0 || self.held.is_none() {
+        if k.is_multiple_of(self.control_every) || self.held.is_none() {
             let period = self.dt * self.control_every as f64;
             let c = self.controllers.active(t);
             self.held = Some(c.update(&estimate, &self.reference.at(t), period));

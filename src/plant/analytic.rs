@@ -51,11 +51,13 @@ impl AnalyticPlant {
         }
     }
 
-    fn check(&self) -> Result<(), PlantError> {
+    fn check(&self, previous: &State, dt: f64) -> Result<(), PlantError> {
         super::check_domain(
             "analytic",
             self.time,
             &self.state,
+            previous,
+            dt,
             &self.load_velocity,
             self.input_work,
         )
@@ -113,7 +115,7 @@ impl Plant for AnalyticPlant {
         self.state = next;
         self.steps += 1;
         self.time = self.steps as f64 * dt;
-        self.check()
+        self.check(&s0, dt)
     }
 
     fn cable_tension(&self) -> Vector3<f64> {

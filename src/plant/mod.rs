@@ -79,13 +79,21 @@ pub const MAX_SPEED_M_S: f64 = 1e4;
 /// Fastest the attitude or the swing may turn [rad/s].
 pub const MAX_RATE_RAD_S: f64 = 1e4;
 
-/// The one domain check of both plants, after every step: the state (and the load velocity and
-/// the input work) finite, θ and α away from ±90°, and positions, speeds and rates within
-/// physical bounds. Both plants fail the same way, with the time and the cause.
+/// The one domain check of both plants, after every step from `previous` to `state` over `dt`:
+/// the state (and the load velocity and the input work) finite, θ and α away from ±90°, no
+/// jump through ±90° within the step, and positions, speeds and rates within physical bounds.
+/// Both plants fail the same way, with the time and the cause.
+///
+/// The jump test is what catches a rigid-body plant: its angles are read back from a rotation
+/// (θ = asin(−R₃₁)) and a direction (α = −asin(n_y), β = atan2(n_x, n_z)), which never reach
+/// ±90° but flip φ and ψ, or β, by π as the body or the cable passes through it. A change of φ,
+/// ψ or β that the rates do not explain by more than π/2 is that flip.
 pub fn check_domain(
     plant: &'static str,
     time: f64,
     state: &State,
+    previous: &State,
+    dt: f64,
     load_velocity: &Vector3<f64>,
     input_work: f64,
 ) -> Result<(), PlantError> {
@@ -103,6 +111,24 @@ pub fn check_domain(
         return Err(out(format!(
             "θ = {:.2}°, α = {:.2}° (the ZYX Euler and swing coordinates are singular at ±90°)",
             theta.to_degrees(),
+            alpha.to_degrees()
+        )));
+    }
+    let unexplained = |i: usize| {
+        let change = uosl_controllers::kinematics::wrap_angle(state.q[i] - previous.q[i]);
+        let by_rate = 0.5 * (state.qdot[i] + previous.qdot[i]) * dt;
+        uosl_controllers::kinematics::wrap_angle(change - by_rate).abs()
+            > std::f64::consts::FRAC_PI_2
+    };
+    if unexplained(3) && unexplained(5) {
+        return Err(out(format!(
+            "θ = {:.2}°: the attitude passed through θ = ±90°, where the ZYX Euler angles are singular",
+            theta.to_degrees()
+        )));
+    }
+    if unexplained(7) {
+        return Err(out(format!(
+            "α = {:.2}°: the cable passed through α = ±90°, where the swing angles are singular",
             alpha.to_degrees()
         )));
     }

@@ -506,6 +506,7 @@ impl Plant for RapierPlant {
                 time: self.time,
             });
         }
+        let before = self.state();
         let n = self.options.engine_steps.max(1);
         let h = dt / n as f64;
         self.world.integration_parameters.dt = h;
@@ -570,6 +571,8 @@ impl Plant for RapierPlant {
             "rapier",
             self.time,
             &self.state(),
+            &before,
+            dt,
             &self.load_velocity(),
             self.input_work,
         )

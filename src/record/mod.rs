@@ -2,6 +2,7 @@
 
 pub mod columns;
 pub mod csv;
+pub mod output;
 pub mod plots;
 pub mod rrd;
 mod sample;

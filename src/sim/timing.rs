@@ -29,7 +29,7 @@ pub fn sample_ratio(period: f64, dt: f64) -> Result<u64, String> {
     let r = period / dt;
     let n = r.round();
     // Written so that NaN fails too (every comparison with NaN is false).
-    if !(n >= 1.0 && n <= 1e15) || (r - n).abs() > 1e-6 * n {
+    if !(1.0..=1e15).contains(&n) || (r - n).abs() > 1e-6 * n {
         return Err(format!(
             "{period} s is not a whole multiple of the step dt = {dt} s"
         ));
