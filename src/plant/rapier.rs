@@ -85,6 +85,9 @@ pub struct RapierPlant {
     cable: ImpulseJointHandle,
     /// Last reported yaw [rad], for unwrapping ψ so it is continuous like the model's.
     last_yaw: f64,
+    /// The state read back from the bodies after the last change of the world (construction,
+    /// a step): what [`Plant::state`] returns, read once per step.
+    reported: State,
     tension: Vector3<f64>,
     input_work: f64,
     steps: u64,
@@ -210,8 +213,9 @@ impl RapierPlant {
             .map(|qdd| model::tension(&params, &k, &qdd, &zero.external))
             .unwrap_or_else(|_| Vector3::repeat(f64::NAN));
 
-        Self {
+        let mut plant = Self {
             last_yaw: initial.q[5],
+            reported: initial,
             params,
             options,
             world,
@@ -224,7 +228,9 @@ impl RapierPlant {
             time: 0.0,
             previous: None,
             attach_at: None,
-        }
+        };
+        plant.reported = plant.read_state();
+        plant
     }
 
     /// Mounts the UAV on a revolute joint to the ground about its body x axis through the CoM
@@ -242,6 +248,7 @@ impl RapierPlant {
         self.world
             .impulse_joints
             .insert(ground, self.uav, joint, true);
+        self.reported = self.read_state();
         self
     }
 
@@ -256,6 +263,7 @@ impl RapierPlant {
                 j.data.set_enabled(false);
             }
         }
+        self.reported = self.read_state();
         self
     }
 
@@ -411,46 +419,10 @@ impl RapierPlant {
         self.set_raw_velocities(&shifted);
     }
 
-    /// One bare engine step, nothing else (the reference cost in benchmarks).
-    pub fn engine_step_only(&mut self) {
-        self.world.step();
-    }
-
-    /// Distance between the hook on the UAV and the cable's anchor on the load [m]: the joint's
-    /// constraint error (0 for an exact rigid link; for a rope it is the slack).
-    pub fn joint_gap(&self) -> f64 {
-        let uav = &self.world.bodies[self.uav];
-        let load = &self.world.bodies[self.load];
-        let joint = &self
-            .world
-            .impulse_joints
-            .get(self.cable)
-            .expect("cable joint")
-            .data;
-        let a1 = uav
-            .position()
-            .transform_point(joint.local_frame1.translation);
-        let a2 = load
-            .position()
-            .transform_point(joint.local_frame2.translation);
-        match self.options.cable {
-            CableKind::Spherical => (a1 - a2).length(),
-            CableKind::Rope => (a1 - a2).length() - self.params.cable_length,
-        }
-    }
-
-    /// Power of a force through the CoM and a torque, both in world axes.
-    fn uav_power(force: DVec3, torque: DVec3, v: DVec3, w: DVec3) -> f64 {
-        force.dot(v) + torque.dot(w)
-    }
-}
-
-impl Plant for RapierPlant {
-    fn name(&self) -> &'static str {
-        "rapier"
-    }
-
-    fn state(&self) -> State {
+    /// The state in the model's coordinates, read from the bodies: ZYX Euler angles from the
+    /// quaternion (ψ unwrapped against the last report), Euler rates from the body rates,
+    /// swing angles and rates from the hook-to-load direction and relative velocity.
+    fn read_state(&self) -> State {
         let uav = &self.world.bodies[self.uav];
         let load = &self.world.bodies[self.load];
         let r = quat_to_rotation(uav.rotation());
@@ -499,6 +471,49 @@ impl Plant for RapierPlant {
         State::new(q, qd)
     }
 
+    /// One bare engine step, nothing else (the reference cost in benchmarks).
+    pub fn engine_step_only(&mut self) {
+        self.world.step();
+    }
+
+    /// Distance between the hook on the UAV and the cable's anchor on the load [m]: the joint's
+    /// constraint error (0 for an exact rigid link; for a rope it is the slack).
+    pub fn joint_gap(&self) -> f64 {
+        let uav = &self.world.bodies[self.uav];
+        let load = &self.world.bodies[self.load];
+        let joint = &self
+            .world
+            .impulse_joints
+            .get(self.cable)
+            .expect("cable joint")
+            .data;
+        let a1 = uav
+            .position()
+            .transform_point(joint.local_frame1.translation);
+        let a2 = load
+            .position()
+            .transform_point(joint.local_frame2.translation);
+        match self.options.cable {
+            CableKind::Spherical => (a1 - a2).length(),
+            CableKind::Rope => (a1 - a2).length() - self.params.cable_length,
+        }
+    }
+
+    /// Power of a force through the CoM and a torque, both in world axes.
+    fn uav_power(force: DVec3, torque: DVec3, v: DVec3, w: DVec3) -> f64 {
+        force.dot(v) + torque.dot(w)
+    }
+}
+
+impl Plant for RapierPlant {
+    fn name(&self) -> &'static str {
+        "rapier"
+    }
+
+    fn state(&self) -> State {
+        self.reported
+    }
+
     fn step(&mut self, input: &PlantInput, dt: f64) -> Result<(), PlantError> {
         if !input.is_finite() {
             return Err(PlantError::InputNotFinite {
@@ -506,7 +521,7 @@ impl Plant for RapierPlant {
                 time: self.time,
             });
         }
-        let before = self.state();
+        let before = self.reported;
         let n = self.options.engine_steps.max(1);
         let h = dt / n as f64;
         self.world.integration_parameters.dt = h;
@@ -567,10 +582,11 @@ impl Plant for RapierPlant {
         self.last_yaw += wrap_angle(yaw - self.last_yaw);
         // The same domain as the analytic plant: the state it reports is in the same
         // coordinates, singular at the same angles.
+        self.reported = self.read_state();
         super::check_domain(
             "rapier",
             self.time,
-            &self.state(),
+            &self.reported,
             &before,
             dt,
             &self.load_velocity(),

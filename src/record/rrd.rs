@@ -474,7 +474,10 @@ impl Writer {
 impl Recorder for RrdRecorder {
     fn record(&mut self, s: &Sample) -> Result<()> {
         if s.on_grid {
-            if self.grid_count.is_multiple_of(self.settings.scalar_every.max(1)) {
+            if self
+                .grid_count
+                .is_multiple_of(self.settings.scalar_every.max(1))
+            {
                 self.pending_scalars
                     .push((s.time, COLUMNS.iter().map(|c| (c.value)(s)).collect()));
             }
