@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Runs every bundled scenario on both plants (simulate, and compare for the closed-loop ones)
 # with two uosl binaries and checks that trajectory.csv and metrics.json are byte-identical.
-# Use it around a refactor that must change no number:
+# With SAME_OUTPUTS_TOL=1e-9 a trajectory.csv that differs is accepted when no value moved by
+# more than that (scripts/max-diff.py prints the largest difference), for a change that is
+# allowed to move round-off. Use it around a refactor that must change no number:
 #   cargo build --release && cp target/release/uosl /tmp/uosl-before   # on the old commit
 #   cargo build --release && scripts/same-outputs.sh /tmp/uosl-before target/release/uosl
 set -euo pipefail
@@ -12,6 +14,20 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 compared=0
 differ=0
+# check LABEL DIR_BEFORE DIR_AFTER FILE: the same bytes, or (with SAME_OUTPUTS_TOL) a trajectory
+# whose largest difference is within the tolerance.
+check() {
+  local label=$1 a=$2/$4 b=$3/$4 f=$4
+  if cmp -s "$a" "$b"; then echo "same: $label $f ($(wc -c <"$a") bytes)"
+  elif [ -n "${SAME_OUTPUTS_TOL:-}" ] && [ "$f" = trajectory.csv ]; then
+    local d
+    d=$(python3 scripts/max-diff.py "$a" "$b")
+    if python3 -c "import sys; sys.exit(0 if float('${d%% *}') <= float('$SAME_OUTPUTS_TOL') else 1)" 2>/dev/null; then
+      echo "within $SAME_OUTPUTS_TOL: $label $f, largest difference $d"
+    else echo "DIFFER: $label $f, largest difference $d"; differ=$((differ+1)); fi
+  elif [ -n "${SAME_OUTPUTS_TOL:-}" ]; then echo "differs (the metrics of a moved trajectory): $label $f"
+  else echo "DIFFER: $label $f"; differ=$((differ+1)); fi
+}
 for sc in assets/scenarios/*.toml; do
   name=$(basename "$sc" .toml)
   for plant in rapier analytic; do
@@ -29,8 +45,7 @@ for sc in assets/scenarios/*.toml; do
     if [ "$(cat "$a.status")" = failed ]; then echo "both refuse: $name on $plant"; continue; fi
     for f in trajectory.csv metrics.json; do
       compared=$((compared+1))
-      if cmp -s "$a/$f" "$b/$f"; then echo "same: $name $plant $f ($(wc -c <"$a/$f") bytes)"
-      else echo "DIFFER: $name $plant $f"; differ=$((differ+1)); fi
+      check "$name $plant" "$a" "$b" "$f"
     done
   done
 done
@@ -46,8 +61,7 @@ for sc in assets/scenarios/hover_swing.toml assets/scenarios/gust_step.toml asse
   for c in proposed backstepping geometric pid; do
     for f in trajectory.csv metrics.json; do
       compared=$((compared+1))
-      if cmp -s "$work/before/cmp-$name/$c/$f" "$work/after/cmp-$name/$c/$f"; then echo "same: compare $name $c $f"
-      else echo "DIFFER: compare $name $c $f"; differ=$((differ+1)); fi
+      check "compare $name $c" "$work/before/cmp-$name/$c" "$work/after/cmp-$name/$c" "$f"
     done
   done
 done

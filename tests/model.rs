@@ -420,3 +420,49 @@ fn cable_torque_example_of_section_1_4() {
     assert!((g[4] - p.load_mass * p.gravity * -0.12).abs() < 1e-15);
     assert!((g[4] + 0.0777).abs() < 1e-4);
 }
+
+/// The specialised evaluation the analytic plant integrates (`model::accelerations`: shared
+/// trigonometry, forces grouped by body, a Schur-complement block solve of M) against the dense
+/// reference (M, C q̇, G and Q assembled separately, an 8×8 Cholesky), at random states,
+/// vehicles, rotor wrenches and external forces. Both are exact to round-off; M's condition
+/// number here is below 1e5, so 1e-10 relative to |q̈| is a round-off bound with margin. The
+/// input power Q·q̇ is compared the same way.
+#[test]
+fn specialised_accelerations_match_the_dense_reference() {
+    use uosl::model::ExternalWrench;
+    use uosl_controllers::Wrench;
+    for seed in 0..300u64 {
+        let p = random_params(seed);
+        let (q, qd) = random_state(seed + 1000);
+        let s = State::new(q, qd);
+        let f = |k: u64| ((seed * 31 + k) as f64 * 0.7).sin();
+        let wrench = Wrench {
+            collective: -13.6 * (1.0 + 0.3 * f(1)),
+            torque: Vector3::new(0.2 * f(2), -0.15 * f(3), 0.05 * f(4)),
+        };
+        let ext = ExternalWrench {
+            uav_force: Vector3::new(f(5), f(6), 0.5 * f(7)),
+            uav_torque: Vector3::new(0.01 * f(8), 0.02 * f(9), -0.01 * f(10)),
+            load_force: Vector3::new(0.3 * f(11), -0.2 * f(12), 0.1 * f(13)),
+        };
+        let k = Kinematics::new(&p, &s);
+        let q_gen = model::generalized_force(&p, &k, &wrench, &ext);
+        let dense = model::forward_dynamics(&p, &k, &s, &q_gen).unwrap();
+        let (fast, power) = model::accelerations(&p, &s, &wrench, &ext).unwrap();
+        let scale = dense.norm().max(1.0);
+        assert!(
+            (fast - dense).norm() < 1e-10 * scale,
+            "seed {seed}: |Δq̈| = {:e} of {scale}",
+            (fast - dense).norm()
+        );
+        let p_dense = q_gen.dot(&qd);
+        assert!(
+            (power - p_dense).abs() < 1e-12 * p_dense.abs().max(1.0),
+            "seed {seed}: power {power} vs {p_dense}"
+        );
+        // And the load motion the plant reports between steps.
+        let at = model::ModelAt::new(&p, &s);
+        assert!((at.load_position() - k.load_position).norm() < 1e-13);
+        assert!((at.load_velocity() - k.load_velocity).norm() < 1e-13);
+    }
+}

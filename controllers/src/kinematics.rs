@@ -6,15 +6,86 @@ use nalgebra::{ComplexField, RealField};
 use nalgebra::{Matrix3, Matrix3x2, Vector2, Vector3};
 
 /// `[v]×`, the skew matrix with `[v]× w = v × w`.
+#[inline]
 pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
+/// Sines and cosines of the Euler angles, computed once and shared by every matrix of them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EulerTrig {
+    /// `sin φ`.
+    pub sf: f64,
+    /// `cos φ`.
+    pub cf: f64,
+    /// `sin θ`.
+    pub st: f64,
+    /// `cos θ`.
+    pub ct: f64,
+    /// `sin ψ`.
+    pub sp: f64,
+    /// `cos ψ`.
+    pub cp: f64,
+}
+
+impl EulerTrig {
+    /// The sines and cosines of `η = [φ, θ, ψ]`.
+    #[inline]
+    pub fn new(eta: &Vector3<f64>) -> Self {
+        let (sf, cf) = eta.x.sin_cos();
+        let (st, ct) = eta.y.sin_cos();
+        let (sp, cp) = eta.z.sin_cos();
+        Self {
+            sf,
+            cf,
+            st,
+            ct,
+            sp,
+            cp,
+        }
+    }
+}
+
+/// Sines and cosines of the swing angles, computed once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SwingTrig {
+    /// `sin α`.
+    pub sa: f64,
+    /// `cos α`.
+    pub ca: f64,
+    /// `sin β`.
+    pub sb: f64,
+    /// `cos β`.
+    pub cb: f64,
+}
+
+impl SwingTrig {
+    /// The sines and cosines of `σ = [α, β]`.
+    #[inline]
+    pub fn new(sigma: &Vector2<f64>) -> Self {
+        let (sa, ca) = sigma.x.sin_cos();
+        let (sb, cb) = sigma.y.sin_cos();
+        Self { sa, ca, sb, cb }
+    }
+}
+
 /// `R_b^i = Rz(ψ) Ry(θ) Rx(φ)`, body to inertial (docs/conventions.md 1.2, F1).
+#[inline]
 pub fn body_to_inertial(eta: &Vector3<f64>) -> Matrix3<f64> {
-    let (sf, cf) = eta.x.sin_cos();
-    let (st, ct) = eta.y.sin_cos();
-    let (sp, cp) = eta.z.sin_cos();
+    rotation_of(&EulerTrig::new(eta))
+}
+
+/// [`body_to_inertial`] from the angles' sines and cosines.
+#[inline]
+pub fn rotation_of(t: &EulerTrig) -> Matrix3<f64> {
+    let EulerTrig {
+        sf,
+        cf,
+        st,
+        ct,
+        sp,
+        cp,
+    } = *t;
     #[rustfmt::skip]
     let r = Matrix3::new(
         ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp,
@@ -25,6 +96,7 @@ pub fn body_to_inertial(eta: &Vector3<f64>) -> Matrix3<f64> {
 }
 
 /// ZYX Euler angles `[φ, θ, ψ]` of a rotation matrix `R_b^i`, ψ in (−π, π].
+#[inline]
 pub fn euler_from_rotation(r: &Matrix3<f64>) -> Vector3<f64> {
     let theta = (-r[(2, 0)]).clamp(-1.0, 1.0).asin();
     let phi = r[(2, 1)].atan2(r[(2, 2)]);
@@ -33,16 +105,28 @@ pub fn euler_from_rotation(r: &Matrix3<f64>) -> Vector3<f64> {
 }
 
 /// Euler-rate matrix `R_v` with `ω_b = R_v η̇` (docs/conventions.md 1.2).
+#[inline]
 pub fn euler_rate_matrix(eta: &Vector3<f64>) -> Matrix3<f64> {
-    let (sf, cf) = eta.x.sin_cos();
-    let (st, ct) = eta.y.sin_cos();
+    euler_rate_matrix_of(&EulerTrig::new(eta))
+}
+
+/// [`euler_rate_matrix`] from the angles' sines and cosines.
+#[inline]
+pub fn euler_rate_matrix_of(t: &EulerTrig) -> Matrix3<f64> {
+    let EulerTrig { sf, cf, st, ct, .. } = *t;
     Matrix3::new(1.0, 0.0, -st, 0.0, cf, sf * ct, 0.0, -sf, cf * ct)
 }
 
 /// `Ṙ_v` (docs/conventions.md 1.2).
+#[inline]
 pub fn euler_rate_matrix_dot(eta: &Vector3<f64>, eta_dot: &Vector3<f64>) -> Matrix3<f64> {
-    let (sf, cf) = eta.x.sin_cos();
-    let (st, ct) = eta.y.sin_cos();
+    euler_rate_matrix_dot_of(&EulerTrig::new(eta), eta_dot)
+}
+
+/// [`euler_rate_matrix_dot`] from the angles' sines and cosines.
+#[inline]
+pub fn euler_rate_matrix_dot_of(t: &EulerTrig, eta_dot: &Vector3<f64>) -> Matrix3<f64> {
+    let EulerTrig { sf, cf, st, ct, .. } = *t;
     let (fd, td) = (eta_dot.x, eta_dot.y);
     #[rustfmt::skip]
     let m = Matrix3::new(
@@ -54,6 +138,7 @@ pub fn euler_rate_matrix_dot(eta: &Vector3<f64>, eta_dot: &Vector3<f64>) -> Matr
 }
 
 /// `η̇ = R_v⁻¹ ω` (gyro to Euler rates; singular at θ = ±90°).
+#[inline]
 pub fn euler_rates_from_body_rates(eta: &Vector3<f64>, w: &Vector3<f64>) -> Vector3<f64> {
     let (sf, cf) = eta.x.sin_cos();
     let (st, ct) = eta.y.sin_cos();
@@ -62,31 +147,55 @@ pub fn euler_rates_from_body_rates(eta: &Vector3<f64>, w: &Vector3<f64>) -> Vect
 }
 
 /// Cable direction `n = R_p^i e3 = [cα sβ, −sα, cα cβ]` (hook to load, inertial).
+#[inline]
 pub fn cable_direction(sigma: &Vector2<f64>) -> Vector3<f64> {
-    let (sa, ca) = sigma.x.sin_cos();
-    let (sb, cb) = sigma.y.sin_cos();
+    cable_direction_of(&SwingTrig::new(sigma))
+}
+
+/// [`cable_direction`] from the angles' sines and cosines.
+#[inline]
+pub fn cable_direction_of(t: &SwingTrig) -> Vector3<f64> {
+    let SwingTrig { sa, ca, sb, cb } = *t;
     Vector3::new(ca * sb, -sa, ca * cb)
 }
 
 /// `R_p^i = Ry(β) Rx(α)` (docs/conventions.md 1.2).
+#[inline]
 pub fn swing_rotation(sigma: &Vector2<f64>) -> Matrix3<f64> {
-    let (sa, ca) = sigma.x.sin_cos();
-    let (sb, cb) = sigma.y.sin_cos();
+    swing_rotation_of(&SwingTrig::new(sigma))
+}
+
+/// [`swing_rotation`] from the angles' sines and cosines.
+#[inline]
+pub fn swing_rotation_of(t: &SwingTrig) -> Matrix3<f64> {
+    let SwingTrig { sa, ca, sb, cb } = *t;
     Matrix3::new(cb, sa * sb, ca * sb, 0.0, ca, -sa, -sb, sa * cb, ca * cb)
 }
 
 /// `N_σ = ∂n/∂σ` (docs/model.md 2.1): columns orthogonal, norms 1 and cos α, both ⟂ n.
+#[inline]
 pub fn swing_jacobian(sigma: &Vector2<f64>) -> Matrix3x2<f64> {
-    let (sa, ca) = sigma.x.sin_cos();
-    let (sb, cb) = sigma.y.sin_cos();
+    swing_jacobian_of(&SwingTrig::new(sigma))
+}
+
+/// [`swing_jacobian`] from the angles' sines and cosines.
+#[inline]
+pub fn swing_jacobian_of(t: &SwingTrig) -> Matrix3x2<f64> {
+    let SwingTrig { sa, ca, sb, cb } = *t;
     Matrix3x2::new(-sa * sb, ca * cb, -ca, 0.0, -sa * cb, -ca * sb)
 }
 
 /// `a_n`, the velocity-product part of the cable direction's acceleration,
 /// `n̈ = N_σ σ̈ + a_n` (docs/model.md 2.1).
+#[inline]
 pub fn cable_accel_bias(sigma: &Vector2<f64>, sigma_dot: &Vector2<f64>) -> Vector3<f64> {
-    let (sa, ca) = sigma.x.sin_cos();
-    let (sb, cb) = sigma.y.sin_cos();
+    cable_accel_bias_of(&SwingTrig::new(sigma), sigma_dot)
+}
+
+/// [`cable_accel_bias`] from the angles' sines and cosines.
+#[inline]
+pub fn cable_accel_bias_of(t: &SwingTrig, sigma_dot: &Vector2<f64>) -> Vector3<f64> {
+    let SwingTrig { sa, ca, sb, cb } = *t;
     let (ad, bd) = (sigma_dot.x, sigma_dot.y);
     let s2 = ad * ad + bd * bd;
     Vector3::new(
@@ -96,9 +205,17 @@ pub fn cable_accel_bias(sigma: &Vector2<f64>, sigma_dot: &Vector2<f64>) -> Vecto
     )
 }
 
+/// `J_L = ∂(R_b^i L)/∂η = −R_b^i [L]× R_v` (docs/conventions.md 1.4), from `r = R_b^i`, the
+/// offset `L` and `rv = R_v`.
+#[inline]
+pub fn hook_jacobian(r: &Matrix3<f64>, offset: &Vector3<f64>, rv: &Matrix3<f64>) -> Matrix3<f64> {
+    -r * skew(offset) * rv
+}
+
 /// The hook's acceleration relative to the CoM, `R̈_b^i L = R_b^i (ω̇ × L + ω × (ω × L))`
 /// (docs/model.md 2.1), from `r = R_b^i`, the body angular acceleration `ω̇`, the body rate `ω`
 /// and the offset `L`.
+#[inline]
 pub fn hook_acceleration(
     r: &Matrix3<f64>,
     w_dot: &Vector3<f64>,
@@ -110,6 +227,7 @@ pub fn hook_acceleration(
 
 /// The velocity part of [`hook_acceleration`]: `ω̇ = R_v η̈ + Ṙ_v η̇` without its `η̈` term,
 /// `R_b^i ((Ṙ_v η̇) × L + ω × (ω × L))`, from `rv_dot = Ṙ_v` and the Euler rates.
+#[inline]
 pub fn hook_accel_bias(
     r: &Matrix3<f64>,
     rv_dot: &Matrix3<f64>,
@@ -123,6 +241,7 @@ pub fn hook_accel_bias(
 /// The load's velocity `ξ̇_p = ξ̇_q + R_b^i (ω × L) + l N_σ σ̇` (docs/model.md 2.1), from the
 /// UAV velocity, `r = R_b^i`, the body rate `ω`, the offset `L`, `ns = N_σ`, the swing rates and
 /// the cable length `l`.
+#[inline]
 pub fn load_velocity(
     uav_velocity: &Vector3<f64>,
     r: &Matrix3<f64>,
@@ -136,6 +255,7 @@ pub fn load_velocity(
 }
 
 /// Wraps an angle to (−π, π].
+#[inline]
 pub fn wrap_angle(a: f64) -> f64 {
     use core::f64::consts::{PI, TAU};
     let w = a - TAU * libm_floor((a + PI) / TAU);

@@ -20,6 +20,9 @@ pub struct Actuators {
     spec: ActuatorSettings,
     max_thrust: f64,
     thrust: Option<[f64; 4]>,
+    /// `(dt, 1 − e^{−dt/τ})` of the last step: the lag's coefficient, computed once per step
+    /// length.
+    lag: Option<(f64, f64)>,
 }
 
 impl Actuators {
@@ -29,6 +32,7 @@ impl Actuators {
             spec,
             max_thrust,
             thrust: None,
+            lag: None,
         }
     }
 
@@ -45,7 +49,14 @@ impl Actuators {
         let target = cmd.map(limit);
         let f = match (self.thrust, self.spec.motor_time_constant_s) {
             (Some(f), tau) if tau > 0.0 => {
-                let a = 1.0 - (-dt / tau).exp();
+                let a = match self.lag {
+                    Some((h, a)) if h == dt => a,
+                    _ => {
+                        let a = 1.0 - (-dt / tau).exp();
+                        self.lag = Some((dt, a));
+                        a
+                    }
+                };
                 [0, 1, 2, 3].map(|i| f[i] + (target[i] - f[i]) * a)
             }
             _ => target,

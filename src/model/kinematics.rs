@@ -6,7 +6,7 @@ use super::{Params, State};
 
 pub use uosl_controllers::kinematics::{
     body_to_inertial, cable_accel_bias, cable_direction, euler_from_rotation, euler_rate_matrix,
-    euler_rate_matrix_dot, hook_accel_bias, load_velocity, skew, swing_jacobian,
+    euler_rate_matrix_dot, hook_accel_bias, hook_jacobian, load_velocity, skew, swing_jacobian,
 };
 
 /// Swing angles `[α, β]` of a cable direction `n` (any length): `α = −asin(n_y)`, `β = atan2(n_x, n_z)`.
@@ -61,7 +61,7 @@ impl Kinematics {
         let euler_rate_dot = euler_rate_matrix_dot(&eta, &eta_dot);
         let body_rate = euler_rate * eta_dot;
         let l_vec = p.suspension_point;
-        let hook_jacobian = -rotation * skew(&l_vec) * euler_rate;
+        let hook_jacobian = hook_jacobian(&rotation, &l_vec, &euler_rate);
 
         let n = cable_direction(&sigma);
         let swing_jacobian = swing_jacobian(&sigma);

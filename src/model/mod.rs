@@ -4,6 +4,7 @@
 //! angles, swing angles of the cable relative to NED). Everything is SI, angles in radians.
 
 pub mod dynamics;
+mod fast;
 pub mod kinematics;
 pub mod params;
 pub mod state;
@@ -13,6 +14,7 @@ pub use dynamics::{
     coriolis, energy, forward_dynamics, generalized_force, gravity, mass_matrix, tension, Energy,
     ExternalWrench, ModelError,
 };
+pub use fast::{accelerations, ModelAt};
 pub use kinematics::Kinematics;
 pub use params::{Aero, Params};
 pub use state::{State, Vector8};

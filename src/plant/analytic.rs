@@ -3,7 +3,7 @@
 use nalgebra::Vector3;
 
 use super::{EnergyBalance, Plant, PlantError, PlantInput};
-use crate::model::{self, Kinematics, Params, State, Vector8};
+use crate::model::{self, Kinematics, ModelAt, Params, State, Vector8};
 
 /// The paper's model integrated by RK4, with the input work integrated alongside.
 #[derive(Clone, Debug)]
@@ -12,23 +12,23 @@ pub struct AnalyticPlant {
     state: State,
     input_work: f64,
     tension: Vector3<f64>,
-    /// Load velocity at the current state (for the momentum-balance tension).
-    load_velocity: Vector3<f64>,
+    /// The model's input-independent terms at the current state: the load motion it reports
+    /// and the first stage of the next step.
+    here: ModelAt,
     time: f64,
     steps: u64,
 }
 
-/// Derivative of `(q, q̇, W)`: returns `(q̈, Ẇ)` with `Ẇ = Q·q̇` the input power.
+/// Derivative of `(q, q̇, W)`: returns `(q̈, Ẇ)` with `Ẇ = Q·q̇` the input power, by the
+/// specialised evaluation of the model (`model::ModelAt`: one pass over the state's
+/// trigonometry, a block solve of M), which `tests/model.rs` checks against the dense one.
 fn derivative(
     p: &Params,
     s: &State,
+    wrench: &uosl_controllers::Wrench,
     input: &PlantInput,
 ) -> Result<(Vector8, f64), model::ModelError> {
-    let k = Kinematics::new(p, s);
-    let wrench = p.mixer().wrench(&input.rotor_thrusts);
-    let q_gen = model::generalized_force(p, &k, &wrench, &input.external);
-    let qdd = model::forward_dynamics(p, &k, s, &q_gen)?;
-    Ok((qdd, q_gen.dot(&s.qdot)))
+    ModelAt::stage(p, s).accelerations(p, s, wrench, &input.external)
 }
 
 impl AnalyticPlant {
@@ -36,7 +36,9 @@ impl AnalyticPlant {
     pub fn new(params: Params, initial: State) -> Self {
         let k = Kinematics::new(&params, &initial);
         let zero = PlantInput::default();
-        let tension = match derivative(&params, &initial, &zero) {
+        let still = params.mixer().wrench(&zero.rotor_thrusts);
+        let here = ModelAt::new(&params, &initial);
+        let tension = match derivative(&params, &initial, &still, &zero) {
             Ok((qdd, _)) => model::tension(&params, &k, &qdd, &zero.external),
             Err(_) => Vector3::repeat(f64::NAN),
         };
@@ -45,7 +47,7 @@ impl AnalyticPlant {
             state: initial,
             input_work: 0.0,
             tension,
-            load_velocity: k.load_velocity,
+            here,
             time: 0.0,
             steps: 0,
         }
@@ -58,7 +60,7 @@ impl AnalyticPlant {
             &self.state,
             previous,
             dt,
-            &self.load_velocity,
+            &self.here.load_velocity(),
             self.input_work,
         )
     }
@@ -88,29 +90,34 @@ impl Plant for AnalyticPlant {
         };
         let at =
             |s: &State, v: &Vector8, a: &Vector8, h: f64| State::new(s.q + v * h, s.qdot + a * h);
+        // The rotor wrench is held over the step: mix it once.
+        let wrench = p.mixer().wrench(&input.rotor_thrusts);
         // Classical RK4 on x = (q, q̇, W).
-        let (a1, w1) = derivative(p, &s0, input).map_err(diverged)?;
+        let (a1, w1) = self
+            .here
+            .accelerations(p, &s0, &wrench, &input.external)
+            .map_err(diverged)?;
         let v1 = s0.qdot;
         let s1 = at(&s0, &v1, &a1, 0.5 * dt);
-        let (a2, w2) = derivative(p, &s1, input).map_err(diverged)?;
+        let (a2, w2) = derivative(p, &s1, &wrench, input).map_err(diverged)?;
         let v2 = s1.qdot;
         let s2 = at(&s0, &v2, &a2, 0.5 * dt);
-        let (a3, w3) = derivative(p, &s2, input).map_err(diverged)?;
+        let (a3, w3) = derivative(p, &s2, &wrench, input).map_err(diverged)?;
         let v3 = s2.qdot;
         let s3 = at(&s0, &v3, &a3, dt);
-        let (a4, w4) = derivative(p, &s3, input).map_err(diverged)?;
+        let (a4, w4) = derivative(p, &s3, &wrench, input).map_err(diverged)?;
         let v4 = s3.qdot;
         let h6 = dt / 6.0;
         let next = State::new(
             s0.q + (v1 + (v2 + v3) * 2.0 + v4) * h6,
             s0.qdot + (a1 + (a2 + a3) * 2.0 + a4) * h6,
         );
-        let v_load_1 = Kinematics::new(p, &next).load_velocity;
+        let there = ModelAt::new(p, &next);
         // Mean cable force over the step, by the load's momentum balance (same rule as rapier).
-        self.tension = (v_load_1 - self.load_velocity) * (p.load_mass / dt)
+        self.tension = (there.load_velocity() - self.here.load_velocity()) * (p.load_mass / dt)
             - Vector3::z() * (p.load_mass * p.gravity)
             - input.external.load_force;
-        self.load_velocity = v_load_1;
+        self.here = there;
         self.input_work += (w1 + 2.0 * (w2 + w3) + w4) * h6;
         self.state = next;
         self.steps += 1;
@@ -123,11 +130,11 @@ impl Plant for AnalyticPlant {
     }
 
     fn load_position(&self) -> Vector3<f64> {
-        Kinematics::new(&self.params, &self.state).load_position
+        self.here.load_position()
     }
 
     fn load_velocity(&self) -> Vector3<f64> {
-        self.load_velocity
+        self.here.load_velocity()
     }
 
     fn energy_balance(&self) -> EnergyBalance {

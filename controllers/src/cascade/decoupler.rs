@@ -6,7 +6,7 @@ use nalgebra::ComplexField;
 use nalgebra::{Vector2, Vector3};
 
 use super::{CascadeOptions, Frame, Kappa, ThrustFrom};
-use crate::kinematics::swing_rotation;
+use crate::kinematics::{swing_rotation_of, SwingTrig};
 use crate::{Estimate, VehicleModel};
 
 /// Output of the decoupler.
@@ -41,6 +41,11 @@ pub fn thrust_constraint(fld: &Vector3<f64>, f_min: f64, f_up: f64) -> (Vector3<
 /// Needs `F^r_z < 0` (P2). Returns `(φ_d, θ_d)`.
 pub fn attitude_from_thrust(fr: &Vector3<f64>, psi: f64) -> (f64, f64) {
     let (sp, cp) = psi.sin_cos();
+    attitude_from_thrust_at(fr, sp, cp)
+}
+
+/// [`attitude_from_thrust`] from `sin ψ, cos ψ`.
+fn attitude_from_thrust_at(fr: &Vector3<f64>, sp: f64, cp: f64) -> (f64, f64) {
     let ux = cp * fr.x + sp * fr.y;
     let uy = -sp * fr.x + cp * fr.y;
     let theta = (ux / fr.z).atan();
@@ -56,8 +61,17 @@ pub fn hook_acceleration(
     sigma_dd_v: &Vector2<f64>,
     kappa: f64,
 ) -> Vector3<f64> {
-    let ca = sigma.x.cos();
-    swing_rotation(sigma) * Vector3::new(-l * ca * sigma_dd_v.y, l * sigma_dd_v.x, kappa)
+    hook_acceleration_of(&SwingTrig::new(sigma), l, sigma_dd_v, kappa)
+}
+
+/// [`hook_acceleration`] from the swing angles' sines and cosines.
+fn hook_acceleration_of(
+    sw: &SwingTrig,
+    l: f64,
+    sigma_dd_v: &Vector2<f64>,
+    kappa: f64,
+) -> Vector3<f64> {
+    swing_rotation_of(sw) * Vector3::new(-l * sw.ca * sigma_dd_v.y, l * sigma_dd_v.x, kappa)
 }
 
 pub(crate) fn attitude_and_thrust(
@@ -70,19 +84,19 @@ pub(crate) fn attitude_and_thrust(
     yaw_d: f64,
 ) -> Decoupled {
     let (mq, mp, l) = (v.uav_mass, v.load_mass, v.cable_length);
-    let ca = e.swing_angles.x.cos();
+    let ca = f.sw.ca;
     // (Solveddxi:1): κ, with the centripetal term when exact (F14). D_ξp = 0.
     let mut kappa = (f_td + f.n.dot(&Vector3::z()) * mp * v.gravity) / mp;
     if o.kappa == Kappa::Exact {
         let (ad, bd) = (e.swing_rates.x, e.swing_rates.y);
         kappa += l * (ad * ad + ca * ca * bd * bd);
     }
-    let hook_accel = hook_acceleration(&e.swing_angles, l, sigma_dd_v, kappa);
+    let hook_accel = hook_acceleration_of(&f.sw, l, sigma_dd_v, kappa);
     // (Fld), corrected (F16): the hook is offset, so subtract the velocity part of R̈_b^i L (P7).
     let fld = (hook_accel - f.hook_accel_vel) * mq + f.n * f_td - Vector3::z() * (mq * v.gravity);
     let (fr, mut limited) = thrust_constraint(&fld, o.min_collective, o.max_collective);
-    let psi = e.attitude.z;
-    let (mut phi_d, mut theta_d) = attitude_from_thrust(&fr, psi);
+    // The measured yaw's sine and cosine, from step 0.
+    let (mut phi_d, mut theta_d) = attitude_from_thrust_at(&fr, f.et.sp, f.et.cp);
     let lim = o.max_tilt;
     if phi_d.abs() > lim || theta_d.abs() > lim {
         phi_d = phi_d.clamp(-lim, lim);

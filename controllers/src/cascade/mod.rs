@@ -19,8 +19,8 @@ use nalgebra::ComplexField;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
 
 use crate::kinematics::{
-    body_to_inertial, cable_direction, euler_rate_matrix, euler_rate_matrix_dot, hook_accel_bias,
-    load_velocity, swing_jacobian,
+    cable_direction_of, euler_rate_matrix_dot_of, euler_rate_matrix_of, hook_accel_bias,
+    load_velocity, rotation_of, swing_jacobian_of, EulerTrig, SwingTrig,
 };
 use crate::{Command, Controller, Estimate, Reference, VehicleModel};
 
@@ -204,17 +204,24 @@ pub(crate) struct Frame {
     pub load_velocity: Vector3<f64>,
     /// `R_b^i ((Ṙ_v η̇) × L + ω × (ω × L))`, the velocity part of `R̈_b^i L`.
     pub hook_accel_vel: Vector3<f64>,
+    /// Sines and cosines of the attitude.
+    pub et: EulerTrig,
+    /// Sines and cosines of the swing angles.
+    pub sw: SwingTrig,
 }
 
 impl Frame {
     /// Step 0: kinematics (docs/controller.md 3 step 0, docs/model.md 2.1).
     pub fn new(v: &VehicleModel, e: &Estimate) -> Self {
-        let r = body_to_inertial(&e.attitude);
-        let rv = euler_rate_matrix(&e.attitude);
-        let rv_dot = euler_rate_matrix_dot(&e.attitude, &e.attitude_rates);
+        // The trigonometry of the estimate, once for every matrix of it.
+        let et = EulerTrig::new(&e.attitude);
+        let sw = SwingTrig::new(&e.swing_angles);
+        let r = rotation_of(&et);
+        let rv = euler_rate_matrix_of(&et);
+        let rv_dot = euler_rate_matrix_dot_of(&et, &e.attitude_rates);
         let w = rv * e.attitude_rates;
-        let n = cable_direction(&e.swing_angles);
-        let ns = swing_jacobian(&e.swing_angles);
+        let n = cable_direction_of(&sw);
+        let ns = swing_jacobian_of(&sw);
         let l = v.suspension_point;
         let load_velocity = load_velocity(
             &e.uav_velocity,
@@ -235,6 +242,8 @@ impl Frame {
             ns,
             load_velocity,
             hook_accel_vel,
+            et,
+            sw,
         }
     }
 }
@@ -278,7 +287,7 @@ impl CascadeController {
             _ => Vector2::zeros(),
         };
         // Step 4: middle loop.
-        let sw = swing::virtual_input(&v, &self.gains, e, &outer.swing, &sigma_dot_d);
+        let sw = swing::virtual_input(&v, &self.gains, e, &f.sw, &outer.swing, &sigma_dot_d);
         cmd.swing_accel_cmd = sw.accel_cmd;
         cmd.swing_accel_virtual = sw.accel_virtual;
         cmd.saturated |= sw.guarded;

@@ -24,11 +24,9 @@ pub(crate) struct Outer {
 /// `atan`, not `atan2`: the sign is carried by `F_td < 0` (F20, P3). Needs `F_z < 0` (P2).
 pub fn swing_from_tension(ftd: &Vector3<f64>) -> (Vector2<f64>, f64) {
     let beta = (ftd.x / ftd.z).atan();
-    let alpha = -(ftd.y * beta.cos() / ftd.z).atan();
-    (
-        Vector2::new(alpha, beta),
-        ftd.z / (alpha.cos() * beta.cos()),
-    )
+    let cb = beta.cos();
+    let alpha = -(ftd.y * cb / ftd.z).atan();
+    (Vector2::new(alpha, beta), ftd.z / (alpha.cos() * cb))
 }
 
 pub(crate) fn desired_tension(

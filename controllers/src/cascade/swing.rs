@@ -5,6 +5,7 @@ use nalgebra::ComplexField;
 use nalgebra::Vector2;
 
 use super::{tracking_law, CascadeGains};
+use crate::kinematics::SwingTrig;
 use crate::{Estimate, VehicleModel};
 
 /// Smallest cos α the β row divides by (docs/controller.md P1).
@@ -24,6 +25,7 @@ pub(crate) fn virtual_input(
     v: &VehicleModel,
     g: &CascadeGains,
     e: &Estimate,
+    sw: &SwingTrig,
     sigma_d: &Vector2<f64>,
     sigma_dot_d: &Vector2<f64>,
 ) -> Swing {
@@ -35,10 +37,10 @@ pub(crate) fn virtual_input(
         &e_s,
         &(sigma_dot_d - e.swing_rates),
     );
-    let (sa, ca) = e.swing_angles.x.sin_cos();
+    let (sa, ca) = (sw.sa, sw.ca);
     // P1: the β row divides by cos α; keep it at least 0.05 (|α| ≤ 87°).
     let ca_g = ca.max(MIN_COS);
-    let (sb, cb) = e.swing_angles.y.sin_cos();
+    let (sb, cb) = (sw.sb, sw.cb);
     let (ad, bd) = (e.swing_rates.x, e.swing_rates.y);
     let gl = v.gravity / v.cable_length;
     // σ̈_v = σ̈_cmd + M_σ1⁻¹(C̃_σ q̃̇ + G_σ), D_σ = 0 (docs/controller.md 3 step 4).

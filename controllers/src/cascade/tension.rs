@@ -25,7 +25,7 @@ pub(crate) fn exact(
 ) -> Vector3<f64> {
     let (mq, mp) = (v.uav_mass, v.load_mass);
     let mu = mq * mp / (mq + mp);
-    let ca = e.swing_angles.x.cos();
+    let ca = f.sw.ca;
     let (ad, bd) = (e.swing_rates.x, e.swing_rates.y);
     let thrust = f.r.column(2) * collective;
     let scalar = mu
