@@ -212,20 +212,20 @@ impl Cholesky3 {
     /// definite.
     fn new(a: &Matrix3<f64>) -> Option<Self> {
         let d1 = a[(0, 0)];
-        if !(d1 > 0.0) {
+        if !d1.is_finite() || d1 <= 0.0 {
             return None;
         }
         let l11 = d1.sqrt();
         let l21 = a[(1, 0)] / l11;
         let l31 = a[(2, 0)] / l11;
         let d2 = a[(1, 1)] - l21 * l21;
-        if !(d2 > 0.0) {
+        if !d2.is_finite() || d2 <= 0.0 {
             return None;
         }
         let l22 = d2.sqrt();
         let l32 = (a[(2, 1)] - l31 * l21) / l22;
         let d3 = a[(2, 2)] - l31 * l31 - l32 * l32;
-        if !(d3 > 0.0) {
+        if !d3.is_finite() || d3 <= 0.0 {
             return None;
         }
         Some(Self {
