@@ -599,3 +599,54 @@ fn bench_reports_both_plants_against_the_engine_reference() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("nope.toml"), "{}", stderr(&o));
 }
+
+/// What a killed run left (a partial output directory, a partial `--rrd` file) is removed by the
+/// next run beside it, and a directory uosl did not write is refused rather than overwritten.
+#[test]
+fn stale_partials_are_removed_and_foreign_directories_refused() {
+    let dir = tmpdir("stale");
+    // Above Linux's largest pid (4194304): no such process can exist.
+    let dead = 4_194_305u32;
+    let stale_dir = dir.join(format!(".run.partial-{dead}"));
+    std::fs::create_dir_all(&stale_dir).unwrap();
+    std::fs::write(stale_dir.join("trajectory.csv"), "t\n").unwrap();
+    let stale_rrd = dir.join(format!(".hs.rrd.{dead}.partial"));
+    std::fs::write(&stale_rrd, "x").unwrap();
+    let out = dir.join("run");
+    let rrd = dir.join("hs.rrd");
+    let o = uosl(&[
+        "simulate",
+        "assets/scenarios/hover_swing.toml",
+        "--set",
+        "duration=0.2",
+        "--set",
+        "record.plots=false",
+        "--rrd",
+        rrd.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stale_dir.exists() && !stale_rrd.exists());
+    assert!(out.join("manifest.json").exists() && rrd.exists());
+    // A non-empty directory without a manifest is not ours: refused, and left as it was.
+    let foreign = dir.join("mine");
+    std::fs::create_dir_all(&foreign).unwrap();
+    std::fs::write(foreign.join("notes.txt"), "keep me").unwrap();
+    let o = uosl(&[
+        "simulate",
+        "assets/scenarios/hover_swing.toml",
+        "--set",
+        "duration=0.2",
+        "--out",
+        foreign.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("not written by uosl"), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(foreign.join("notes.txt")).unwrap(),
+        "keep me"
+    );
+}

@@ -54,16 +54,36 @@ impl AtomicFile {
 }
 
 /// The temporary name of `dest` while it is written: `.<name>.<pid>.partial` beside it, one
-/// per process, so concurrent runs into one directory cannot collide.
+/// per process, so concurrent runs into one directory cannot collide. Temporary files of `dest`
+/// left by uosl processes that are gone (killed) are removed on the way.
 pub fn partial_path(dest: &Path) -> anyhow::Result<PathBuf> {
     let name = dest
         .file_name()
-        .with_context(|| format!("{}: not a file name", dest.display()))?;
-    Ok(dest.with_file_name(format!(
-        ".{}.{}.partial",
-        name.to_string_lossy(),
-        std::process::id()
-    )))
+        .with_context(|| format!("{}: not a file name", dest.display()))?
+        .to_string_lossy()
+        .into_owned();
+    let dir = match dest.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if let Ok(entries) = std::fs::read_dir(&dir) {
+        let prefix = format!(".{name}.");
+        for e in entries.flatten() {
+            let file = e.file_name();
+            let Some(pid) = file
+                .to_str()
+                .and_then(|f| f.strip_prefix(&prefix))
+                .and_then(|f| f.strip_suffix(".partial"))
+                .and_then(|p| p.parse::<u32>().ok())
+            else {
+                continue;
+            };
+            if pid != std::process::id() && !output::alive(pid) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+    Ok(dir.join(format!(".{name}.{}.partial", std::process::id())))
 }
 
 /// Renames a finished temporary file to its final name.

@@ -61,8 +61,9 @@ pub struct OutputDir {
     done: bool,
 }
 
-/// True when process `pid` is running (Linux: /proc; elsewhere assume it is).
-fn alive(pid: u32) -> bool {
+/// True when process `pid` is running (Linux: /proc; elsewhere assume it is, and leave its
+/// files alone).
+pub(crate) fn alive(pid: u32) -> bool {
     if cfg!(target_os = "linux") {
         Path::new(&format!("/proc/{pid}")).exists()
     } else {
