@@ -101,10 +101,7 @@ fn controller_updates(c: &mut Criterion) {
         ..Default::default()
     };
     for kind in ControllerKind::all() {
-        let mut ctl = assemble::controllers(cl, &sc, Some(kind))
-            .stages
-            .remove(0)
-            .1;
+        let mut ctl = assemble::controller(cl, &sc, kind).expect("builds");
         c.bench_function(&format!("controller/{}", kind.name()), |b| {
             b.iter(|| ctl.update(black_box(&e), black_box(&r), 1e-3))
         });

@@ -9,8 +9,8 @@ use nalgebra::Vector3;
 
 use crate::config::{ConfigError, Drive, OpenLoopInput, Scenario};
 use crate::drive::{
-    ClosedLoopDriver, ControllerKind, ControllerSchedule, Driver, InputSchedule, InputSegment,
-    OpenLoop, ReferenceProfile, SegmentInput,
+    ClosedLoopDriver, ControllerKind, ControllerSchedule, ControllerSetup, Driver, InputSchedule,
+    InputSegment, LoadTrajectory, OpenLoop, ReferenceProfile, SegmentInput,
 };
 use crate::environment::{
     Actuators, Disturbances, DownwashModel, DragModel, Environment, Sensors, Wind,
@@ -19,6 +19,7 @@ use crate::model::hover_trim;
 use crate::plant::{AnalyticPlant, Plant, PlantKind, RapierPlant};
 use crate::record::rrd::RrdSettings;
 use crate::sim::{sample_ratio, Run, RunTiming};
+use uosl_controllers::VehicleModel;
 
 /// How to run a scenario: what a command may change of the scenario's own settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -161,20 +162,64 @@ fn input_schedule(sc: &Scenario, segments: &[crate::config::OpenLoopSegment]) ->
     InputSchedule { segments }
 }
 
+/// What the controllers of `sc` believe of the vehicle: the true vehicle with the scenario's
+/// `[controller.model]` fields in place (the plant always flies the true one).
+pub fn controller_model(sc: &Scenario) -> VehicleModel {
+    let truth = sc.params.controller_model();
+    match sc.closed_loop() {
+        Some(cl) => cl.model.apply(truth),
+        None => truth,
+    }
+}
+
+/// The believed and the true vehicle, for `metrics.json`, when the scenario tells the
+/// controller something other than the truth.
+pub fn model_record(sc: &Scenario) -> Option<crate::metrics::ModelRecord> {
+    let cl = sc.closed_loop()?;
+    if cl.model.is_truth() {
+        return None;
+    }
+    Some(crate::metrics::ModelRecord {
+        believed: (&controller_model(sc)).into(),
+        truth: (&sc.params.controller_model()).into(),
+    })
+}
+
+/// One controller of `kind` for `sc`, with its gains table, the believed model and, for a
+/// position reference, the position loop.
+pub fn controller(
+    cl: &crate::config::ClosedLoop,
+    sc: &Scenario,
+    kind: ControllerKind,
+) -> Result<Box<dyn uosl_controllers::Controller>, AssembleError> {
+    let setup = ControllerSetup {
+        model: controller_model(sc),
+        options: &cl.options,
+        gains: cl.gains_of(kind),
+        position_loop: cl.position_reference(),
+    };
+    kind.build(&setup).map_err(|reason| {
+        AssembleError::Config(ConfigError::Invalid {
+            file: sc.file.clone(),
+            field: format!("controller.gains.{kind}"),
+            reason,
+        })
+    })
+}
+
 /// The scenario's controllers (with the switch, if any), or `kind` alone for the whole run when
 /// given (what `uosl compare` does), each built for the vehicle the controller believes in.
 pub fn controllers(
     cl: &crate::config::ClosedLoop,
     sc: &Scenario,
     kind: Option<ControllerKind>,
-) -> ControllerSchedule {
-    let model = sc.params.controller_model();
+) -> Result<ControllerSchedule, AssembleError> {
     let first = kind.unwrap_or(cl.controller);
-    let mut s = ControllerSchedule::single(first.build(model, &cl.options));
+    let mut s = ControllerSchedule::single(controller(cl, sc, first)?);
     if let (None, Some(sw)) = (kind, cl.switch) {
-        s.stages.push((sw.at, sw.to.build(model, &cl.options)));
+        s.stages.push((sw.at, controller(cl, sc, sw.to)?));
     }
-    s
+    Ok(s)
 }
 
 /// The run's surroundings: pushes, wind, drag and downwash, and the motors, seeded by the
@@ -200,7 +245,9 @@ pub fn environment(sc: &Scenario) -> Environment {
         params: sc.params.clone(),
         disturbances: Disturbances {
             pushes: d.pushes.clone(),
+            forces: d.forces.clone(),
             wind: d.wind.map(|w| Wind::new(w, sc.seed)),
+            recorded_wind: d.recorded_wind.clone(),
             drag,
             downwash: d.downwash.then_some(DownwashModel {
                 rotor_radius: a.rotor_radius,
@@ -239,9 +286,10 @@ pub fn driver(
                 AssembleError::Options(format!("{}: controller period: {e}", sc.file.display()))
             })?;
             let mut d = ClosedLoopDriver::new(
-                controllers(cl, sc, controller),
+                controllers(cl, sc, controller)?,
                 ReferenceProfile {
                     segments: cl.reference.clone(),
+                    path: cl.trajectory.as_ref().map(LoadTrajectory::new),
                 },
                 every,
                 dt,

@@ -56,9 +56,12 @@ pub fn run_recorded(
 ) -> Result<RunOutput> {
     let mut run = assemble::run(sc, o)?;
     ensure_dir(dir)?;
-    let mut csv = CsvRecorder::create(&dir.join("trajectory.csv"))?;
+    let columns =
+        crate::record::columns::for_run(sc.closed_loop().is_some_and(|c| c.position_reference()));
+    let mut csv = CsvRecorder::create_with(&dir.join("trajectory.csv"), columns.clone())?;
     let mut traj = Trajectory::default();
-    let mut rrd_rec = rrd.map(|r| RrdRecorder::new(r.file, &r.root, &sc.params, r.settings));
+    let mut rrd_rec =
+        rrd.map(|r| RrdRecorder::with_columns(r.file, &r.root, &sc.params, r.settings, columns));
     let mut recorders: Vec<&mut dyn Recorder> = vec![&mut csv, &mut traj];
     if let Some(r) = rrd_rec.as_mut() {
         recorders.push(r);
@@ -78,7 +81,8 @@ pub fn run_recorded(
     if let Some(r) = rrd_rec {
         r.finish().context("recording the .rrd")?;
     }
-    let metrics = run_metrics(&traj.samples, &sc.metrics, &label, o.plant.name());
+    let mut metrics = run_metrics(&traj.samples, &sc.metrics, &label, o.plant.name());
+    metrics.controller_model = assemble::model_record(sc);
     write_atomic(
         &dir.join("metrics.json"),
         serde_json::to_string_pretty(&metrics)?.as_bytes(),

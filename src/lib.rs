@@ -21,3 +21,4 @@ pub mod record;
 pub mod sim;
 pub mod sweep;
 pub mod validate;
+pub mod variants;

@@ -87,6 +87,11 @@ enum Command {
         /// Plant (default: the scenario's `plant.kind`).
         #[arg(long, value_parser = plant_parser())]
         plant: Option<PlantKind>,
+        /// Instead, fly the proposed controller corrected, with each printed form of the paper
+        /// alone and with all of them (docs/controller.md 10); write report.md and
+        /// variants.json.
+        #[arg(long, conflicts_with = "controllers")]
+        variants: bool,
         #[command(flatten)]
         run: RunArgs,
     },
@@ -194,9 +199,22 @@ fn dispatch(cli: Cli) -> Result<()> {
         ),
         Command::Compare {
             scenario,
+            plant,
+            variants: true,
+            run,
+            ..
+        } => compare_variants(
+            &Scenario::load_with(&scenario, &run.set)?,
+            plant,
+            run.out,
+            cli.quiet,
+        ),
+        Command::Compare {
+            scenario,
             controllers,
             plant,
             run,
+            ..
         } => compare(
             &Scenario::load_with(&scenario, &run.set)?,
             controllers,
@@ -423,6 +441,37 @@ fn compare(
         if let Some(p) = rrd_written {
             println!("wrote {}", moved(&p, &dir, &dest).display());
         }
+    }
+    Ok(())
+}
+
+fn compare_variants(
+    sc: &Scenario,
+    plant: Option<PlantKind>,
+    out: Option<PathBuf>,
+    quiet: bool,
+) -> Result<()> {
+    use uosl::variants::{report, run_variants, FailureLimits};
+    let o = run_options(sc, plant, None, None)?;
+    let out = OutputDir::create(&out_dir(out, sc))?;
+    let dir = out.path().to_path_buf();
+    let limits = FailureLimits::default();
+    let bar = progress_bar(quiet, 1);
+    let outcomes = run_variants(sc, &o, &limits, &mut |i, n| {
+        bar.set_length(n as u64);
+        bar.set_position(i as u64);
+    })?;
+    bar.finish_and_clear();
+    let md = report(sc, o.plant.name(), &limits, &outcomes);
+    uosl::record::write_atomic(&dir.join("report.md"), md.as_bytes())?;
+    uosl::record::write_atomic(
+        &dir.join("variants.json"),
+        serde_json::to_string_pretty(&outcomes)?.as_bytes(),
+    )?;
+    let dest = out.finish("compare --variants", &sc.file)?;
+    print!("{md}");
+    if !quiet {
+        println!("\nwrote {}/report.md and variants.json", dest.display());
     }
     Ok(())
 }

@@ -39,6 +39,8 @@ pub enum Signal {
     TensionEst,
     /// Estimate minus truth [N].
     TensionEstErr,
+    /// Distance of the load from its desired position [m] (position references).
+    LoadPosErr,
 }
 
 impl Signal {
@@ -48,6 +50,7 @@ impl Signal {
         match self {
             LoadVx | LoadVy | LoadVz => "m/s",
             TensionTrue | TensionEst | TensionEstErr => "N",
+            LoadPosErr => "m",
             _ => "deg",
         }
     }
@@ -75,6 +78,7 @@ impl Signal {
             TensionTrue => -s.tension(),
             TensionEst => est?,
             TensionEstErr => est? + s.tension(),
+            LoadPosErr => s.load_position_error()?,
         })
     }
 }
@@ -83,11 +87,15 @@ impl Signal {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum MetricKind {
-    /// A step response: `settling_s` (inside ±band·|target| for the rest of the window),
+    /// A step response: `settling_s` (inside ±band·|target − x₀| for the rest of the window,
+    /// x₀ the signal at the window's start),
     /// `overshoot_pct`, `rmse` (about the target, transient included), `final_error`.
     Step,
     /// Statistics over a window: `mean`, `std`, `max_osc` (max |x − mean|), `rms`.
     Window,
+    /// A tracking error over a window: `rmse` (RMS of the signal, an error about zero),
+    /// `max` (largest |x|), `mean`.
+    Error,
 }
 
 /// A metric as written in a scenario (`[[metrics]]`).
@@ -107,7 +115,7 @@ pub struct MetricDef {
     /// Step target (step metrics).
     #[serde(default)]
     pub target: f64,
-    /// Settling band, relative to |target| (default 0.1, the paper's ±10 %).
+    /// Settling band, relative to the step size |target − x₀| (default 0.1, the paper's ±10 %).
     #[serde(default = "default_band")]
     pub band: f64,
     /// The paper's figures, by controller name, then by value name.
@@ -147,7 +155,9 @@ pub fn compute(samples: &[Sample], m: &MetricDef) -> MetricValue {
     match m.kind {
         MetricKind::Step => {
             let x0 = xs.first().map(|x| x.1).unwrap_or(f64::NAN);
-            let band = m.band * m.target.abs();
+            // The band is relative to the step, from the window's first value to the target
+            // (python-control's `step_info`), so a step back to zero settles too.
+            let band = m.band * (m.target - x0).abs();
             // Last sample outside the band; settled just after it.
             let last_out = xs.iter().rposition(|(_, x)| (x - m.target).abs() > band);
             let settling = match last_out {
@@ -176,6 +186,14 @@ pub fn compute(samples: &[Sample], m: &MetricDef) -> MetricValue {
                 "final_error",
                 xs.last().map(|x| x.1 - m.target).unwrap_or(f64::NAN),
             );
+        }
+        MetricKind::Error => {
+            values.insert(
+                "rmse",
+                (xs.iter().map(|x| x.1 * x.1).sum::<f64>() / n).sqrt(),
+            );
+            values.insert("max", xs.iter().map(|x| x.1.abs()).fold(f64::NAN, f64::max));
+            values.insert("mean", xs.iter().map(|x| x.1).sum::<f64>() / n);
         }
         MetricKind::Window => {
             let mean = xs.iter().map(|x| x.1).sum::<f64>() / n;
@@ -214,6 +232,52 @@ pub struct RunMetrics {
     pub swing_rms_beta_deg: f64,
     /// Largest |φ|, |θ| over the run [deg].
     pub max_tilt_deg: f64,
+    /// What the controller believed of the vehicle, beside the truth, when it was told
+    /// something else (`[controller.model]`); absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub controller_model: Option<ModelRecord>,
+}
+
+/// The vehicle values a controller may be told wrong (SI units).
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct ModelValues {
+    /// UAV mass [kg].
+    pub uav_mass: f64,
+    /// UAV inertia [kg·m²].
+    pub uav_inertia: [f64; 3],
+    /// Load mass [kg].
+    pub load_mass: f64,
+    /// Cable length [m].
+    pub cable_length: f64,
+    /// Hook offset L [m], body FRD.
+    pub suspension_point: [f64; 3],
+    /// Rotor arm [m].
+    pub arm_length: f64,
+    /// Torque/thrust ratio [m].
+    pub torque_ratio: f64,
+}
+
+impl From<&uosl_controllers::VehicleModel> for ModelValues {
+    fn from(v: &uosl_controllers::VehicleModel) -> Self {
+        Self {
+            uav_mass: v.uav_mass,
+            uav_inertia: v.uav_inertia.into(),
+            load_mass: v.load_mass,
+            cable_length: v.cable_length,
+            suspension_point: v.suspension_point.into(),
+            arm_length: v.arm_length,
+            torque_ratio: v.torque_ratio,
+        }
+    }
+}
+
+/// The believed vehicle and the true one.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct ModelRecord {
+    /// What the controller was told.
+    pub believed: ModelValues,
+    /// The vehicle the plant flies.
+    pub truth: ModelValues,
 }
 
 /// Computes a run's metrics.
@@ -241,5 +305,6 @@ pub fn run_metrics(
             .iter()
             .map(|s| s.state.q[3].abs().max(s.state.q[4].abs()).to_degrees())
             .fold(0.0, f64::max),
+        controller_model: None,
     }
 }

@@ -660,6 +660,7 @@ pub fn summary(name: &str, rows: &[Row], dir: &Path) -> Result<String> {
             );
         }
     }
+    by_value(&mut s, rows, &controllers);
     let failures: Vec<&Row> = rows.iter().filter(|r| !r.success).collect();
     if !failures.is_empty() {
         let _ = writeln!(s, "\nFailures (first 20):\n");
@@ -701,6 +702,82 @@ pub fn summary(name: &str, rows: &[Row], dir: &Path) -> Result<String> {
         let _ = writeln!(s, "\n![swing RMS](summary.png)");
     }
     Ok(s)
+}
+
+/// Most distinct values a varied field may have to get its own table in `summary.md`.
+const MAX_TABLE_VALUES: usize = 24;
+
+/// For each varied field with few distinct values (a grid): per value and controller, the
+/// success rate and the medians of swing RMS β and of the first step metric's RMSE over every
+/// run at that value (all other fields varying), so the table shows how each controller
+/// degrades along that field.
+fn by_value(s: &mut String, rows: &[Row], controllers: &[String]) {
+    use std::fmt::Write;
+    let Some(first) = rows.first() else { return };
+    let step_rmse = first
+        .metrics
+        .iter()
+        .map(|(n, _)| n.clone())
+        .find(|n| n.ends_with(".rmse"));
+    for (fi, (field, _)) in first.values.iter().enumerate() {
+        let mut values: Vec<String> = Vec::new();
+        for r in rows {
+            if let Some((_, v)) = r.values.get(fi) {
+                if !values.contains(v) {
+                    values.push(v.clone());
+                }
+            }
+        }
+        if values.len() < 2 || values.len() > MAX_TABLE_VALUES {
+            continue;
+        }
+        values.sort_by(|a, b| match (scalar_of(a), scalar_of(b)) {
+            (Some(x), Some(y)) => x.total_cmp(&y),
+            _ => a.cmp(b),
+        });
+        let _ = writeln!(s, "\n## By `{field}`\n");
+        let _ = write!(s, "| {field} |");
+        let mut rule = String::from("|---|");
+        for c in controllers {
+            let _ = write!(s, " {c}: success | {c}: swing RMS β p50 [deg] |");
+            rule.push_str("---|---|");
+            if let Some(m) = &step_rmse {
+                let _ = write!(s, " {c}: {m} p50 |");
+                rule.push_str("---|");
+            }
+        }
+        let _ = writeln!(s, "\n{rule}");
+        for v in &values {
+            let _ = write!(s, "| {v} |");
+            for c in controllers {
+                let at: Vec<&Row> = rows
+                    .iter()
+                    .filter(|r| &r.controller == c && r.values.get(fi).map(|x| &x.1) == Some(v))
+                    .collect();
+                let ok = at.iter().filter(|r| r.success).count();
+                let median = |name: &str| {
+                    let mut x: Vec<f64> = at
+                        .iter()
+                        .filter(|r| r.success)
+                        .filter_map(|r| r.metrics.iter().find(|(n, _)| n == name)?.1)
+                        .filter(|x| x.is_finite())
+                        .collect();
+                    x.sort_by(f64::total_cmp);
+                    percentile(&x, 50.0)
+                };
+                let _ = write!(
+                    s,
+                    " {:.0} % | {:.3} |",
+                    100.0 * ok as f64 / at.len().max(1) as f64,
+                    median("swing_rms_beta_deg")
+                );
+                if let Some(m) = &step_rmse {
+                    let _ = write!(s, " {:.3} |", median(m));
+                }
+            }
+            s.push('\n');
+        }
+    }
 }
 
 /// A number from a varied value: the value itself, or a vector's norm.

@@ -16,7 +16,7 @@ const LAYERS: &[&[&str]] = &[
     &["sim"],
     &["config"],
     &["assemble"],
-    &["experiment", "validate", "bench"],
+    &["experiment", "validate", "bench", "variants"],
     &["sweep"],
 ];
 

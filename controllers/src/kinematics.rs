@@ -238,6 +238,19 @@ pub fn hook_accel_bias(
     hook_acceleration(r, &(rv_dot * eta_dot), w, offset)
 }
 
+/// The load's position `ξ_p = ξ_q + R_b^i L + l n` (docs/model.md 2.1), from the UAV position,
+/// `r = R_b^i`, the offset `L`, the cable direction `n` and the cable length `l`.
+#[inline]
+pub fn load_position(
+    uav_position: &Vector3<f64>,
+    r: &Matrix3<f64>,
+    offset: &Vector3<f64>,
+    n: &Vector3<f64>,
+    cable_length: f64,
+) -> Vector3<f64> {
+    (uav_position + r * offset) + n * cable_length
+}
+
 /// The load's velocity `ξ̇_p = ξ̇_q + R_b^i (ω × L) + l N_σ σ̇` (docs/model.md 2.1), from the
 /// UAV velocity, `r = R_b^i`, the body rate `ω`, the offset `L`, `ns = N_σ`, the swing rates and
 /// the cable length `l`.

@@ -8,11 +8,14 @@
 
 pub mod baselines;
 pub mod cascade;
+pub mod gains;
 pub mod kinematics;
 pub mod mixer;
+pub mod position;
 
 pub use cascade::{CascadeController, CascadeGains, CascadeOptions};
-pub use mixer::{Mixer, Wrench, ROTOR_YAW_SIGN};
+pub use gains::{GainError, GainInfo, Tunable};
+pub use mixer::{Mixer, MixerInverse, Wrench, ROTOR_YAW_SIGN};
 
 use nalgebra::{Vector2, Vector3};
 
@@ -70,6 +73,10 @@ pub struct Reference {
     pub load_velocity: Vector3<f64>,
     /// Desired load acceleration `ξ̈_pd` [m/s²] (the paper uses 0).
     pub load_acceleration: Vector3<f64>,
+    /// Desired load position `ξ_pd` [m], NED, when the reference is a position or a trajectory:
+    /// a [`position::LoadPositionLoop`] then adds its feedback to `load_velocity` (which holds
+    /// the trajectory's velocity as feedforward). `None`: a velocity reference (the paper's).
+    pub load_position: Option<Vector3<f64>>,
     /// Desired yaw `ψ_d` [rad].
     pub yaw: f64,
     /// Desired attitude `η_d` [rad], used when the outer and middle loops are off (E1).

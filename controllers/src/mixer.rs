@@ -13,6 +13,20 @@ pub struct Mixer {
     pub arm_projection: f64,
     /// `c_q` [m]: yaw reaction torque per newton of thrust.
     pub torque_ratio: f64,
+    /// Which closed form [`Mixer::thrusts`] uses.
+    pub inverse: MixerInverse,
+}
+
+/// The closed form of the allocation's inverse (docs/controller.md F22).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MixerInverse {
+    /// `A⁻¹`, exact (default).
+    #[default]
+    Exact,
+    /// The paper's printed form, `l_rb = √2 c_q l_r`: its `F_l` and `τ_z` columns are `1/l_r`
+    /// times too large (4.44× for `l_r = 0.225 m`); roll and pitch are right. For showing what
+    /// the typo does, never for flying.
+    Paper,
 }
 
 /// Collective thrust and body torque, the `u` of the model.
@@ -33,7 +47,13 @@ impl Mixer {
         Self {
             arm_projection: arm_length / core::f64::consts::SQRT_2,
             torque_ratio,
+            inverse: MixerInverse::Exact,
         }
+    }
+
+    /// The same mixer with another closed-form inverse.
+    pub fn with_inverse(self, inverse: MixerInverse) -> Self {
+        Self { inverse, ..self }
     }
 
     /// Body-frame positions `(x_i, y_i, 0)` [m] of the four rotor axes (rotor plane at CoM height).
@@ -71,6 +91,9 @@ impl Mixer {
     /// Exact inverse `F = A⁻¹ u`, using that the rows of `A` are orthogonal:
     /// `A⁻¹ = Aᵀ diag(1/4, 1/(4 l_ra²), 1/(4 l_ra²), 1/(4 c_q²))` (docs/controller.md 3 step 15, fixes F22).
     pub fn thrusts(&self, wrench: &Wrench) -> [f64; 4] {
+        if self.inverse == MixerInverse::Paper {
+            return self.printed_thrusts(wrench);
+        }
         let a = self.arm_projection;
         let c = self.torque_ratio;
         let f = -wrench.collective / 4.0;
@@ -82,6 +105,28 @@ impl Mixer {
             f + tx - ty + tz,
             f + tx + ty - tz,
             f - tx - ty - tz,
+        ]
+    }
+}
+
+impl Mixer {
+    /// The paper's printed closed form (F22), term by term:
+    /// `F_1 = ((−(√2/2) F_l − τ_x + τ_y) c_q/2 + (√2/4) τ_z)/l_rb`, `l_rb = √2 c_q l_r`, and
+    /// the other rotors with the printed signs.
+    fn printed_thrusts(&self, wrench: &Wrench) -> [f64; 4] {
+        let s2 = core::f64::consts::SQRT_2;
+        let c = self.torque_ratio;
+        let l_r = self.arm_projection * s2;
+        let l_rb = s2 * c * l_r;
+        let (fl, t) = (wrench.collective, wrench.torque);
+        let row = |sx: f64, sy: f64, sz: f64| {
+            ((-s2 / 2.0 * fl + sx * t.x + sy * t.y) * c / 2.0 + sz * s2 / 4.0 * t.z) / l_rb
+        };
+        [
+            row(-1.0, 1.0, 1.0),
+            row(1.0, -1.0, 1.0),
+            row(1.0, 1.0, -1.0),
+            row(-1.0, -1.0, -1.0),
         ]
     }
 }
@@ -119,7 +164,14 @@ pub fn saturate(
         let c = want.clamp(-lo, f_max - hi);
         Some([d[0] + c, d[1] + c, d[2] + c, d[3] + c])
     };
-    let want = -collective / 4.0;
+    // Per-rotor share of the collective, from the mixer's own inverse (−F_l/4 when exact).
+    let want = match mixer.inverse {
+        MixerInverse::Exact => -collective / 4.0,
+        MixerInverse::Paper => mixer.thrusts(&Wrench {
+            collective,
+            torque: Vector3::zeros(),
+        })[0],
+    };
     if let Some(out) = fit(&parts(torque), want) {
         return (out, true);
     }

@@ -23,6 +23,16 @@ pub enum ConfigError {
         /// The parser's message, which names the key and shows the line.
         message: String,
     },
+    /// A line of a data file (a CSV time series) that cannot be used.
+    #[error("{}:{line}: {reason}", file.display())]
+    Line {
+        /// The file.
+        file: PathBuf,
+        /// Its line (1-based).
+        line: u64,
+        /// Why.
+        reason: String,
+    },
     /// A field has a value outside its range.
     #[error("{}: field `{field}`: {reason}", file.display())]
     Invalid {

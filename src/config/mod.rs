@@ -12,6 +12,7 @@ mod scenario;
 mod schema;
 mod set;
 mod sweep;
+mod table;
 mod vehicle;
 
 use std::path::PathBuf;
@@ -43,12 +44,14 @@ pub fn read_results(file: &std::path::Path) -> Result<String, ConfigError> {
     error::read_text_limited(file, MAX_RESULTS_BYTES)
 }
 
-use crate::drive::{ControllerKind, ReferenceSegment};
-use crate::environment::{ActuatorSettings, Push, SensorSettings, WindSettings};
+use crate::drive::{ControllerKind, LoadPathSettings, NamedGains, ReferenceSegment};
+use crate::environment::{
+    ActuatorSettings, Push, RecordedForce, SensorSettings, TimeSeries, WindSettings,
+};
 use crate::metrics::MetricDef;
 use crate::model::{Params, State};
 use crate::plant::{PlantKind, RapierOptions};
-use uosl_controllers::CascadeOptions;
+use uosl_controllers::{CascadeOptions, VehicleModel};
 
 /// A loaded and validated scenario: everything one run needs, in SI units and radians.
 #[derive(Clone, Debug)]
@@ -119,6 +122,7 @@ pub struct PlantSettings {
 
 /// What decides the rotor thrusts of a run.
 #[derive(Clone, Debug)]
+#[allow(clippy::large_enum_variant)] // one per scenario: its size does not matter
 pub enum Drive {
     /// An open-loop input schedule.
     OpenLoop(Vec<OpenLoopSegment>),
@@ -173,6 +177,74 @@ pub struct ClosedLoop {
     pub options: CascadeOptions,
     /// The reference, as segments in time order.
     pub reference: Vec<ReferenceSegment>,
+    /// A load trajectory for the position loop (`[trajectory]`).
+    pub trajectory: Option<LoadPathSettings>,
+    /// Gains set by name, per controller (`[controller.gains]`); the rest keep their defaults.
+    pub gains: Vec<(ControllerKind, NamedGains)>,
+    /// What the controllers believe of the vehicle (`[controller.model]`).
+    pub model: BelievedModel,
+}
+
+impl ClosedLoop {
+    /// The gains set for `kind` (empty: all defaults).
+    pub fn gains_of(&self, kind: ControllerKind) -> &[(String, Vec<f64>)] {
+        self.gains
+            .iter()
+            .find(|(k, _)| *k == kind)
+            .map(|(_, g)| g.as_slice())
+            .unwrap_or(&[])
+    }
+
+    /// True when the reference is a load position (segments with `load_position`, or a
+    /// trajectory): the controllers then fly inside the position loop.
+    pub fn position_reference(&self) -> bool {
+        self.trajectory.is_some()
+            || self
+                .reference
+                .iter()
+                .any(|s| s.reference.load_position.is_some())
+    }
+}
+
+/// `[controller.model]`: what the controller believes of the vehicle, field by field; `None`
+/// is the vehicle's true value. The plant always flies the true vehicle.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BelievedModel {
+    /// UAV mass [kg].
+    pub uav_mass: Option<f64>,
+    /// UAV principal inertia [kg·m²].
+    pub uav_inertia: Option<Vector3<f64>>,
+    /// Load mass [kg].
+    pub load_mass: Option<f64>,
+    /// Cable length [m].
+    pub cable_length: Option<f64>,
+    /// Hook offset `L` [m], body FRD.
+    pub suspension_point: Option<Vector3<f64>>,
+    /// Rotor arm [m].
+    pub arm_length: Option<f64>,
+    /// Rotor torque/thrust ratio [m].
+    pub torque_ratio: Option<f64>,
+}
+
+impl BelievedModel {
+    /// True when the controller believes the truth in every field.
+    pub fn is_truth(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// The controller's vehicle model: `truth` with every believed field replaced.
+    pub fn apply(&self, truth: VehicleModel) -> VehicleModel {
+        VehicleModel {
+            uav_mass: self.uav_mass.unwrap_or(truth.uav_mass),
+            uav_inertia: self.uav_inertia.unwrap_or(truth.uav_inertia),
+            load_mass: self.load_mass.unwrap_or(truth.load_mass),
+            cable_length: self.cable_length.unwrap_or(truth.cable_length),
+            suspension_point: self.suspension_point.unwrap_or(truth.suspension_point),
+            arm_length: self.arm_length.unwrap_or(truth.arm_length),
+            torque_ratio: self.torque_ratio.unwrap_or(truth.torque_ratio),
+            ..truth
+        }
+    }
 }
 
 /// Disturbances of a run.
@@ -180,8 +252,12 @@ pub struct ClosedLoop {
 pub struct DisturbanceSettings {
     /// Pushes on the load or the UAV.
     pub pushes: Vec<Push>,
+    /// Recorded forces and torques (`[[disturbances.force_file]]`).
+    pub forces: Vec<RecordedForce>,
     /// Mean wind and Dryden turbulence.
     pub wind: Option<WindSettings>,
+    /// A recorded wind at the UAV (`[wind] file`), replacing the wind model.
+    pub recorded_wind: Option<TimeSeries<3>>,
     /// Drag on the UAV (linear) and the load (quadratic), relative to the air.
     pub drag: bool,
     /// Rotor downwash on the load (acts through the load's drag).

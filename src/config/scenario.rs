@@ -2,20 +2,26 @@
 
 use std::path::Path;
 
-use nalgebra::{Vector2, Vector3};
+use nalgebra::{SVector, Vector2, Vector3};
 use serde::Deserialize;
 
 use super::error::{check_numbers, read_table, Checker, ConfigError};
 use super::schema::{
-    ControllerSpec, FormSpec, InitialSpec, InputSpec, ReferenceSpec, ScenarioFile, SensorSpec,
-    ThrustFromSpec, VelocityGainSpec,
+    CTermSpec, ControllerModelSpec, ControllerSpec, CorrectionSpec, FormSpec, FrameSpec,
+    InitialSpec, InputSpec, PathKindSpec, ReferenceSpec, ScenarioFile, SensorSpec, ThrustFromSpec,
+    TrajectorySpec, VelocityGainSpec,
 };
+use super::table::{read_series, SeriesColumns};
 use super::{
-    set_path, ClosedLoop, ControllerSwitch, DisturbanceSettings, Drive, OpenLoopInput,
-    OpenLoopSegment, PlantSettings, RecordSettings, Scenario,
+    set_path, BelievedModel, ClosedLoop, ControllerSwitch, DisturbanceSettings, Drive,
+    OpenLoopInput, OpenLoopSegment, PlantSettings, RecordSettings, Scenario,
 };
-use crate::drive::ReferenceSegment;
-use crate::environment::{Push, SensorChannel, SensorSettings};
+use crate::drive::{
+    ControllerKind, LoadPathSettings, NamedGains, PathKind, PathRow, ReferenceSegment,
+};
+use crate::environment::{
+    ForceFrame, Push, PushTarget, RecordedForce, SensorChannel, SensorSettings, TimeSeries,
+};
 use crate::model::{Params, State, Vector8};
 use crate::sim::sample_ratio;
 
@@ -147,6 +153,86 @@ impl Scenario {
                 target: p.body,
             });
         }
+        let dir = file.parent().unwrap_or(Path::new("."));
+        let mut recorded_wind = None;
+        if let Some(w) = &spec.wind {
+            if let Some(f) = &w.file {
+                if w.mean != [0.0; 3] || w.turbulence_w20 != 0.0 {
+                    return Err(c.fail(
+                        "wind.file",
+                        "a recorded wind replaces the wind model: give either `file` or `mean`/`turbulence_w20`",
+                    ));
+                }
+                let rows = read_series(
+                    &dir.join(f),
+                    &SeriesColumns {
+                        required: &["wx", "wy", "wz"],
+                        optional: &[],
+                    },
+                    false,
+                )?;
+                recorded_wind = Some(TimeSeries {
+                    times: rows.iter().map(|r| r.t).collect(),
+                    values: rows
+                        .iter()
+                        .map(|r| Vector3::new(r.values[0], r.values[1], r.values[2]))
+                        .collect(),
+                });
+            }
+        }
+        let mut forces = Vec::with_capacity(spec.disturbances.force_file.len());
+        for (i, ff) in spec.disturbances.force_file.iter().enumerate() {
+            let field = format!("disturbances.force_file[{i}]");
+            if ff.body == PushTarget::Load && ff.frame == FrameSpec::Body {
+                return Err(c.fail(
+                    format!("{field}.frame"),
+                    "body axes are the UAV's: a force on the load is given in NED",
+                ));
+            }
+            let path = dir.join(&ff.file);
+            let rows = read_series(
+                &path,
+                &SeriesColumns {
+                    required: &["fx", "fy", "fz"],
+                    optional: &[&["tx", "ty", "tz"]],
+                },
+                true,
+            )?;
+            if ff.body == PushTarget::Load && !rows[0].groups[0].is_empty() {
+                return Err(ConfigError::Line {
+                    file: path,
+                    line: 1,
+                    reason:
+                        "torque columns (tx, ty, tz) act on the UAV only; this file pushes the load"
+                            .into(),
+                });
+            }
+            forces.push(RecordedForce {
+                series: TimeSeries {
+                    times: rows.iter().map(|r| r.t).collect(),
+                    values: rows
+                        .iter()
+                        .map(|r| {
+                            let t = r.groups[0].as_slice();
+                            let t = if t.is_empty() { &[0.0; 3][..] } else { t };
+                            SVector::<f64, 6>::from_column_slice(&[
+                                r.values[0],
+                                r.values[1],
+                                r.values[2],
+                                t[0],
+                                t[1],
+                                t[2],
+                            ])
+                        })
+                        .collect(),
+                },
+                target: ff.body,
+                frame: match ff.frame {
+                    FrameSpec::Ned => ForceFrame::Ned,
+                    FrameSpec::Body => ForceFrame::Body,
+                },
+            });
+        }
         if let Some(w) = &spec.wind {
             c.finite_all("wind.mean", &w.mean)?;
             c.finite("wind.turbulence_w20", w.turbulence_w20)?;
@@ -184,6 +270,9 @@ impl Scenario {
                 if !spec.reference.is_empty() {
                     return Err(c.fail("reference", "a reference needs a [controller]"));
                 }
+                if spec.trajectory.is_some() {
+                    return Err(c.fail("trajectory", "a trajectory needs a [controller]"));
+                }
                 Drive::OpenLoop(input_schedule(&c, &spec.inputs, spec.duration)?)
             }
             Some(ctrl) => {
@@ -193,7 +282,14 @@ impl Scenario {
                         "give either open-loop [[inputs]] or a [controller], not both",
                     ));
                 }
-                let cl = closed_loop(&c, ctrl, &spec.reference, &params)?;
+                let cl = closed_loop(
+                    &c,
+                    ctrl,
+                    &spec.reference,
+                    spec.trajectory.as_ref(),
+                    dir,
+                    &params,
+                )?;
                 sample_ratio(1.0 / cl.rate_hz, dt)
                     .map_err(|e| c.fail("controller.rate_hz", format!("controller period: {e}")))?;
                 Drive::ClosedLoop(cl)
@@ -218,7 +314,13 @@ impl Scenario {
             drive,
             disturbances: DisturbanceSettings {
                 pushes,
-                wind: spec.wind,
+                forces,
+                wind: spec
+                    .wind
+                    .as_ref()
+                    .filter(|w| w.file.is_none())
+                    .map(|w| w.settings()),
+                recorded_wind,
                 drag: spec.disturbances.drag,
                 downwash: spec.disturbances.downwash,
             },
@@ -427,10 +529,13 @@ fn closed_loop(
     c: &Checker,
     s: &ControllerSpec,
     refs: &[ReferenceSpec],
+    trajectory: Option<&TrajectorySpec>,
+    dir: &Path,
     params: &Params,
 ) -> Result<ClosedLoop, ConfigError> {
     use uosl_controllers::cascade::{
-        DesiredRates, Kappa, TensionEstimate, ThrustFrom, VelocityGain,
+        CableTorque, DesiredRates, Kappa, OuterCTerm, SwingLoopC, TensionEstimate, ThrustFrom,
+        VelocityGain,
     };
     c.positive("controller.rate_hz", s.rate_hz)?;
     c.within("controller.rate_hz", s.rate_hz, 0.0, 1e7, "Hz")?;
@@ -535,7 +640,25 @@ fn closed_loop(
         max_swing: s.max_swing_deg.to_radians(),
         max_tilt: s.max_tilt_deg.to_radians(),
         outer_every,
+        cable_torque: match s.cable_torque {
+            CorrectionSpec::Corrected => CableTorque::Corrected,
+            CorrectionSpec::Paper => CableTorque::Paper,
+        },
+        swing_loop_c: match s.swing_loop_c {
+            CorrectionSpec::Corrected => SwingLoopC::Corrected,
+            CorrectionSpec::Paper => SwingLoopC::Paper,
+        },
+        outer_c_term: match s.outer_c_term {
+            CTermSpec::Dropped => OuterCTerm::Dropped,
+            CTermSpec::Paper => OuterCTerm::Paper,
+        },
+        mixer: match s.mixer {
+            FormSpec::Exact => uosl_controllers::MixerInverse::Exact,
+            FormSpec::Paper => uosl_controllers::MixerInverse::Paper,
+        },
     };
+    let gains = gain_tables(c, s)?;
+    let model = believed_model(c, &s.model)?;
     let mut segments = Vec::with_capacity(refs.len().max(1));
     let mut t_prev = f64::NEG_INFINITY;
     for (i, r) in refs.iter().enumerate() {
@@ -562,10 +685,33 @@ fn closed_loop(
         c.within(&f("ramp_s"), ramp, 0.0, 1e6, "s")?;
         let mut attitude = Vector3::from(r.attitude_deg).map(f64::to_radians);
         attitude.z = r.yaw_deg.to_radians();
+        if let Some(p) = r.load_position {
+            c.finite_all(&f("load_position"), &p)?;
+            c.bounded_all(&f("load_position"), &p, 1e5, "m")?;
+            if r.load_velocity != [0.0; 3] {
+                return Err(c.fail(
+                    f("load_velocity"),
+                    "a segment holding a load_position moves there along its ramp: give no load_velocity",
+                ));
+            }
+        }
+        if trajectory.is_some() && (r.load_position.is_some() || r.load_velocity != [0.0; 3]) {
+            return Err(c.fail(
+                f("load_position"),
+                "with a [trajectory], the reference segments give yaw and attitude only",
+            ));
+        }
+        if i > 0 && r.load_position.is_some() != refs[0].load_position.is_some() {
+            return Err(c.fail(
+                f("load_position"),
+                "give a load_position in every reference segment or in none",
+            ));
+        }
         segments.push(ReferenceSegment {
             t_start: t0,
             ramp,
             reference: uosl_controllers::Reference {
+                load_position: r.load_position.map(Vector3::from),
                 load_velocity: Vector3::from(r.load_velocity),
                 yaw: r.yaw_deg.to_radians(),
                 attitude,
@@ -583,11 +729,236 @@ fn closed_loop(
             ..Default::default()
         });
     }
+    let trajectory = match trajectory {
+        Some(t) => Some(load_path(c, t, dir)?),
+        None => None,
+    };
     Ok(ClosedLoop {
         controller: s.kind,
         switch,
         rate_hz: s.rate_hz,
         options,
         reference: segments,
+        trajectory,
+        gains,
+        model,
     })
+}
+
+/// A gain value: a number or an array of numbers.
+fn gain_value(c: &Checker, field: &str, v: &toml::Value) -> Result<Vec<f64>, ConfigError> {
+    let num = |x: &toml::Value| match x {
+        toml::Value::Float(f) => Some(*f),
+        toml::Value::Integer(i) => Some(*i as f64),
+        _ => None,
+    };
+    match v {
+        toml::Value::Array(a) => a
+            .iter()
+            .map(|x| {
+                num(x).ok_or_else(|| c.fail(field, "a gain is a number or an array of numbers"))
+            })
+            .collect(),
+        x => num(x)
+            .map(|f| vec![f])
+            .ok_or_else(|| c.fail(field, "a gain is a number or an array of numbers")),
+    }
+}
+
+/// `[controller.gains]`: flat keys are gains of the controller in use (`kind`); a sub-table
+/// named after a controller (`[controller.gains.geometric]`) holds that controller's gains, for
+/// `compare`, a switch or `--controller`. Each gain is checked against its controller's table.
+fn gain_tables(
+    c: &Checker,
+    s: &ControllerSpec,
+) -> Result<Vec<(ControllerKind, NamedGains)>, ConfigError> {
+    let mut out: Vec<(ControllerKind, NamedGains)> = Vec::new();
+    let mut add = |kind: ControllerKind, field: String, name: &str, v: &toml::Value| {
+        let value = gain_value(c, &field, v)?;
+        kind.check_gain(name, &value)
+            .map_err(|e| c.fail(&field, e))?;
+        let i = match out.iter().position(|(k, _)| *k == kind) {
+            Some(i) => i,
+            None => {
+                out.push((kind, Vec::new()));
+                out.len() - 1
+            }
+        };
+        out[i].1.push((name.to_string(), value));
+        Ok::<(), ConfigError>(())
+    };
+    let has_flat = s.gains.values().any(|v| !v.is_table());
+    for (key, v) in &s.gains {
+        match (v, ControllerKind::from_name(key)) {
+            (toml::Value::Table(t), Some(kind)) => {
+                if kind == s.kind && has_flat {
+                    return Err(c.fail(
+                        format!("controller.gains.{key}"),
+                        format!("`{key}` is the controller in use: give its gains either directly in [controller.gains] or in [controller.gains.{key}], not both"),
+                    ));
+                }
+                for (name, g) in t {
+                    add(kind, format!("controller.gains.{key}.{name}"), name, g)?;
+                }
+            }
+            (toml::Value::Table(_), None) => {
+                return Err(c.fail(
+                    format!("controller.gains.{key}"),
+                    format!(
+                        "no controller `{key}`: a sub-table of [controller.gains] is named after one of {}",
+                        ControllerKind::names()
+                    ),
+                ))
+            }
+            (g, _) => add(s.kind, format!("controller.gains.{key}"), key, g)?,
+        }
+    }
+    Ok(out)
+}
+
+/// `[controller.model]`, each field in the vehicle file's physical range.
+fn believed_model(c: &Checker, m: &ControllerModelSpec) -> Result<BelievedModel, ConfigError> {
+    use super::vehicle::{CABLE_RANGE, LOAD_MASS_RANGE, MASS_RANGE};
+    let scalar = |field: &str, v: Option<f64>, lo: f64, hi: f64, unit: &str| {
+        v.map(|x| {
+            c.positive(field, x)?;
+            c.within(field, x, lo, hi, unit)
+        })
+        .transpose()
+    };
+    let uav_inertia = match m.uav_inertia {
+        Some(i) => {
+            for (k, x) in i.iter().enumerate() {
+                let f = format!("controller.model.uav_inertia[{k}]");
+                c.positive(&f, *x)?;
+                c.within(&f, *x, 1e-9, 1e4, "kg·m²")?;
+            }
+            Some(Vector3::from(i))
+        }
+        None => None,
+    };
+    let suspension_point = match m.suspension_point {
+        Some(l) => {
+            c.finite_all("controller.model.suspension_point", &l)?;
+            c.bounded_all("controller.model.suspension_point", &l, 100.0, "m")?;
+            Some(Vector3::from(l))
+        }
+        None => None,
+    };
+    Ok(BelievedModel {
+        uav_mass: scalar(
+            "controller.model.uav_mass",
+            m.uav_mass,
+            MASS_RANGE.0,
+            MASS_RANGE.1,
+            "kg",
+        )?,
+        uav_inertia,
+        load_mass: scalar(
+            "controller.model.load_mass",
+            m.load_mass,
+            LOAD_MASS_RANGE.0,
+            LOAD_MASS_RANGE.1,
+            "kg",
+        )?,
+        cable_length: scalar(
+            "controller.model.cable_length",
+            m.cable_length,
+            CABLE_RANGE.0,
+            CABLE_RANGE.1,
+            "m",
+        )?,
+        suspension_point,
+        arm_length: scalar("controller.model.arm_length", m.arm_length, 1e-3, 1e2, "m")?,
+        torque_ratio: scalar(
+            "controller.model.torque_ratio",
+            m.torque_ratio,
+            1e-6,
+            10.0,
+            "m",
+        )?,
+    })
+}
+
+/// Most waypoints of a `[trajectory]` (its minimum-snap system has 8 unknowns per leg; longer
+/// paths belong in a CSV file).
+pub const MAX_WAYPOINTS: usize = 100;
+
+/// `[trajectory]`: waypoints with times, or a CSV file of `t, x, y, z` (and optionally
+/// `vx, vy, vz` and `ax, ay, az`).
+fn load_path(c: &Checker, t: &TrajectorySpec, dir: &Path) -> Result<LoadPathSettings, ConfigError> {
+    match (&t.file, &t.waypoints, &t.times) {
+        (Some(f), None, None) => {
+            let rows = read_series(
+                &dir.join(f),
+                &SeriesColumns {
+                    required: &["x", "y", "z"],
+                    optional: &[&["vx", "vy", "vz"], &["ax", "ay", "az"]],
+                },
+                false,
+            )?;
+            let v3 = |v: &[f64]| (!v.is_empty()).then(|| Vector3::new(v[0], v[1], v[2]));
+            Ok(LoadPathSettings::Table(
+                rows.iter()
+                    .map(|r| PathRow {
+                        t: r.t,
+                        position: Vector3::new(r.values[0], r.values[1], r.values[2]),
+                        velocity: v3(&r.groups[0]),
+                        acceleration: v3(&r.groups[1]),
+                    })
+                    .collect(),
+            ))
+        }
+        (None, Some(points), Some(times)) => {
+            if points.len() < 2 || points.len() > MAX_WAYPOINTS {
+                return Err(c.fail(
+                    "trajectory.waypoints",
+                    format!(
+                        "{} waypoints: give 2 to {MAX_WAYPOINTS} (longer paths: a CSV file)",
+                        points.len()
+                    ),
+                ));
+            }
+            if times.len() != points.len() {
+                return Err(c.fail(
+                    "trajectory.times",
+                    format!(
+                        "{} times for {} waypoints: give one time per waypoint",
+                        times.len(),
+                        points.len()
+                    ),
+                ));
+            }
+            for (i, p) in points.iter().enumerate() {
+                let f = format!("trajectory.waypoints[{i}]");
+                c.finite_all(&f, p)?;
+                c.bounded_all(&f, p, 1e5, "m")?;
+            }
+            let mut prev = f64::NEG_INFINITY;
+            for (i, &x) in times.iter().enumerate() {
+                let f = format!("trajectory.times[{i}]");
+                c.finite(&f, x)?;
+                c.within(&f, x, 0.0, 1e5, "s")?;
+                if x < prev + 1e-3 {
+                    return Err(c.fail(
+                        f,
+                        format!("{x} s is not at least 1 ms after the previous time {prev} s"),
+                    ));
+                }
+                prev = x;
+            }
+            Ok(LoadPathSettings::Waypoints {
+                points: points.iter().map(|p| Vector3::from(*p)).collect(),
+                times: times.clone(),
+                kind: match t.kind {
+                    PathKindSpec::MinSnap => PathKind::MinSnap,
+                    PathKindSpec::Stops => PathKind::Stops,
+                },
+            })
+        }
+        _ => Err(c.fail(
+            "trajectory",
+            "give either `file` (a CSV of t, x, y, z) or `waypoints` with `times`",
+        )),
+    }
 }

@@ -43,6 +43,8 @@ pub(crate) struct ScenarioFile {
     /// Closed loop: the reference, as segments that each hold from `t_start` on.
     #[serde(default)]
     pub reference: Vec<ReferenceSpec>,
+    /// Closed loop: a load trajectory (waypoints or a CSV file), flown by the position loop.
+    pub trajectory: Option<TrajectorySpec>,
     /// Metrics to compute over the run.
     #[serde(default)]
     pub metrics: Vec<MetricDef>,
@@ -55,8 +57,8 @@ pub(crate) struct ScenarioFile {
     /// Seed of every random process of the run (wind, sensors).
     #[serde(default)]
     pub seed: u64,
-    /// Mean wind and Dryden turbulence.
-    pub wind: Option<WindSettings>,
+    /// Mean wind and Dryden turbulence, or a recorded wind.
+    pub wind: Option<WindSpec>,
     /// Which aerodynamic disturbances act.
     #[serde(default)]
     pub disturbances: DisturbanceSpec,
@@ -89,11 +91,68 @@ impl Default for LimitsSpec {
 }
 
 /// `[disturbances]`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub(crate) struct DisturbanceSpec {
     pub drag: bool,
     pub downwash: bool,
+    pub force_file: Vec<ForceFileSpec>,
+}
+
+/// `[[disturbances.force_file]]`: a recorded force on the load or the UAV.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct ForceFileSpec {
+    pub file: PathBuf,
+    #[serde(default)]
+    pub body: PushTarget,
+    #[serde(default)]
+    pub frame: FrameSpec,
+}
+
+/// `frame` of a force file.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub(crate) enum FrameSpec {
+    #[default]
+    Ned,
+    Body,
+}
+
+/// `[wind]`: the model's settings, or a recorded wind `file`.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub(crate) struct WindSpec {
+    pub mean: [f64; 3],
+    pub turbulence_w20: f64,
+    pub min_airspeed: f64,
+    pub seed: u64,
+    pub file: Option<PathBuf>,
+}
+
+impl Default for WindSpec {
+    fn default() -> Self {
+        let w = WindSettings::default();
+        Self {
+            mean: w.mean,
+            turbulence_w20: w.turbulence_w20,
+            min_airspeed: w.min_airspeed,
+            seed: w.seed,
+            file: None,
+        }
+    }
+}
+
+impl WindSpec {
+    /// The model's settings.
+    pub fn settings(&self) -> WindSettings {
+        WindSettings {
+            mean: self.mean,
+            turbulence_w20: self.turbulence_w20,
+            min_airspeed: self.min_airspeed,
+            seed: self.seed,
+        }
+    }
 }
 
 /// `[record]`.
@@ -147,6 +206,57 @@ pub(crate) enum FormSpec {
     Exact,
 }
 
+/// `cable_torque` (F6) and `swing_loop_c` (F12).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub(crate) enum CorrectionSpec {
+    #[default]
+    Corrected,
+    Paper,
+}
+
+/// `outer_c_term` (F19).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub(crate) enum CTermSpec {
+    #[default]
+    Dropped,
+    Paper,
+}
+
+/// `[controller.model]`: what the controller believes; each field defaults to the vehicle's.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub(crate) struct ControllerModelSpec {
+    pub uav_mass: Option<f64>,
+    pub uav_inertia: Option<[f64; 3]>,
+    pub load_mass: Option<f64>,
+    pub cable_length: Option<f64>,
+    pub suspension_point: Option<[f64; 3]>,
+    pub arm_length: Option<f64>,
+    pub torque_ratio: Option<f64>,
+}
+
+/// `[trajectory]`: a load path through waypoints, or from a CSV file.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct TrajectorySpec {
+    pub waypoints: Option<Vec<[f64; 3]>>,
+    pub times: Option<Vec<f64>>,
+    #[serde(default)]
+    pub kind: PathKindSpec,
+    pub file: Option<PathBuf>,
+}
+
+/// `[trajectory] kind`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub(crate) enum PathKindSpec {
+    #[default]
+    MinSnap,
+    Stops,
+}
+
 /// `thrust_from` (F18).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -176,6 +286,12 @@ pub(crate) struct ControllerSpec {
     pub min_collective: f64,
     pub max_swing_deg: f64,
     pub max_tilt_deg: f64,
+    pub cable_torque: CorrectionSpec,
+    pub swing_loop_c: CorrectionSpec,
+    pub outer_c_term: CTermSpec,
+    pub mixer: FormSpec,
+    pub gains: toml::Table,
+    pub model: ControllerModelSpec,
 }
 
 impl Default for ControllerSpec {
@@ -197,6 +313,12 @@ impl Default for ControllerSpec {
             min_collective: 0.5,
             max_swing_deg: 25.0,
             max_tilt_deg: 35.0,
+            cable_torque: CorrectionSpec::Corrected,
+            swing_loop_c: CorrectionSpec::Corrected,
+            outer_c_term: CTermSpec::Dropped,
+            mixer: FormSpec::Exact,
+            gains: toml::Table::new(),
+            model: ControllerModelSpec::default(),
         }
     }
 }
@@ -215,6 +337,7 @@ pub(crate) struct ReferenceSpec {
     #[serde(default)]
     pub attitude_deg: [f64; 3],
     pub collective_thrust: Option<f64>,
+    pub load_position: Option<[f64; 3]>,
 }
 
 /// `[vehicle_overrides]`.

@@ -2,13 +2,17 @@
 //! controllers (by time, with the paper's switch) behind the sensors, following a reference.
 //! The controller registry (name → constructor) is here too.
 
+mod position;
 mod reference;
 mod registry;
 mod schedule;
+mod trajectory;
 
+pub use position::PositionTracking;
 pub use reference::{ReferenceProfile, ReferenceSegment};
-pub use registry::ControllerKind;
+pub use registry::{ControllerKind, ControllerSetup, NamedGains};
 pub use schedule::{InputSchedule, InputSegment, SegmentInput};
+pub use trajectory::{LoadPathSettings, LoadTrajectory, PathKind, PathPoint, PathRow};
 
 use crate::environment::{perfect_estimate, Sensors};
 use crate::model::{Params, State};

@@ -1,7 +1,10 @@
 //! References for the controllers: segments in time order, each reached along a quintic
-//! (minimum-jerk) ramp whose rates and accelerations are fed forward.
+//! (minimum-jerk) ramp whose rates and accelerations are fed forward, and optionally a load
+//! trajectory that gives the desired load position, velocity and acceleration.
 
 use uosl_controllers::Reference;
+
+use super::trajectory::LoadTrajectory;
 
 /// One reference segment: from `t_start` it moves from the previous segment's values to its
 /// own over `ramp` seconds along a quintic (minimum-jerk) path, then holds.
@@ -20,12 +23,32 @@ pub struct ReferenceSegment {
 pub struct ReferenceProfile {
     /// Segments; before the first, the first applies.
     pub segments: Vec<ReferenceSegment>,
+    /// A load trajectory: its position, velocity and acceleration replace the segments' load
+    /// velocity (the segments still give yaw and the rest).
+    pub path: Option<LoadTrajectory>,
 }
 
 impl ReferenceProfile {
     /// The reference at time `t`, with the ramp's rates and accelerations as feedforward
     /// (`load_acceleration`, `attitude_rates`, `attitude_accel`).
     pub fn at(&self, t: f64) -> Reference {
+        let r = self.of_segments(t);
+        match &self.path {
+            None => r,
+            Some(path) => {
+                let p = path.at(t);
+                Reference {
+                    load_position: Some(p.position),
+                    load_velocity: p.velocity,
+                    load_acceleration: p.acceleration,
+                    ..r
+                }
+            }
+        }
+    }
+
+    /// The segments' reference at `t`.
+    fn of_segments(&self, t: f64) -> Reference {
         let Some(i) = self.segments.iter().rposition(|s| s.t_start <= t + 1e-12) else {
             return self
                 .segments
@@ -51,9 +74,24 @@ impl ReferenceProfile {
         attitude.z = a.yaw + (b.yaw - a.yaw) * s;
         let mut d_att = b.attitude - a.attitude;
         d_att.z = b.yaw - a.yaw;
+        // A move between held load positions: the ramp's velocity and acceleration are fed
+        // forward (the segments' load velocities are zero then, checked by the config).
+        let (load_position, load_acceleration) = match (a.load_position, b.load_position) {
+            (Some(pa), Some(pb)) => (
+                Some(pa + (pb - pa) * s),
+                (b.load_velocity - a.load_velocity) * ds + (pb - pa) * dds,
+            ),
+            _ => (b.load_position, (b.load_velocity - a.load_velocity) * ds),
+        };
+        let load_velocity = a.load_velocity + (b.load_velocity - a.load_velocity) * s;
+        let load_velocity = match (a.load_position, b.load_position) {
+            (Some(pa), Some(pb)) => load_velocity + (pb - pa) * ds,
+            _ => load_velocity,
+        };
         Reference {
-            load_velocity: a.load_velocity + (b.load_velocity - a.load_velocity) * s,
-            load_acceleration: (b.load_velocity - a.load_velocity) * ds,
+            load_velocity,
+            load_acceleration,
+            load_position,
             yaw: attitude.z,
             attitude,
             attitude_rates: d_att * ds,

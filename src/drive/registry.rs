@@ -4,16 +4,42 @@
 
 use std::fmt;
 
-use uosl_controllers::baselines::{Backstepping, CascadedPid, Geometric, ThrustLimits};
+use uosl_controllers::baselines::{
+    Backstepping, BacksteppingGains, CascadedPid, Geometric, GeometricGains, PidGains, ThrustLimits,
+};
+use uosl_controllers::gains::{GainInfo, Tunable};
+use uosl_controllers::position::{LoadPositionLoop, PositionGains};
 use uosl_controllers::{CascadeController, CascadeGains, CascadeOptions, Controller, VehicleModel};
 
-/// Builds a controller for the vehicle it believes in, with a scenario's options and limits.
-type Build = fn(VehicleModel, &CascadeOptions) -> Box<dyn Controller>;
+use super::position::PositionTracking;
+
+/// Gains set by name: `(name, components)` pairs, checked against a controller's table.
+pub type NamedGains = Vec<(String, Vec<f64>)>;
+
+/// What a controller is built from: the vehicle it believes in, the scenario's options and
+/// limits, its gains by name (validated by the config against [`ControllerKind::gains`]) and
+/// whether the reference is a load position (then a position loop wraps it).
+#[derive(Clone, Copy, Debug)]
+pub struct ControllerSetup<'a> {
+    /// The vehicle as the controller believes it is (`[controller.model]`).
+    pub model: VehicleModel,
+    /// Options of the proposed controller; the baselines take its limits and loop switch.
+    pub options: &'a CascadeOptions,
+    /// Gains by name; the rest keep their defaults.
+    pub gains: &'a [(String, Vec<f64>)],
+    /// Wrap the controller in the load position loop (docs/controller.md 9).
+    pub position_loop: bool,
+}
+
+/// Builds a controller from its setup; fails only on a gain its table does not accept.
+type Build = fn(&ControllerSetup) -> Result<Box<dyn Controller>, String>;
 
 /// One built-in controller.
 struct Entry {
     /// Its name in files, on the command line and in reports.
     name: &'static str,
+    /// Its gains by name, with units (the position loop's come on top).
+    gains: &'static [GainInfo],
     build: Build,
 }
 
@@ -21,25 +47,43 @@ struct Entry {
 const REGISTRY: &[Entry] = &[
     Entry {
         name: "proposed",
+        gains: CascadeGains::GAINS,
         build: proposed,
     },
     Entry {
         name: "backstepping",
+        gains: BacksteppingGains::GAINS,
         build: backstepping,
     },
     Entry {
         name: "geometric",
+        gains: GeometricGains::GAINS,
         build: geometric,
     },
     Entry {
         name: "pid",
+        gains: PidGains::GAINS,
         build: pid,
     },
 ];
 
+/// `defaults` with the setup's gains set by name (the position loop's are skipped here).
+fn tuned<T: Tunable>(mut gains: T, values: &[(String, Vec<f64>)]) -> Result<T, String> {
+    for (name, v) in values {
+        if PositionGains::GAINS.iter().any(|g| g.name == name) {
+            continue;
+        }
+        gains
+            .set_gain(name, v)
+            .map_err(|e| format!("{name}: {e}"))?;
+    }
+    Ok(gains)
+}
+
 /// The paper's cascade controller (docs/controller.md).
-fn proposed(v: VehicleModel, o: &CascadeOptions) -> Box<dyn Controller> {
-    Box::new(CascadeController::new(v, CascadeGains::default(), *o))
+fn proposed(s: &ControllerSetup) -> Result<Box<dyn Controller>, String> {
+    let g = tuned(CascadeGains::default(), s.gains)?;
+    Ok(Box::new(CascadeController::new(s.model, g, *s.options)))
 }
 
 /// The limits the point-mass baselines share with the proposed controller.
@@ -52,27 +96,27 @@ fn limits(o: &CascadeOptions) -> ThrustLimits {
 }
 
 /// Offset-agnostic backstepping (docs/baselines.md 1).
-fn backstepping(v: VehicleModel, o: &CascadeOptions) -> Box<dyn Controller> {
-    let mut c = Backstepping::new(v, Default::default());
-    c.limits = limits(o);
-    c.outer_loops = o.outer_loops;
-    Box::new(c)
+fn backstepping(s: &ControllerSetup) -> Result<Box<dyn Controller>, String> {
+    let mut c = Backstepping::new(s.model, tuned(BacksteppingGains::default(), s.gains)?);
+    c.limits = limits(s.options);
+    c.outer_loops = s.options.outer_loops;
+    Ok(Box::new(c))
 }
 
 /// Zeng & Sreenath's geometric controller (docs/baselines.md 2).
-fn geometric(v: VehicleModel, o: &CascadeOptions) -> Box<dyn Controller> {
-    let mut c = Geometric::new(v, Default::default());
-    c.outer_loops = o.outer_loops;
-    c.max_collective = o.max_collective;
-    Box::new(c)
+fn geometric(s: &ControllerSetup) -> Result<Box<dyn Controller>, String> {
+    let mut c = Geometric::new(s.model, tuned(GeometricGains::default(), s.gains)?);
+    c.outer_loops = s.options.outer_loops;
+    c.max_collective = s.options.max_collective;
+    Ok(Box::new(c))
 }
 
 /// Cascaded PID (docs/baselines.md 4).
-fn pid(v: VehicleModel, o: &CascadeOptions) -> Box<dyn Controller> {
-    let mut c = CascadedPid::new(v, Default::default());
-    c.limits = limits(o);
-    c.outer_loops = o.outer_loops;
-    Box::new(c)
+fn pid(s: &ControllerSetup) -> Result<Box<dyn Controller>, String> {
+    let mut c = CascadedPid::new(s.model, tuned(PidGains::default(), s.gains)?);
+    c.limits = limits(s.options);
+    c.outer_loops = s.options.outer_loops;
+    Ok(Box::new(c))
 }
 
 /// A built-in controller, by its place in the registry.
@@ -98,10 +142,45 @@ impl ControllerKind {
         REGISTRY[self.0].name
     }
 
-    /// A fresh controller for the vehicle model `v`, with `options` (the proposed
-    /// controller's options; the baselines take its limits and loop switch).
-    pub fn build(self, v: VehicleModel, options: &CascadeOptions) -> Box<dyn Controller> {
-        (REGISTRY[self.0].build)(v, options)
+    /// A fresh controller built from `setup`, wrapped in the position loop when asked.
+    pub fn build(self, setup: &ControllerSetup) -> Result<Box<dyn Controller>, String> {
+        let inner = (REGISTRY[self.0].build)(setup)?;
+        if !setup.position_loop {
+            return Ok(inner);
+        }
+        let mut position = LoadPositionLoop::default();
+        for (name, v) in setup.gains {
+            if PositionGains::GAINS.iter().any(|g| g.name == name) {
+                position
+                    .gains
+                    .set_gain(name, v)
+                    .map_err(|e| format!("{name}: {e}"))?;
+            }
+        }
+        Ok(Box::new(PositionTracking {
+            inner,
+            position,
+            model: setup.model,
+        }))
+    }
+
+    /// Every gain this controller takes by name: its own, then the position loop's.
+    pub fn gains(self) -> impl Iterator<Item = &'static GainInfo> {
+        REGISTRY[self.0]
+            .gains
+            .iter()
+            .chain(PositionGains::GAINS.iter())
+    }
+
+    /// Checks one named gain: known to this controller, of the right length and sign.
+    pub fn check_gain(self, name: &str, value: &[f64]) -> Result<(), String> {
+        let info = self.gains().find(|g| g.name == name).ok_or_else(|| {
+            format!(
+                "`{self}` has no gain `{name}`; its gains are {}",
+                self.gains().map(|g| g.name).collect::<Vec<_>>().join(", ")
+            )
+        })?;
+        uosl_controllers::gains::check(info, value).map_err(|e| format!("{e} [{}]", info.unit))
     }
 
     /// The names, for messages: `proposed, backstepping, ...`.

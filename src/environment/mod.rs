@@ -7,6 +7,7 @@ mod actuators;
 mod downwash;
 mod drag;
 mod push;
+mod recorded;
 mod sensors;
 mod wind;
 
@@ -14,6 +15,7 @@ pub use actuators::{ActuatorSettings, Actuators};
 pub use downwash::DownwashModel;
 pub use drag::DragModel;
 pub use push::{Push, PushTarget};
+pub use recorded::{ForceFrame, RecordedForce, TimeSeries};
 pub use sensors::{perfect_estimate, SensorChannel, SensorSettings, Sensors};
 pub use wind::{dryden_scales, Wind, WindSettings};
 
@@ -49,8 +51,12 @@ pub struct Air {
 pub struct Disturbances {
     /// Pushes: impulses or force pulses at given times.
     pub pushes: Vec<Push>,
+    /// Recorded forces and torques.
+    pub forces: Vec<RecordedForce>,
     /// Wind (mean + turbulence); with `drag`, it pushes UAV and load.
     pub wind: Option<Wind>,
+    /// A recorded wind at the UAV [m/s], NED, instead of `wind`.
+    pub recorded_wind: Option<TimeSeries<3>>,
     /// Drag on UAV and load (relative to the air).
     pub drag: Option<DragModel>,
     /// Rotor downwash on the load (through the load's drag).
@@ -67,12 +73,19 @@ impl Disturbances {
             p.add_to(&mut w, t, dt);
         }
         let s = c.state;
-        let wind = match self.wind.as_mut() {
-            Some(wind) => {
+        if !self.forces.is_empty() {
+            let r = body_to_inertial(&s.attitude());
+            for f in &self.forces {
+                f.add_to(&mut w, t, dt, &r);
+            }
+        }
+        let wind = match (&self.recorded_wind, self.wind.as_mut()) {
+            (Some(series), _) => series.at(t),
+            (None, Some(wind)) => {
                 wind.step(dt, -s.q[2], &s.uav_velocity());
                 wind.velocity()
             }
-            None => Vector3::zeros(),
+            (None, None) => Vector3::zeros(),
         };
         let wake = match &self.downwash {
             Some(d) => {

@@ -27,7 +27,8 @@ use nalgebra::{Matrix3, Matrix3x2, Vector2, Vector3};
 use super::{ExternalWrench, ModelError, Params, State, Vector8};
 use uosl_controllers::kinematics::{
     cable_accel_bias_of, cable_direction_of, euler_rate_matrix_dot_of, euler_rate_matrix_of,
-    hook_acceleration, load_velocity, rotation_of, skew, swing_jacobian_of, EulerTrig, SwingTrig,
+    hook_acceleration, load_position, load_velocity, rotation_of, skew, swing_jacobian_of,
+    EulerTrig, SwingTrig,
 };
 use uosl_controllers::Wrench;
 
@@ -93,7 +94,13 @@ impl ModelAt {
         let uav_velocity = state.uav_velocity();
         let (load_position, load_velocity) = if with_load {
             (
-                state.uav_position() + r * offset + cable_direction_of(&sw) * l,
+                load_position(
+                    &state.uav_position(),
+                    &r,
+                    &offset,
+                    &cable_direction_of(&sw),
+                    l,
+                ),
                 load_velocity(&uav_velocity, &r, &w, &offset, &ns, &sigma_dot, l),
             )
         } else {

@@ -6,7 +6,8 @@ use super::{Params, State};
 
 pub use uosl_controllers::kinematics::{
     body_to_inertial, cable_accel_bias, cable_direction, euler_from_rotation, euler_rate_matrix,
-    euler_rate_matrix_dot, hook_accel_bias, hook_jacobian, load_velocity, skew, swing_jacobian,
+    euler_rate_matrix_dot, hook_accel_bias, hook_jacobian, load_position, load_velocity, skew,
+    swing_jacobian,
 };
 
 /// Swing angles `[α, β]` of a cable direction `n` (any length): `α = −asin(n_y)`, `β = atan2(n_x, n_z)`.
@@ -70,7 +71,7 @@ impl Kinematics {
         let l = p.cable_length;
         let suspension_point = state.uav_position() + rotation * l_vec;
         let suspension_point_velocity = state.uav_velocity() + rotation * body_rate.cross(&l_vec);
-        let load_position = suspension_point + n * l;
+        let load_position = load_position(&state.uav_position(), &rotation, &l_vec, &n, l);
         let load_velocity = load_velocity(
             &state.uav_velocity(),
             &rotation,

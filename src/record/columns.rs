@@ -239,3 +239,33 @@ pub const COLUMNS: &[Column] = &[
         .command
         .map(|c| f64::from(u8::from(c.saturated)))),
 ];
+
+/// Columns of a run whose reference is a load position (after [`COLUMNS`]): the desired load
+/// position and the distance to it.
+pub const POSITION_REFERENCE: &[Column] = &[
+    col!("xp_x_d", "plots/load_position/xp_x_d", |s| s
+        .reference
+        .and_then(|r| r.load_position)
+        .map(|p| p.x)),
+    col!("xp_y_d", "plots/load_position/xp_y_d", |s| s
+        .reference
+        .and_then(|r| r.load_position)
+        .map(|p| p.y)),
+    col!("xp_z_d", "plots/load_position/xp_z_d", |s| s
+        .reference
+        .and_then(|r| r.load_position)
+        .map(|p| p.z)),
+    col!("load_pos_err", "plots/load_position/error", |s| s
+        .load_position_error()),
+];
+
+/// The columns of a run: [`COLUMNS`], then [`POSITION_REFERENCE`] when the reference is a load
+/// position (so a velocity-reference run's files are as they always were).
+pub fn for_run(position_reference: bool) -> Vec<&'static Column> {
+    let extra: &'static [Column] = if position_reference {
+        POSITION_REFERENCE
+    } else {
+        &[]
+    };
+    COLUMNS.iter().chain(extra.iter()).collect()
+}

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
-use super::columns::COLUMNS;
+use super::columns::{Column, COLUMNS};
 use super::AtomicFile;
 use super::{Recorder, Sample};
 
@@ -14,20 +14,27 @@ use super::{Recorder, Sample};
 pub struct CsvRecorder {
     file: AtomicFile,
     path: PathBuf,
+    columns: Vec<&'static Column>,
 }
 
 impl CsvRecorder {
-    /// Starts `path` and writes the header.
+    /// Starts `path` with the standard [`COLUMNS`] and writes the header.
     pub fn create(path: &Path) -> anyhow::Result<Self> {
+        Self::create_with(path, COLUMNS.iter().collect())
+    }
+
+    /// Starts `path` with these columns (after `t`) and writes the header.
+    pub fn create_with(path: &Path, columns: Vec<&'static Column>) -> anyhow::Result<Self> {
         let mut file = AtomicFile::create(path)?;
         let header: Vec<&str> = std::iter::once("t")
-            .chain(COLUMNS.iter().map(|c| c.csv))
+            .chain(columns.iter().map(|c| c.csv))
             .collect();
         writeln!(file.writer(), "{}", header.join(","))
             .with_context(|| format!("cannot write {}", path.display()))?;
         Ok(Self {
             file,
             path: path.to_path_buf(),
+            columns,
         })
     }
 
@@ -46,7 +53,7 @@ impl Recorder for CsvRecorder {
         let mut row = String::with_capacity(1600);
         use std::fmt::Write as _;
         let _ = write!(row, "{}", s.time);
-        for c in COLUMNS {
+        for c in &self.columns {
             match (c.value)(s) {
                 Some(v) => {
                     let _ = write!(row, ",{v}");

@@ -12,7 +12,7 @@ use anyhow::{Context, Result};
 use rerun::{RecordingStream, TimeColumn};
 use serde::{Deserialize, Serialize};
 
-use super::columns::COLUMNS;
+use super::columns::{Column, COLUMNS};
 use super::{Recorder, Sample};
 use crate::model::Params;
 
@@ -132,6 +132,7 @@ struct Frame {
     thrusts: [f32; 4],
     tension: [f32; 3],
     velocity_d: Option<[f32; 3]>,
+    load_desired: Option<[f32; 3]>,
     load_force: [f32; 3],
     uav_force: [f32; 3],
     wind: [f32; 3],
@@ -151,6 +152,8 @@ struct Writer {
     frames: Vec<Frame>,
     trail_uav: Vec<[f32; 3]>,
     trail_load: Vec<[f32; 3]>,
+    trail_desired: Vec<[f32; 3]>,
+    columns: Vec<&'static Column>,
 }
 
 /// What the recorder hands its writer thread, in batches (one wake-up per batch).
@@ -176,6 +179,7 @@ pub struct RrdRecorder {
     grid_count: u64,
     pending_scalars: Vec<(f64, Vec<Option<f64>>)>,
     pending_frames: Vec<Frame>,
+    columns: Vec<&'static Column>,
 }
 
 /// Samples (and frames) buffered before a block is sent.
@@ -185,16 +189,29 @@ const BLOCK: usize = 1500;
 const ARROW_M_PER_N: f32 = 0.05;
 
 impl RrdRecorder {
-    /// A recorder for one run.
+    /// A recorder for one run, with the standard [`COLUMNS`].
     pub fn new(file: &RrdFile, root: &str, params: &Params, settings: RrdSettings) -> Self {
+        Self::with_columns(file, root, params, settings, COLUMNS.iter().collect())
+    }
+
+    /// A recorder for one run whose time series are `columns`.
+    pub fn with_columns(
+        file: &RrdFile,
+        root: &str,
+        params: &Params,
+        settings: RrdSettings,
+        columns: Vec<&'static Column>,
+    ) -> Self {
         let mut writer = Writer {
             stream: file.stream().clone(),
             root: root.to_string(),
             params: params.clone(),
-            scalars: COLUMNS.iter().map(|_| (Vec::new(), Vec::new())).collect(),
+            scalars: columns.iter().map(|_| (Vec::new(), Vec::new())).collect(),
             frames: Vec::new(),
             trail_uav: Vec::new(),
             trail_load: Vec::new(),
+            trail_desired: Vec::new(),
+            columns: columns.clone(),
         };
         let (tx, rx) = std::sync::mpsc::channel::<Msg>();
         let worker = std::thread::spawn(move || -> Result<()> {
@@ -223,6 +240,7 @@ impl RrdRecorder {
             grid_count: 0,
             pending_scalars: Vec::with_capacity(BATCH),
             pending_frames: Vec::with_capacity(BATCH),
+            columns,
         }
     }
 
@@ -274,6 +292,9 @@ impl Writer {
     fn push_frame(&mut self, f: Frame) -> Result<()> {
         self.trail_uav.push(f.uav);
         self.trail_load.push(f.load);
+        if let Some(p) = f.load_desired {
+            self.trail_desired.push(p);
+        }
         self.frames.push(f);
         if self.frames.len() >= BLOCK {
             self.flush_frames()?;
@@ -292,7 +313,7 @@ impl Writer {
         let rec = &self.stream;
         rec.log_static(self.path("world").as_str(), &rerun::ViewCoordinates::FRD())?;
         self.log_static_geometry()?;
-        for col in COLUMNS {
+        for col in &self.columns {
             rec.log_static(
                 self.path(col.rrd),
                 &rerun::SeriesLines::new().with_names([col.csv]),
@@ -307,13 +328,21 @@ impl Writer {
             self.path("world/trail/load"),
             &rerun::LineStrips3D::new([self.trail_load.clone()]),
         )?;
+        if !self.trail_desired.is_empty() {
+            // The desired load path of a position reference, in its own colour.
+            rec.log_static(
+                self.path("world/trail/load_desired"),
+                &rerun::LineStrips3D::new([self.trail_desired.clone()])
+                    .with_colors([rerun::Color::from_rgb(230, 159, 0)]),
+            )?;
+        }
         Ok(())
     }
 
     /// Sends the buffered time series as columns and clears them. Sending in blocks during the
     /// run lets rerun's writer thread encode while the simulation goes on.
     fn flush_scalars(&mut self) -> Result<()> {
-        for (col, (t, v)) in COLUMNS.iter().zip(self.scalars.iter_mut()) {
+        for (col, (t, v)) in self.columns.iter().zip(self.scalars.iter_mut()) {
             if t.is_empty() {
                 continue;
             }
@@ -401,6 +430,21 @@ impl Writer {
                 .columns_of_unit_batches()?,
             )?;
         }
+        let with_p: Vec<&Frame> = f.iter().filter(|x| x.load_desired.is_some()).collect();
+        if !with_p.is_empty() {
+            // Where the load should be now (position references).
+            rec.send_columns(
+                self.path("world/desired_load_position"),
+                [TimeColumn::new_duration_secs(
+                    TIMELINE,
+                    with_p.iter().map(|x| x.t),
+                )],
+                rerun::Points3D::new(with_p.iter().map(|x| x.load_desired.unwrap_or_default()))
+                    .with_radii([0.04])
+                    .with_colors([rerun::Color::from_rgb(230, 159, 0)])
+                    .columns_of_unit_batches()?,
+            )?;
+        }
         // Wind at the UAV and rotor wake at the load, as velocity arrows [m/s → 0.1 m]; the
         // disturbance forces (pushes, drag, downwash) at the body they act on.
         type Pick = fn(&Frame) -> [f32; 3];
@@ -479,7 +523,7 @@ impl Recorder for RrdRecorder {
                 .is_multiple_of(self.settings.scalar_every.max(1))
             {
                 self.pending_scalars
-                    .push((s.time, COLUMNS.iter().map(|c| (c.value)(s)).collect()));
+                    .push((s.time, self.columns.iter().map(|c| (c.value)(s)).collect()));
             }
             self.grid_count += 1;
         }
@@ -496,6 +540,7 @@ impl Recorder for RrdRecorder {
                 thrusts: s.rotor_thrusts.map(|x| x as f32),
                 tension: f32s(&s.cable_force),
                 velocity_d: s.reference.map(|r| f32s(&r.load_velocity)),
+                load_desired: s.reference.and_then(|r| r.load_position).map(|p| f32s(&p)),
                 load_force: f32s(&s.external.load_force),
                 uav_force: f32s(&s.external.uav_force),
                 wind: f32s(&s.air.wind),

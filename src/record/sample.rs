@@ -48,6 +48,14 @@ impl Sample {
         let n = crate::model::kinematics::cable_direction(&self.state.swing_angles());
         n.dot(&self.cable_force)
     }
+
+    /// Distance of the load from its desired position `‖ξ_p − ξ_pd‖` [m], when the reference
+    /// is a position.
+    pub fn load_position_error(&self) -> Option<f64> {
+        self.reference
+            .and_then(|r| r.load_position)
+            .map(|p| (self.load_position - p).norm())
+    }
 }
 
 /// Something that listens to samples (csv writer, in-memory trajectory, ...).

@@ -30,6 +30,12 @@ impl Default for BacksteppingGains {
     }
 }
 
+crate::gains::tunable!(BacksteppingGains {
+    "alpha1" => alpha1: 3, Positive, "1/s", "backstepping α1 (roll, pitch, yaw)";
+    "alpha2" => alpha2: 3, Positive, "1/s", "backstepping α2 (roll, pitch, yaw)";
+    "k_velocity" => velocity: 3, Positive, "1/s", "UAV velocity gain (N, E, D)";
+});
+
 /// The BS controller.
 #[derive(Clone, Debug)]
 pub struct Backstepping {

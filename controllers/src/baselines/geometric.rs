@@ -45,6 +45,14 @@ impl Default for GeometricGains {
     }
 }
 
+crate::gains::tunable!(GeometricGains {
+    "k_v" => k_v: 3, Positive, "1/s", "load velocity gain k_v (N, E, D), per unit mass";
+    "k_q" => k_q: 1, Positive, "1/s²", "cable direction gain k_q";
+    "k_w" => k_w: 1, Positive, "1/s", "cable rate gain k_ω";
+    "k_r" => k_r: 3, Positive, "1/s²", "attitude gain k_R (body x, y, z)";
+    "k_omega" => k_omega: 3, Positive, "1/s", "body-rate gain k_Ω (body x, y, z)";
+});
+
 /// The geometric controller.
 #[derive(Clone, Debug)]
 pub struct Geometric {

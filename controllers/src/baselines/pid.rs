@@ -37,6 +37,13 @@ impl Default for PidGains {
     }
 }
 
+crate::gains::tunable!(PidGains {
+    "velocity_p" => velocity_p: 3, Positive, "1/s", "velocity P (N, E, D)";
+    "velocity_i" => velocity_i: 3, NonNegative, "1/s²", "velocity I (N, E, D); 0 switches it off";
+    "attitude_p" => attitude_p: 3, Positive, "1/s", "attitude P: body-rate setpoint per radian (roll, pitch, yaw)";
+    "rate_p" => rate_p: 3, Positive, "1/s", "body-rate P: angular acceleration per rad/s (x, y, z)";
+});
+
 /// The cascaded PID.
 #[derive(Clone, Debug)]
 pub struct CascadedPid {

@@ -3,7 +3,7 @@
 
 use nalgebra::Vector3;
 
-use super::{tracking_law, CascadeGains, Frame};
+use super::{tracking_law, CableTorque, CascadeGains, Frame};
 use crate::kinematics::wrap_angle;
 use crate::{Estimate, VehicleModel};
 
@@ -28,9 +28,14 @@ pub(crate) fn body_torque(
     e: &Estimate,
     eta_dd_cmd: &Vector3<f64>,
     ft: &Vector3<f64>,
+    form: CableTorque,
 ) -> (Vector3<f64>, Vector3<f64>) {
     let l = v.suspension_point;
-    let ft_body = f.r.transpose() * ft;
+    let ft_body = match form {
+        CableTorque::Corrected => f.r.transpose() * ft,
+        // As printed (F6): rotates the inertial force the wrong way.
+        CableTorque::Paper => f.r * ft,
+    };
     let tau_ft = f.rv.transpose() * (-l.cross(&ft_body));
     let i = v.uav_inertia;
     let w_dot = f.rv * eta_dd_cmd + f.rv_dot * e.attitude_rates;

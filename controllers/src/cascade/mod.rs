@@ -22,6 +22,7 @@ use crate::kinematics::{
     cable_direction_of, euler_rate_matrix_dot_of, euler_rate_matrix_of, hook_accel_bias,
     load_velocity, rotation_of, swing_jacobian_of, EulerTrig, SwingTrig,
 };
+use crate::mixer::MixerInverse;
 use crate::{Command, Controller, Estimate, Reference, VehicleModel};
 
 /// Gains of the three loops (docs/controller.md 5.2).
@@ -51,6 +52,14 @@ impl Default for CascadeGains {
         }
     }
 }
+
+crate::gains::tunable!(CascadeGains {
+    "k_eta" => k_eta: 3, Positive, "1/s", "attitude error gain K_η (roll, pitch, yaw); poles −k ± j";
+    "kp_eta" => kp_eta: 3, Positive, "1/s", "attitude rate-error gain K_pη (roll, pitch, yaw)";
+    "k_sigma" => k_sigma: 2, Positive, "1/s", "swing error gain K_σ (α, β); poles −k ± j";
+    "kp_sigma" => kp_sigma: 2, Positive, "1/s", "swing rate-error gain K_pσ (α, β)";
+    "k_xi_p" => k_xi: 3, Positive, "1/s", "load velocity gain K_ξp (N, E, D): 1/s per unit load mass, or N·s/m when velocity_gain = \"literal\" (F27)";
+});
 
 /// How `K_ξp` is read (docs/controller.md F27).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -100,6 +109,37 @@ pub enum ThrustFrom {
     Actual,
 }
 
+/// Which rotation brings the inertial cable force into the body in (tauq) (docs/controller.md F6).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum CableTorque {
+    /// `(R_b^i)ᵀ F_t` (default).
+    #[default]
+    Corrected,
+    /// `R_b^i F_t` as printed: right only at zero attitude.
+    Paper,
+}
+
+/// Which Coriolis term the swing loop (Fsigmad) cancels (docs/controller.md F12).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SwingLoopC {
+    /// The swing block's own `C̃_σ q̃̇` (default).
+    #[default]
+    Corrected,
+    /// The full row `C_σ q̇` as printed: adds `m_p l N_σᵀ (R̈_b^i L)_vel`, an attitude-rate
+    /// coupling the proof does not have.
+    Paper,
+}
+
+/// Whether (Ftd) keeps the `C_ξ q̇` term (docs/controller.md F19).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum OuterCTerm {
+    /// Dropped (default): (model_xi1) is Newton's law for the load and has no such term.
+    #[default]
+    Dropped,
+    /// `+ C_ξ q̇ = m_p J̇_p q̇` as printed (feeds ω² into β_d).
+    Paper,
+}
+
 /// Options for every place where docs/controller.md records a departure from the paper or an open question.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CascadeOptions {
@@ -127,6 +167,14 @@ pub struct CascadeOptions {
     /// Run the outer and middle loops and the decoupler every this many ticks (the paper's
     /// inner loop may run faster than the outer ones, docs/parameters.md 5.4); 1 = every tick.
     pub outer_every: u32,
+    /// F6.
+    pub cable_torque: CableTorque,
+    /// F12.
+    pub swing_loop_c: SwingLoopC,
+    /// F19.
+    pub outer_c_term: OuterCTerm,
+    /// F22.
+    pub mixer: MixerInverse,
 }
 
 impl Default for CascadeOptions {
@@ -143,6 +191,10 @@ impl Default for CascadeOptions {
             max_swing: 25f64.to_radians(),
             max_tilt: 35f64.to_radians(),
             outer_every: 1,
+            cable_torque: CableTorque::Corrected,
+            swing_loop_c: SwingLoopC::Corrected,
+            outer_c_term: OuterCTerm::Dropped,
+            mixer: MixerInverse::Exact,
         }
     }
 }
@@ -277,7 +329,7 @@ impl CascadeController {
             };
         }
         // Steps 1-2: outer loop and (Ftd:solve).
-        let outer = outer::desired_tension(&v, &self.gains, &self.options, f, reference);
+        let outer = outer::desired_tension(&v, &self.gains, &self.options, f, e, reference);
         cmd.saturated |= outer.guarded;
         cmd.tension_desired = outer.vector;
         cmd.swing_desired = outer.swing;
@@ -287,7 +339,18 @@ impl CascadeController {
             _ => Vector2::zeros(),
         };
         // Step 4: middle loop.
-        let sw = swing::virtual_input(&v, &self.gains, e, &f.sw, &outer.swing, &sigma_dot_d);
+        // F12 as printed: the full row C_σ q̇ adds m_p l N_σᵀ (R̈_b^i L)_vel.
+        let paper_c = (self.options.swing_loop_c == SwingLoopC::Paper)
+            .then(|| f.ns.transpose() * f.hook_accel_vel);
+        let sw = swing::virtual_input(
+            &v,
+            &self.gains,
+            e,
+            &f.sw,
+            &outer.swing,
+            &sigma_dot_d,
+            paper_c.as_ref(),
+        );
         cmd.swing_accel_cmd = sw.accel_cmd;
         cmd.swing_accel_virtual = sw.accel_virtual;
         cmd.saturated |= sw.guarded;
@@ -366,12 +429,14 @@ impl Controller for CascadeController {
         };
         cmd.tension_estimate = Some(ft);
         // Steps 12-14: cable torque and attitude law.
-        let (tau_ft, tau_b) = attitude::body_torque(&v, &f, e, &eta_dd_cmd, &ft);
+        let (tau_ft, tau_b) =
+            attitude::body_torque(&v, &f, e, &eta_dd_cmd, &ft, self.options.cable_torque);
         cmd.cable_torque = tau_ft;
         cmd.body_torque = tau_b;
         // Step 15: mixer and saturation (P6).
+        let mixer = v.mixer().with_inverse(self.options.mixer);
         let (thrusts, clipped) =
-            crate::mixer::saturate(&v.mixer(), collective, &tau_b, v.max_rotor_thrust);
+            crate::mixer::saturate(&mixer, collective, &tau_b, v.max_rotor_thrust);
         cmd.saturated |= clipped;
         cmd.rotor_thrusts = thrusts;
         cmd

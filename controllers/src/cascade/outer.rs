@@ -4,8 +4,9 @@
 use nalgebra::ComplexField;
 use nalgebra::{Vector2, Vector3};
 
-use super::{CascadeGains, CascadeOptions, Frame, VelocityGain};
-use crate::{Reference, VehicleModel};
+use super::{CascadeGains, CascadeOptions, Frame, OuterCTerm, VelocityGain};
+use crate::kinematics::cable_accel_bias_of;
+use crate::{Estimate, Reference, VehicleModel};
 
 /// Desired tension and swing.
 pub(crate) struct Outer {
@@ -34,6 +35,7 @@ pub(crate) fn desired_tension(
     g: &CascadeGains,
     o: &CascadeOptions,
     f: &Frame,
+    est: &Estimate,
     r: &Reference,
 ) -> Outer {
     let mp = v.load_mass;
@@ -44,6 +46,12 @@ pub(crate) fn desired_tension(
     };
     // (Ftd), docs/controller.md 3 step 1, without the C_ξ q̇ term (F19); D_ξp = 0.
     let mut ftd = k.component_mul(&e) + r.load_acceleration * mp - Vector3::z() * (mp * v.gravity);
+    if o.outer_c_term == OuterCTerm::Paper {
+        // As printed: + C_ξ q̇ = m_p J̇_p q̇, the velocity part of the load's acceleration
+        // (hook part plus l Ṅ_σ σ̇, docs/model.md 2.4).
+        let cable = cable_accel_bias_of(&f.sw, &est.swing_rates) * v.cable_length;
+        ftd += (f.hook_accel_vel + cable) * mp;
+    }
     let mut guarded = false;
     // P2: the cable can only pull, F_tzd ≤ −ε.
     let eps = 0.2 * mp * v.gravity;

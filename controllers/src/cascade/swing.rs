@@ -28,6 +28,7 @@ pub(crate) fn virtual_input(
     sw: &SwingTrig,
     sigma_d: &Vector2<f64>,
     sigma_dot_d: &Vector2<f64>,
+    paper_c: Option<&Vector2<f64>>,
 ) -> Swing {
     // σ̈_cmd = σ̈_d + (I − K²) e_σ + (K + K_p) e_pσ, σ̈_d = 0.
     let e_s = sigma_d - e.swing_angles;
@@ -44,11 +45,16 @@ pub(crate) fn virtual_input(
     let (ad, bd) = (e.swing_rates.x, e.swing_rates.y);
     let gl = v.gravity / v.cable_length;
     // σ̈_v = σ̈_cmd + M_σ1⁻¹(C̃_σ q̃̇ + G_σ), D_σ = 0 (docs/controller.md 3 step 4).
-    let accel_virtual = accel_cmd
+    let mut accel_virtual = accel_cmd
         + Vector2::new(
             sa * ca * bd * bd + gl * sa * cb,
             -2.0 * (sa / ca_g) * ad * bd + gl * sb / ca_g,
         );
+    if let Some(extra) = paper_c {
+        // F12 as printed: M_σ1⁻¹ m_p l N_σᵀ (R̈_b^i L)_vel, M_σ1 = m_p l² diag(1, cos²α).
+        let l = v.cable_length;
+        accel_virtual += Vector2::new(extra.x / l, extra.y / (l * ca_g * ca_g));
+    }
     Swing {
         accel_cmd,
         accel_virtual,
