@@ -289,7 +289,18 @@ pub fn driver(
                 controllers(cl, sc, controller)?,
                 ReferenceProfile {
                     segments: cl.reference.clone(),
-                    path: cl.trajectory.as_ref().map(LoadTrajectory::new),
+                    path: cl
+                        .trajectory
+                        .as_ref()
+                        .map(LoadTrajectory::new)
+                        .transpose()
+                        .map_err(|reason| {
+                            AssembleError::Config(ConfigError::Invalid {
+                                file: sc.file.clone(),
+                                field: "trajectory".into(),
+                                reason,
+                            })
+                        })?,
                 },
                 every,
                 dt,

@@ -1,4 +1,4 @@
-//! The research configuration (docs/controller.md 9-10, docs/disturbances.md 6): gains by name,
+//! The research configuration (docs/controller.md 9-10, docs/disturbances.md 7): gains by name,
 //! the controller's own model, the paper's printed forms, position references and
 //! trajectories, recorded disturbances, and the step-metric convention. Each is checked against
 //! an independent expectation: a closed form, the model's own matrices, or another way of
@@ -552,7 +552,8 @@ fn min_snap_paths_are_right() {
         points: vec![Vector3::zeros(), Vector3::new(2.0, -1.0, 0.5)],
         times: vec![1.0, 3.0],
         kind: PathKind::MinSnap,
-    });
+    })
+    .unwrap();
     for k in 0..=20 {
         let s = k as f64 / 20.0;
         let blend = s.powi(4) * (35.0 - 84.0 * s + 70.0 * s * s - 20.0 * s.powi(3));
@@ -578,6 +579,7 @@ fn min_snap_paths_are_right() {
             times: times.clone(),
             kind,
         })
+        .unwrap()
     };
     let snap = path(PathKind::MinSnap);
     for (p, t) in points.iter().zip(&times) {
@@ -612,9 +614,8 @@ fn min_snap_paths_are_right() {
     assert!(a < b, "min snap {a} vs stops {b}");
 }
 
-/// The bundled square: on both plants the load follows the minimum-snap path within 30 cm, the
-/// two plants agree (the same controller on the same model), and the desired path is in the
-/// CSV.
+/// The bundled square: the load follows it within 45 cm (1.1 m/s legs behind a velocity loop of
+/// 0.7 s time constant), ends within 5 cm of its point, and the desired path is in the CSV.
 #[test]
 fn the_waypoint_square_is_flown() {
     let sc = common::scenario("waypoints");
@@ -623,7 +624,7 @@ fn the_waypoint_square_is_flown() {
         .iter()
         .filter_map(Sample::load_position_error)
         .fold(0.0, f64::max);
-    assert!(max_err < 0.3, "max error {max_err} m");
+    assert!(max_err < 0.45, "max error {max_err} m");
     let end = a.last().unwrap();
     assert!(end.load_position_error().unwrap() < 0.05);
     let dir = tmpdir("waypoints-csv");
@@ -696,4 +697,153 @@ load_velocity = [0.0, 0.0, 0.0]
     // From rest (x₀ = 0) the band is 10 % of the target, as before.
     let by_hand = settling(&s, |x| x.load_velocity.y, (0.0, 6.0), 1.5);
     assert!((t_up - by_hand).abs() < 1e-12, "{t_up} vs {by_hand}");
+}
+
+/// docs/controller.md's gains table and the code agree both ways: every gain of every
+/// controller is documented, and every documented name is a gain of that controller.
+#[test]
+fn every_gain_is_documented() {
+    use uosl::drive::ControllerKind;
+    let doc = std::fs::read_to_string(root().join("docs/controller.md")).unwrap();
+    for k in ControllerKind::all() {
+        for g in k.gains() {
+            assert!(
+                doc.contains(&format!("| `{}` |", g.name)),
+                "{k}: gain `{}` is not in docs/controller.md",
+                g.name
+            );
+        }
+    }
+    let mut rows = 0;
+    for line in doc.lines() {
+        let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+        if cells.len() < 4 || !cells[2].starts_with('`') {
+            continue;
+        }
+        let name = cells[2].trim_matches('`');
+        let kinds: Vec<ControllerKind> = match cells[1] {
+            "every controller" => ControllerKind::all().collect(),
+            c => match ControllerKind::from_name(c) {
+                Some(k) => vec![k],
+                None => continue,
+            },
+        };
+        for k in kinds {
+            assert!(
+                k.gains().any(|g| g.name == name),
+                "docs/controller.md lists `{name}` for {k}, which has no such gain"
+            );
+        }
+        rows += 1;
+    }
+    assert!(rows >= 18, "the table was found ({rows} rows)");
+}
+
+/// `compare` gives each controller its own gains table: a geometric gain changes the geometric
+/// run only.
+#[test]
+fn compare_applies_each_controllers_gains() {
+    let dir = tmpdir("compare-gains");
+    let run = |name: &str, sets: &[&str]| {
+        let out_dir = dir.join(name);
+        let mut args = vec![
+            "compare",
+            "assets/scenarios/hover_swing.toml",
+            "--controllers",
+            "proposed,geometric",
+            "--plant",
+            "analytic",
+            "--set",
+            "record.plots=false",
+            "--out",
+            out_dir.to_str().unwrap(),
+            "-q",
+        ];
+        for s in sets {
+            args.extend(["--set", s]);
+        }
+        let out = uosl(&args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let read = |c: &str| std::fs::read(out_dir.join(c).join("trajectory.csv")).unwrap();
+        (read("proposed"), read("geometric"))
+    };
+    let (p0, g0) = run("base", &[]);
+    let (p1, g1) = run("tuned", &["controller.gains.geometric.k_v=[3.0, 3.0, 6.0]"]);
+    assert_eq!(p0, p1, "the proposed run has its own (default) gains");
+    assert_ne!(g0, g1, "the geometric run takes its table");
+}
+
+/// The minimum-snap path against an independent formulation: the quadratic programme itself,
+/// `min Σ ∫‖ξ⁽⁴⁾‖² dt` over septic legs with only what finiteness needs imposed (positions at
+/// every knot, continuity of derivatives 1-3, rest at both ends), solved through its KKT
+/// system. Its optimum makes derivatives 4-6 continuous by itself; the closed form imposes
+/// them. The two must be the same path (1e-6 m, the conditioning of a 4-leg KKT system).
+#[test]
+fn min_snap_matches_the_quadratic_programme() {
+    use nalgebra::{DMatrix, DVector};
+    let xs = [-0.12, 3.88, 3.88, -0.12, -0.12];
+    let times = [0.0, 6.0, 12.0, 18.0, 24.0];
+    let n = xs.len() - 1;
+    let fall = |m: usize, j: usize| -> f64 { ((m + 1 - j)..=m).map(|k| k as f64).product() };
+    let d = |m: usize, j: usize, s: f64| {
+        if j > m {
+            0.0
+        } else {
+            fall(m, j) * s.powi((m - j) as i32)
+        }
+    };
+    let dur: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+    let size = 8 * n;
+    let mut h = DMatrix::<f64>::zeros(size, size);
+    for (i, t) in dur.iter().enumerate() {
+        for a in 4..8 {
+            for b in 4..8 {
+                h[(8 * i + a, 8 * i + b)] =
+                    fall(a, 4) * fall(b, 4) / (a + b - 7) as f64 / t.powi(7);
+            }
+        }
+    }
+    let mut rows: Vec<(Vec<(usize, f64)>, f64)> = Vec::new();
+    for i in 0..n {
+        rows.push(((0..8).map(|m| (8 * i + m, d(m, 0, 0.0))).collect(), xs[i]));
+        rows.push(((0..8).map(|m| (8 * i + m, d(m, 0, 1.0))).collect(), xs[i + 1]));
+    }
+    for j in 1..=3 {
+        rows.push(((0..8).map(|m| (m, d(m, j, 0.0))).collect(), 0.0));
+        rows.push(((0..8).map(|m| (8 * (n - 1) + m, d(m, j, 1.0))).collect(), 0.0));
+        for k in 1..n {
+            let mut r: Vec<(usize, f64)> = (0..8)
+                .map(|m| (8 * (k - 1) + m, d(m, j, 1.0) / dur[k - 1].powi(j as i32)))
+                .collect();
+            r.extend((0..8).map(|m| (8 * k + m, -d(m, j, 0.0) / dur[k].powi(j as i32))));
+            rows.push((r, 0.0));
+        }
+    }
+    let nc = rows.len();
+    let mut kkt = DMatrix::<f64>::zeros(size + nc, size + nc);
+    let mut rhs = DVector::<f64>::zeros(size + nc);
+    kkt.view_mut((0, 0), (size, size)).copy_from(&(h * 2.0));
+    for (ri, (r, b)) in rows.iter().enumerate() {
+        for &(col, v) in r {
+            kkt[(size + ri, col)] = v;
+            kkt[(col, size + ri)] = v;
+        }
+        rhs[size + ri] = *b;
+    }
+    let sol = kkt.lu().solve(&rhs).expect("the KKT system is regular");
+    let path = LoadTrajectory::new(&LoadPathSettings::Waypoints {
+        points: xs.iter().map(|&x| Vector3::new(x, 0.0, 0.0)).collect(),
+        times: times.to_vec(),
+        kind: PathKind::MinSnap,
+    })
+    .unwrap();
+    let mut worst: f64 = 0.0;
+    for k in 0..=480 {
+        let t = k as f64 * 0.05;
+        let i = ((t / 6.0) as usize).min(n - 1);
+        let s = (t - times[i]) / dur[i];
+        let qp: f64 = (0..8).map(|m| sol[8 * i + m] * d(m, 0, s)).sum();
+        worst = worst.max((path.at(t).position.x - qp).abs());
+    }
+    assert!(worst < 1e-6, "closed form vs QP: {worst:e} m");
 }

@@ -163,7 +163,9 @@ impl Scenario {
                         "a recorded wind replaces the wind model: give either `file` or `mean`/`turbulence_w20`",
                     ));
                 }
-                let rows = read_series(
+                let rows = series(
+                    &c,
+                    "wind.file",
                     &dir.join(f),
                     &SeriesColumns {
                         required: &["wx", "wy", "wz"],
@@ -344,6 +346,18 @@ impl Scenario {
             Ok(sc)
         })
     }
+}
+
+/// A time series named by the scenario's `field`: any error of the file (unreadable, or a bad
+/// line, which the message names as `file:line`) is that field's error.
+fn series(
+    c: &Checker,
+    field: &str,
+    file: &Path,
+    columns: &SeriesColumns,
+    allow_jumps: bool,
+) -> Result<Vec<super::table::SeriesRow>, ConfigError> {
+    read_series(file, columns, allow_jumps).map_err(|e| c.fail(field, e.to_string()))
 }
 
 fn sensor_settings(c: &Checker, se: &SensorSpec) -> Result<SensorSettings, ConfigError> {
@@ -730,7 +744,13 @@ fn closed_loop(
         });
     }
     let trajectory = match trajectory {
-        Some(t) => Some(load_path(c, t, dir)?),
+        Some(t) => {
+            let path = load_path(c, t, dir)?;
+            // Solvable (the minimum-snap system meets every waypoint), checked once here so a
+            // bad path is the file's error, not the run's.
+            crate::drive::LoadTrajectory::new(&path).map_err(|e| c.fail("trajectory", e))?;
+            Some(path)
+        }
         None => None,
     };
     Ok(ClosedLoop {
@@ -889,7 +909,9 @@ pub const MAX_WAYPOINTS: usize = 100;
 fn load_path(c: &Checker, t: &TrajectorySpec, dir: &Path) -> Result<LoadPathSettings, ConfigError> {
     match (&t.file, &t.waypoints, &t.times) {
         (Some(f), None, None) => {
-            let rows = read_series(
+            let rows = series(
+                c,
+                "trajectory.file",
                 &dir.join(f),
                 &SeriesColumns {
                     required: &["x", "y", "z"],

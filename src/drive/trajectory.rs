@@ -89,9 +89,11 @@ fn monomial_derivative(m: usize, j: usize, s: f64) -> f64 {
 const REST_TO_REST: [f64; 8] = [0.0, 0.0, 0.0, 0.0, 35.0, -84.0, 70.0, -20.0];
 
 impl LoadTrajectory {
-    /// The trajectory a validated description asks for.
-    pub fn new(settings: &LoadPathSettings) -> Self {
-        match settings {
+    /// The trajectory a validated description asks for. Fails only when the waypoint times are
+    /// so uneven that the minimum-snap system cannot be solved to round-off (the path would
+    /// miss its waypoints).
+    pub fn new(settings: &LoadPathSettings) -> Result<Self, String> {
+        Ok(match settings {
             LoadPathSettings::Table(rows) => Self::Table(rows.clone()),
             LoadPathSettings::Waypoints {
                 points,
@@ -112,14 +114,25 @@ impl LoadTrajectory {
                             leg
                         })
                         .collect(),
-                    PathKind::MinSnap => min_snap(points, times),
+                    PathKind::MinSnap => min_snap(points, times)?,
                 };
-                Self::Polynomial {
+                let path = Self::Polynomial {
                     times: times.clone(),
                     legs,
+                };
+                // The solve is checked, not trusted: the path must meet every waypoint.
+                let scale = points.iter().map(|p| p.amax()).fold(1.0, f64::max);
+                for (p, &t) in points.iter().zip(times) {
+                    let miss = (path.at(t).position - p).amax();
+                    if !(miss <= 1e-6 * scale) {
+                        return Err(format!(
+                            "the minimum-snap path misses the waypoint at {t} s by {miss:e} m: the leg durations are too uneven for its linear system"
+                        ));
+                    }
                 }
+                path
             }
-        }
+        })
     }
 
     /// The desired load motion at `t` [s].
@@ -198,7 +211,7 @@ impl LoadTrajectory {
 /// 1-6 continuous at interior waypoints), the same matrix for all three axes. Each continuity
 /// row is scaled by the shorter neighbouring leg's duration to the power of its order, so legs
 /// of different lengths keep the system well conditioned.
-fn min_snap(points: &[Vector3<f64>], times: &[f64]) -> Vec<Leg> {
+fn min_snap(points: &[Vector3<f64>], times: &[f64]) -> Result<Vec<Leg>, String> {
     let n = points.len() - 1;
     let size = 8 * n;
     let mut a = DMatrix::<f64>::zeros(size, size);
@@ -239,8 +252,11 @@ fn min_snap(points: &[Vector3<f64>], times: &[f64]) -> Vec<Leg> {
     let c = a
         .lu()
         .solve(&b)
-        .expect("the minimum-snap system is regular for strictly increasing times");
-    (0..n)
+        .ok_or("the minimum-snap system is singular for these waypoint times")?;
+    if c.iter().any(|x| !x.is_finite()) {
+        return Err("the minimum-snap system gave non-finite coefficients".into());
+    }
+    Ok((0..n)
         .map(|i| {
             let mut leg = [[0.0; 8]; 3];
             for (ax, coeffs) in leg.iter_mut().enumerate() {
@@ -250,5 +266,5 @@ fn min_snap(points: &[Vector3<f64>], times: &[f64]) -> Vec<Leg> {
             }
             leg
         })
-        .collect()
+        .collect())
 }

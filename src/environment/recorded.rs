@@ -1,4 +1,4 @@
-//! Recorded disturbances (docs/disturbances.md 6): a force (and torque) time series on the load
+//! Recorded disturbances (docs/disturbances.md 7): a force (and torque) time series on the load
 //! or the UAV, and a wind time series at the UAV, read from CSV by the config and linearly
 //! interpolated here. A force acts over each step as the mean of the interpolated series over
 //! the step (the exact integral of the piecewise-linear series divided by the step), so the

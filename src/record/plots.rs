@@ -114,8 +114,19 @@ fn bounds<'a>(points: impl Iterator<Item = &'a (f64, f64)>) -> (f64, f64, f64, f
     (x0, span(x0, x1, 1.0), y0, span(y0, y1, 1e-6))
 }
 
-/// Draws one figure into `path`.
+/// Draws one figure of signals against time into `path`.
 fn figure(path: &Path, title: &str, y_label: &str, lines: &[Line]) -> Result<()> {
+    figure_xy(path, title, "time [s]", y_label, lines)
+}
+
+/// Draws one figure into `path`.
+fn figure_xy(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    lines: &[Line],
+) -> Result<()> {
     register_font();
     let (x0, x1, y0, y1) = bounds(lines.iter().flat_map(|l| l.points.iter()));
     let pad = ((y1 - y0) * 0.08).max(1e-6);
@@ -132,7 +143,7 @@ fn figure(path: &Path, title: &str, y_label: &str, lines: &[Line]) -> Result<()>
         .map_err(|e| err(&e))?;
     chart
         .configure_mesh()
-        .x_desc("time [s]")
+        .x_desc(x_label)
         .y_desc(y_label)
         .label_style(("sans-serif", 15))
         .axis_desc_style(("sans-serif", 17))
@@ -265,12 +276,85 @@ pub fn write_run_plots(dir: &Path, runs: &[PlotRun]) -> Result<Vec<PathBuf>> {
             ],
         ),
     ];
+    let mut figures = figures;
+    let position_reference = runs.iter().any(|r| {
+        r.samples
+            .iter()
+            .any(|s| s.reference.is_some_and(|x| x.load_position.is_some()))
+    });
+    if position_reference {
+        figures.push((
+            "load_position",
+            "Load position",
+            "load position [m]",
+            vec![
+                ("x_p", |s| Some(s.load_position.x), false),
+                ("y_p", |s| Some(s.load_position.y), false),
+                (
+                    "x_pd",
+                    |s| s.reference.and_then(|r| r.load_position).map(|p| p.x),
+                    true,
+                ),
+                (
+                    "y_pd",
+                    |s| s.reference.and_then(|r| r.load_position).map(|p| p.y),
+                    true,
+                ),
+                ("‖ξ_p − ξ_pd‖", |s| s.load_position_error(), false),
+            ],
+        ));
+    }
     let mut written = Vec::new();
     for (file, title, y_label, signals) in figures {
         let path = dir.join(format!("{file}.png"));
         // Rendered under a temporary name, renamed when complete.
         let tmp = dir.join(format!(".{file}.{}.partial.png", std::process::id()));
         figure(&tmp, title, y_label, &lines(runs, &signals))?;
+        super::rename_into_place(&tmp, &path)?;
+        written.push(path);
+    }
+    if position_reference {
+        // The path seen from above: north up, east right.
+        let mut paths = Vec::new();
+        for (ri, run) in runs.iter().enumerate() {
+            let color = PALETTE[(2 * ri) % PALETTE.len()];
+            let name = |what: &str| {
+                if runs.len() > 1 {
+                    format!("{} {what}", run.label)
+                } else {
+                    what.to_string()
+                }
+            };
+            paths.push(Line {
+                label: name("load"),
+                points: run
+                    .samples
+                    .iter()
+                    .map(|s| (s.load_position.y, s.load_position.x))
+                    .collect(),
+                color,
+                desired: false,
+            });
+            paths.push(Line {
+                label: name("desired"),
+                points: run
+                    .samples
+                    .iter()
+                    .filter_map(|s| s.reference?.load_position.map(|p| (p.y, p.x)))
+                    .collect(),
+                color: PALETTE[(2 * ri + 1) % PALETTE.len()],
+                desired: true,
+            });
+        }
+        let path = dir.join("load_path.png");
+        let tmp = dir.join(format!(".load_path.{}.partial.png", std::process::id()));
+        figure_xy(
+            &tmp,
+            "Load path from above",
+            "east [m]",
+            "north [m]",
+            &paths,
+        )?;
         super::rename_into_place(&tmp, &path)?;
         written.push(path);
     }
