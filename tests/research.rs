@@ -633,6 +633,8 @@ fn the_waypoint_square_is_flown() {
         "assets/scenarios/waypoints.toml",
         "--plant",
         "analytic",
+        "--rrd",
+        dir.join("w.rrd").to_str().unwrap(),
         "--out",
         dir.join("w").to_str().unwrap(),
         "-q",
@@ -763,7 +765,11 @@ fn compare_applies_each_controllers_gains() {
             args.extend(["--set", s]);
         }
         let out = uosl(&args);
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let read = |c: &str| std::fs::read(out_dir.join(c).join("trajectory.csv")).unwrap();
         (read("proposed"), read("geometric"))
     };
@@ -806,11 +812,17 @@ fn min_snap_matches_the_quadratic_programme() {
     let mut rows: Vec<(Vec<(usize, f64)>, f64)> = Vec::new();
     for i in 0..n {
         rows.push(((0..8).map(|m| (8 * i + m, d(m, 0, 0.0))).collect(), xs[i]));
-        rows.push(((0..8).map(|m| (8 * i + m, d(m, 0, 1.0))).collect(), xs[i + 1]));
+        rows.push((
+            (0..8).map(|m| (8 * i + m, d(m, 0, 1.0))).collect(),
+            xs[i + 1],
+        ));
     }
     for j in 1..=3 {
         rows.push(((0..8).map(|m| (m, d(m, j, 0.0))).collect(), 0.0));
-        rows.push(((0..8).map(|m| (8 * (n - 1) + m, d(m, j, 1.0))).collect(), 0.0));
+        rows.push((
+            (0..8).map(|m| (8 * (n - 1) + m, d(m, j, 1.0))).collect(),
+            0.0,
+        ));
         for k in 1..n {
             let mut r: Vec<(usize, f64)> = (0..8)
                 .map(|m| (8 * (k - 1) + m, d(m, j, 1.0) / dur[k - 1].powi(j as i32)))

@@ -120,13 +120,7 @@ fn figure(path: &Path, title: &str, y_label: &str, lines: &[Line]) -> Result<()>
 }
 
 /// Draws one figure into `path`.
-fn figure_xy(
-    path: &Path,
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    lines: &[Line],
-) -> Result<()> {
+fn figure_xy(path: &Path, title: &str, x_label: &str, y_label: &str, lines: &[Line]) -> Result<()> {
     register_font();
     let (x0, x1, y0, y1) = bounds(lines.iter().flat_map(|l| l.points.iter()));
     let pad = ((y1 - y0) * 0.08).max(1e-6);

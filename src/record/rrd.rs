@@ -329,6 +329,13 @@ impl Writer {
             &rerun::LineStrips3D::new([self.trail_load.clone()]),
         )?;
         if !self.trail_desired.is_empty() {
+            // The marker of where the load should be: its size and colour, for every time.
+            rec.log_static(
+                self.path("world/desired_load_position"),
+                &rerun::Points3D::update_fields()
+                    .with_radii([0.04])
+                    .with_colors([rerun::Color::from_rgb(230, 159, 0)]),
+            )?;
             // The desired load path of a position reference, in its own colour.
             rec.log_static(
                 self.path("world/trail/load_desired"),
@@ -440,8 +447,6 @@ impl Writer {
                     with_p.iter().map(|x| x.t),
                 )],
                 rerun::Points3D::new(with_p.iter().map(|x| x.load_desired.unwrap_or_default()))
-                    .with_radii([0.04])
-                    .with_colors([rerun::Color::from_rgb(230, 159, 0)])
                     .columns_of_unit_batches()?,
             )?;
         }
