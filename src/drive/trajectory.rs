@@ -124,7 +124,7 @@ impl LoadTrajectory {
                 let scale = points.iter().map(|p| p.amax()).fold(1.0, f64::max);
                 for (p, &t) in points.iter().zip(times) {
                     let miss = (path.at(t).position - p).amax();
-                    if !(miss <= 1e-6 * scale) {
+                    if miss.is_nan() || miss > 1e-6 * scale {
                         return Err(format!(
                             "the minimum-snap path misses the waypoint at {t} s by {miss:e} m: the leg durations are too uneven for its linear system"
                         ));
