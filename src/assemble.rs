@@ -16,7 +16,7 @@ use crate::environment::{
     Actuators, Disturbances, DownwashModel, DragModel, Environment, Sensors, Wind,
 };
 use crate::model::hover_trim;
-use crate::plant::{AnalyticPlant, Plant, PlantKind, RapierPlant};
+use crate::plant::{AnalyticCable, AnalyticPlant, HybridPlant, Plant, PlantKind, RapierPlant};
 use crate::record::rrd::RrdSettings;
 use crate::sim::{sample_ratio, Run, RunTiming};
 use uosl_controllers::VehicleModel;
@@ -121,7 +121,10 @@ pub fn plant(sc: &Scenario, kind: PlantKind) -> Result<Box<dyn Plant>, ConfigErr
             "plant.load_attached_at",
             "the analytic model carries its load from t = 0: run it with --plant rapier",
         )),
-        PlantKind::Analytic => Ok(Box::new(AnalyticPlant::new(sc.params.clone(), sc.initial))),
+        PlantKind::Analytic => Ok(match p.analytic.cable {
+            AnalyticCable::Rigid => Box::new(AnalyticPlant::new(sc.params.clone(), sc.initial)),
+            AnalyticCable::Hybrid => Box::new(HybridPlant::new(sc.params.clone(), sc.initial)),
+        }),
         PlantKind::Rapier => {
             let mut r = RapierPlant::new(sc.params.clone(), sc.initial, p.rapier)
                 .with_load_attached_at(p.load_attached_at);
@@ -130,6 +133,15 @@ pub fn plant(sc: &Scenario, kind: PlantKind) -> Result<Box<dyn Plant>, ConfigErr
             }
             Ok(Box::new(r))
         }
+    }
+}
+
+/// True when the cable of `sc` on `kind` can go slack: the hybrid analytic model or rapier's
+/// rope (their runs record the cable's mode and distance).
+pub fn slack_cable(sc: &Scenario, kind: PlantKind) -> bool {
+    match kind {
+        PlantKind::Analytic => sc.plant.analytic.cable == AnalyticCable::Hybrid,
+        PlantKind::Rapier => sc.plant.rapier.cable == crate::plant::CableKind::Rope,
     }
 }
 

@@ -56,8 +56,10 @@ pub fn run_recorded(
 ) -> Result<RunOutput> {
     let mut run = assemble::run(sc, o)?;
     ensure_dir(dir)?;
-    let columns =
-        crate::record::columns::for_run(sc.closed_loop().is_some_and(|c| c.position_reference()));
+    let columns = crate::record::columns::for_run(
+        sc.closed_loop().is_some_and(|c| c.position_reference()),
+        assemble::slack_cable(sc, o.plant),
+    );
     let mut csv = CsvRecorder::create_with(&dir.join("trajectory.csv"), columns.clone())?;
     let mut traj = Trajectory::default();
     let mut rrd_rec =

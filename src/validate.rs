@@ -267,6 +267,145 @@ pub struct ReferenceComparison {
     pub convergence: Vec<ConvergenceRow>,
 }
 
+/// Slack intervals of a run, from its samples: `[start, end]` [s] of each stretch the cable is
+/// not taut (`end` NaN when it never comes taut again).
+pub fn slack_intervals(t: &Trajectory) -> Vec<[f64; 2]> {
+    let mut out: Vec<[f64; 2]> = Vec::new();
+    let mut slack = false;
+    for s in &t.samples {
+        let Some(c) = s.cable else { continue };
+        if !c.taut && !slack {
+            out.push([s.time, f64::NAN]);
+            slack = true;
+        } else if c.taut && slack {
+            if let Some(last) = out.last_mut() {
+                last[1] = s.time;
+            }
+            slack = false;
+        }
+    }
+    out
+}
+
+/// Time over which a re-tension is measured [s]: rapier's rope spreads its jerk over two or
+/// three 1 ms steps (an overshoot its solver then corrects), the model's is instantaneous; both
+/// are complete 5 ms after the last slack sample.
+const JERK_WINDOW_S: f64 = 5e-3;
+
+/// At each re-tension, over [`JERK_WINDOW_S`] from the last slack sample: the cable's impulse on
+/// the load [N·s] (its momentum change less gravity and the external forces; the taut cable's
+/// pull over the window, about 0.64 N × 5 ms, is included) and the energy the pair lost [J]
+/// (`−(ΔE − ΔW)`, so the inputs' work over the window does not count).
+fn jerks(t: &Trajectory, p: &crate::model::Params) -> Vec<[f64; 2]> {
+    let s = &t.samples;
+    let mut out = Vec::new();
+    for i in 1..s.len() {
+        let (Some(a), Some(b)) = (s[i - 1].cable, s[i].cable) else {
+            continue;
+        };
+        if a.taut || !b.taut {
+            continue;
+        }
+        let start = &s[i - 1];
+        let Some(end) = s[i..]
+            .iter()
+            .find(|x| x.time >= start.time + JERK_WINDOW_S - 1e-9)
+        else {
+            continue;
+        };
+        let h = end.time - start.time;
+        let dv = end.load_velocity - start.load_velocity;
+        let free = nalgebra::Vector3::z() * p.gravity + start.external.load_force / p.load_mass;
+        let impulse = ((dv - free * h) * p.load_mass).norm();
+        let lost =
+            -((end.energy.total() - start.energy.total()) - (end.input_work - start.input_work));
+        out.push([impulse, lost]);
+    }
+    out
+}
+
+/// The largest load-position difference of two runs over `[t0, t1)` [m].
+fn load_difference(a: &Trajectory, b: &Trajectory, t0: f64, t1: f64) -> f64 {
+    shared(a, b)
+        .iter()
+        .filter(|(x, _)| x.time >= t0 - 1e-9 && x.time < t1 - 1e-9)
+        .map(|(x, y)| (x.load_position - y.load_position).norm())
+        .fold(0.0, f64::max)
+}
+
+/// The slack cable on both plants: the hybrid analytic model against rapier's rope, with the
+/// rigid link beside them (docs/model.md 2.11).
+#[derive(Clone, Debug, Serialize)]
+pub struct SlackComparison {
+    /// Slack intervals of the hybrid analytic plant [s].
+    pub analytic_slack_s: Vec<[f64; 2]>,
+    /// Slack intervals of rapier's rope [s].
+    pub rapier_slack_s: Vec<[f64; 2]>,
+    /// rapier minus analytic: onset and re-tension of each interval [ms].
+    pub interval_differences_ms: Vec<[f64; 2]>,
+    /// At each re-tension of the hybrid plant, over 5 ms: the cable's impulse on the load
+    /// [N·s] and the energy lost [J].
+    pub analytic_jerks: Vec<[f64; 2]>,
+    /// The same in rapier.
+    pub rapier_jerks: Vec<[f64; 2]>,
+    /// Largest load-position difference, rapier vs hybrid: before the first slack, from then to
+    /// the first re-tension, after it, and over the whole run [m].
+    pub load_position_m: [f64; 4],
+    /// The same for the rigid-link analytic model against the hybrid one: what ignoring slack
+    /// costs [m].
+    pub rigid_load_position_m: [f64; 4],
+    /// Largest hook-load distance beyond the cable length in rapier [m] (the rope's stretch).
+    pub rapier_max_stretch_m: f64,
+}
+
+fn slack_comparison(
+    scenario: &Scenario,
+    analytic: &TimedRun,
+    rapier: &TimedRun,
+    dt: f64,
+    sample: f64,
+) -> Result<SlackComparison> {
+    let (a, r) = (&analytic.trajectory, &rapier.trajectory);
+    let mut rigid_sc = scenario.clone();
+    rigid_sc.plant.analytic.cable = crate::plant::AnalyticCable::Rigid;
+    let rigid = run_plant(&rigid_sc, PlantKind::Analytic, dt, sample)?;
+    let (ia, ir) = (slack_intervals(a), slack_intervals(r));
+    let first = ia.first().map(|i| i[0]).unwrap_or(scenario.duration);
+    let back = ia
+        .first()
+        .map(|i| i[1])
+        .filter(|x| x.is_finite())
+        .unwrap_or(scenario.duration);
+    let windows = |x: &Trajectory, y: &Trajectory| {
+        [
+            load_difference(x, y, 0.0, first),
+            load_difference(x, y, first, back),
+            load_difference(x, y, back, f64::INFINITY),
+            load_difference(x, y, 0.0, f64::INFINITY),
+        ]
+    };
+    let l = scenario.params.cable_length;
+    Ok(SlackComparison {
+        interval_differences_ms: ia
+            .iter()
+            .zip(&ir)
+            .map(|(x, y)| [(y[0] - x[0]) * 1e3, (y[1] - x[1]) * 1e3])
+            .collect(),
+        analytic_slack_s: ia,
+        rapier_slack_s: ir,
+        analytic_jerks: jerks(a, &scenario.params),
+        rapier_jerks: jerks(r, &scenario.params),
+        load_position_m: windows(r, a),
+        rigid_load_position_m: windows(&rigid.trajectory, a),
+        rapier_max_stretch_m: r
+            .samples
+            .iter()
+            .filter_map(|s| s.cable)
+            .map(|c| c.distance - l)
+            .fold(0.0, f64::max),
+    })
+}
+
 /// Everything `uosl validate` reports.
 #[derive(Clone, Debug, Serialize)]
 pub struct ValidationReport {
@@ -301,6 +440,9 @@ pub struct ValidationReport {
     pub analytic_us_per_step: f64,
     /// rapier cost per step at `dt` [µs].
     pub rapier_us_per_step: f64,
+    /// The slack cable on both plants, when both can go slack (hybrid analytic, rapier rope).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub slack: Option<SlackComparison>,
 }
 
 /// Runs the whole validation of a scenario: both plants on the same inputs, or flying the same
@@ -314,6 +456,13 @@ pub fn validate(scenario: &Scenario, progress: &mut dyn FnMut(&str)) -> Result<V
     progress("analytic and rapier at the scenario's dt");
     let analytic = run_plant(scenario, PlantKind::Analytic, dt, sample)?;
     let rapier = run_plant(scenario, PlantKind::Rapier, dt, sample)?;
+    let slack = (assemble::slack_cable(scenario, PlantKind::Analytic)
+        && assemble::slack_cable(scenario, PlantKind::Rapier))
+    .then(|| {
+        progress("slack cable: hybrid analytic vs rapier rope, and the rigid link");
+        slack_comparison(scenario, &analytic, &rapier, dt, sample)
+    })
+    .transpose()?;
     let (reference, no_reference_because) = if scenario.is_deterministic() {
         (
             Some(reference_comparison(
@@ -351,6 +500,7 @@ pub fn validate(scenario: &Scenario, progress: &mut dyn FnMut(&str)) -> Result<V
         rapier_energy: energy_drift(&rapier.trajectory),
         analytic_us_per_step: analytic.us_per_step,
         rapier_us_per_step: rapier.us_per_step,
+        slack,
     })
 }
 
@@ -471,6 +621,56 @@ impl ValidationReport {
                 d.attitude_rad.max.to_degrees(),
                 d.tension_n.max,
                 d.rotor_thrusts_n.max,
+            );
+        }
+        if let Some(c) = &self.slack {
+            let _ = writeln!(
+                s,
+                "\n## Slack cable: hybrid analytic model vs rapier's rope\n"
+            );
+            let _ = writeln!(
+                s,
+                "| slack interval | analytic [s] | rapier [s] | rapier − analytic [ms] |"
+            );
+            let _ = writeln!(s, "|---|---|---|---|");
+            for (i, a) in c.analytic_slack_s.iter().enumerate() {
+                let r = c.rapier_slack_s.get(i).copied().unwrap_or([f64::NAN; 2]);
+                let d = c
+                    .interval_differences_ms
+                    .get(i)
+                    .copied()
+                    .unwrap_or([f64::NAN; 2]);
+                let _ = writeln!(
+                    s,
+                    "| {} | {:.4} – {:.4} | {:.4} – {:.4} | {:+.1} / {:+.1} |",
+                    i + 1,
+                    a[0],
+                    a[1],
+                    r[0],
+                    r[1],
+                    d[0],
+                    d[1]
+                );
+            }
+            let fmt = |v: &[[f64; 2]]| {
+                v.iter()
+                    .map(|x| format!("{:.4} N·s, {:.4} J", x[0], x[1]))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            };
+            let _ = writeln!(s, "\nAt re-tension, over 5 ms (the cable's impulse on the load, the energy the pair lost): analytic {}; rapier {}. rapier's rope stretches at most {:.2e} m beyond l.\n", fmt(&c.analytic_jerks), fmt(&c.rapier_jerks), c.rapier_max_stretch_m);
+            let _ = writeln!(
+                s,
+                "| load position, max difference [m] | before slack | slack | after | whole run |"
+            );
+            let _ = writeln!(s, "|---|---|---|---|---|");
+            let row =
+                |v: &[f64; 4]| format!("{:.2e} | {:.2e} | {:.2e} | {:.2e}", v[0], v[1], v[2], v[3]);
+            let _ = writeln!(s, "| rapier rope vs hybrid | {} |", row(&c.load_position_m));
+            let _ = writeln!(
+                s,
+                "| rigid link vs hybrid | {} |",
+                row(&c.rigid_load_position_m)
             );
         }
         let Some(r) = &self.reference else {

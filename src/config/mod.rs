@@ -50,7 +50,7 @@ use crate::environment::{
 };
 use crate::metrics::MetricDef;
 use crate::model::{Params, State};
-use crate::plant::{PlantKind, RapierOptions};
+use crate::plant::{AnalyticOptions, PlantKind, RapierOptions};
 use uosl_controllers::{CascadeOptions, VehicleModel};
 
 /// A loaded and validated scenario: everything one run needs, in SI units and radians.
@@ -114,6 +114,8 @@ pub struct PlantSettings {
     pub dt: f64,
     /// rapier solver settings.
     pub rapier: RapierOptions,
+    /// Analytic plant settings (the cable model).
+    pub analytic: AnalyticOptions,
     /// Mount the UAV on the roll test bench (rapier only, the paper's E2).
     pub roll_bench: bool,
     /// Hang the load at this time [s] instead of at t = 0 (rapier only, E2).

@@ -309,6 +309,7 @@ impl Scenario {
                 kind: spec.plant.kind,
                 dt,
                 rapier: spec.plant.rapier,
+                analytic: spec.plant.analytic,
                 roll_bench: spec.plant.roll_bench,
                 load_attached_at: attach,
             },

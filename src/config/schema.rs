@@ -8,7 +8,7 @@ use serde::Deserialize;
 use crate::drive::ControllerKind;
 use crate::environment::{ActuatorSettings, PushTarget, WindSettings};
 use crate::metrics::MetricDef;
-use crate::plant::{PlantKind, RapierOptions};
+use crate::plant::{AnalyticOptions, PlantKind, RapierOptions};
 
 /// A scenario file as written.
 #[derive(Clone, Debug, Deserialize)]
@@ -368,6 +368,7 @@ pub(crate) struct PlantSpec {
     pub kind: PlantKind,
     pub dt: f64,
     pub rapier: RapierOptions,
+    pub analytic: AnalyticOptions,
     pub roll_bench: bool,
     pub load_attached_at: f64,
 }
@@ -378,6 +379,7 @@ impl Default for PlantSpec {
             kind: PlantKind::Rapier,
             dt: 1e-3,
             rapier: RapierOptions::default(),
+            analytic: AnalyticOptions::default(),
             roll_bench: false,
             load_attached_at: 0.0,
         }

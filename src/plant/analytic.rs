@@ -31,6 +31,38 @@ fn derivative(
     ModelAt::stage(p, s).accelerations(p, s, wrench, &input.external)
 }
 
+/// One classical RK4 step of `h` of the 8-DOF model on `x = (q, q̇, W)` from `s0`, whose
+/// input-independent terms are `here`: the new state, its terms, and the input work done.
+pub(super) fn rk4(
+    p: &Params,
+    s0: &State,
+    here: &ModelAt,
+    input: &PlantInput,
+    h: f64,
+) -> Result<(State, ModelAt, f64), model::ModelError> {
+    let at = |s: &State, v: &Vector8, a: &Vector8, h: f64| State::new(s.q + v * h, s.qdot + a * h);
+    // The rotor wrench is held over the step: mix it once.
+    let wrench = p.mixer().wrench(&input.rotor_thrusts);
+    let (a1, w1) = here.accelerations(p, s0, &wrench, &input.external)?;
+    let v1 = s0.qdot;
+    let s1 = at(s0, &v1, &a1, 0.5 * h);
+    let (a2, w2) = derivative(p, &s1, &wrench, input)?;
+    let v2 = s1.qdot;
+    let s2 = at(s0, &v2, &a2, 0.5 * h);
+    let (a3, w3) = derivative(p, &s2, &wrench, input)?;
+    let v3 = s2.qdot;
+    let s3 = at(s0, &v3, &a3, h);
+    let (a4, w4) = derivative(p, &s3, &wrench, input)?;
+    let v4 = s3.qdot;
+    let h6 = h / 6.0;
+    let next = State::new(
+        s0.q + (v1 + (v2 + v3) * 2.0 + v4) * h6,
+        s0.qdot + (a1 + (a2 + a3) * 2.0 + a4) * h6,
+    );
+    let there = ModelAt::new(p, &next);
+    Ok((next, there, (w1 + 2.0 * (w2 + w3) + w4) * h6))
+}
+
 impl AnalyticPlant {
     /// A plant at `initial`.
     pub fn new(params: Params, initial: State) -> Self {
@@ -84,41 +116,18 @@ impl Plant for AnalyticPlant {
         }
         let p = &self.params;
         let s0 = self.state;
-        let diverged = |_| PlantError::Diverged {
-            plant: "analytic",
-            time: self.time,
-        };
-        let at =
-            |s: &State, v: &Vector8, a: &Vector8, h: f64| State::new(s.q + v * h, s.qdot + a * h);
-        // The rotor wrench is held over the step: mix it once.
-        let wrench = p.mixer().wrench(&input.rotor_thrusts);
-        // Classical RK4 on x = (q, q̇, W).
-        let (a1, w1) = self
-            .here
-            .accelerations(p, &s0, &wrench, &input.external)
-            .map_err(diverged)?;
-        let v1 = s0.qdot;
-        let s1 = at(&s0, &v1, &a1, 0.5 * dt);
-        let (a2, w2) = derivative(p, &s1, &wrench, input).map_err(diverged)?;
-        let v2 = s1.qdot;
-        let s2 = at(&s0, &v2, &a2, 0.5 * dt);
-        let (a3, w3) = derivative(p, &s2, &wrench, input).map_err(diverged)?;
-        let v3 = s2.qdot;
-        let s3 = at(&s0, &v3, &a3, dt);
-        let (a4, w4) = derivative(p, &s3, &wrench, input).map_err(diverged)?;
-        let v4 = s3.qdot;
-        let h6 = dt / 6.0;
-        let next = State::new(
-            s0.q + (v1 + (v2 + v3) * 2.0 + v4) * h6,
-            s0.qdot + (a1 + (a2 + a3) * 2.0 + a4) * h6,
-        );
-        let there = ModelAt::new(p, &next);
+        let time = self.time;
+        let (next, there, work) =
+            rk4(p, &s0, &self.here, input, dt).map_err(|_| PlantError::Diverged {
+                plant: "analytic",
+                time,
+            })?;
         // Mean cable force over the step, by the load's momentum balance (same rule as rapier).
         self.tension = (there.load_velocity() - self.here.load_velocity()) * (p.load_mass / dt)
             - Vector3::z() * (p.load_mass * p.gravity)
             - input.external.load_force;
         self.here = there;
-        self.input_work += (w1 + 2.0 * (w2 + w3) + w4) * h6;
+        self.input_work += work;
         self.state = next;
         self.steps += 1;
         self.time = self.steps as f64 * dt;

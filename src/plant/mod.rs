@@ -3,6 +3,7 @@
 //! Both plants report the same [`State`], so a comparison is one subtraction.
 
 pub mod analytic;
+pub mod hybrid;
 pub mod rapier;
 
 use nalgebra::Vector3;
@@ -14,6 +15,7 @@ use crate::model::{hover_trim, Energy, ExternalWrench, Params, State, Vector8};
 use uosl_controllers::Wrench;
 
 pub use analytic::AnalyticPlant;
+pub use hybrid::{Free, HybridPlant, Jerk};
 pub use rapier::{CableKind, RapierOptions, RapierPlant};
 
 /// What drives the plant for one step: rotor thrusts plus external wrenches.
@@ -179,6 +181,40 @@ pub trait Plant {
     fn load_velocity(&self) -> Vector3<f64>;
     /// Energy and the work done by the inputs so far.
     fn energy_balance(&self) -> EnergyBalance;
+    /// The cable's mode and length as the bodies have it, for a cable that can go slack
+    /// (the hybrid analytic plant, rapier's rope); `None` for a rigid link.
+    fn cable(&self) -> Option<CableReport> {
+        None
+    }
+}
+
+/// A cable that can go slack, as the bodies have it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CableReport {
+    /// The hook-load distance is the cable length (within the plant's tolerance).
+    pub taut: bool,
+    /// Hook-load distance [m].
+    pub distance: f64,
+}
+
+/// How the analytic plant models the cable (`[plant.analytic] cable`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AnalyticCable {
+    /// The paper's rigid link, which can push as well as pull (default).
+    #[default]
+    Rigid,
+    /// Taut while it pulls, slack (free bodies) when it would push, with an inelastic jerk
+    /// when it comes taut again (`plant::hybrid`).
+    Hybrid,
+}
+
+/// Settings of the analytic plant (`[plant.analytic]`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AnalyticOptions {
+    /// The cable model.
+    pub cable: AnalyticCable,
 }
 
 /// Which plant runs a scenario.

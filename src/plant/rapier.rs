@@ -12,11 +12,15 @@ use rapier3d_f64::prelude::{
 };
 use serde::{Deserialize, Serialize};
 
-use super::{EnergyBalance, Plant, PlantError, PlantInput};
+use super::{CableReport, EnergyBalance, Plant, PlantError, PlantInput};
 use crate::model::kinematics::{euler_from_rotation, swing_from_direction};
 use crate::model::{self, Energy, Kinematics, Params, State, Vector8};
 use uosl_controllers::kinematics::{euler_rates_from_body_rates, swing_jacobian, wrap_angle};
 use uosl_controllers::ROTOR_YAW_SIGN;
+
+/// A rope within this of its length counts as taut [m] (the solver leaves the rope's limit
+/// violated by a fraction of a millimetre while it pulls).
+pub const ROPE_TAUT_TOLERANCE_M: f64 = 1e-4;
 
 /// How the cable is modelled in rapier.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -610,6 +614,18 @@ impl Plant for RapierPlant {
             None => to_na(self.velocities().load_lin),
             Some(_) => self.hook().1,
         }
+    }
+
+    fn cable(&self) -> Option<CableReport> {
+        if self.options.cable != CableKind::Rope {
+            return None;
+        }
+        // From the bodies, not the joint: the distance of the load's centre from the hook.
+        let distance = (self.load_position() - self.hook().0).norm();
+        Some(CableReport {
+            taut: distance >= self.params.cable_length - ROPE_TAUT_TOLERANCE_M,
+            distance,
+        })
     }
 
     fn energy_balance(&self) -> EnergyBalance {

@@ -259,13 +259,24 @@ pub const POSITION_REFERENCE: &[Column] = &[
         .load_position_error()),
 ];
 
+/// Columns of a run whose cable can go slack (the hybrid analytic plant, rapier's rope).
+pub const SLACK_CABLE: &[Column] = &[
+    col!("cable_taut", "plots/cable/taut", |s| s
+        .cable
+        .map(|c| f64::from(u8::from(c.taut)))),
+    col!("cable_distance", "plots/cable/distance", |s| s
+        .cable
+        .map(|c| c.distance)),
+];
+
 /// The columns of a run: [`COLUMNS`], then [`POSITION_REFERENCE`] when the reference is a load
-/// position (so a velocity-reference run's files are as they always were).
-pub fn for_run(position_reference: bool) -> Vec<&'static Column> {
-    let extra: &'static [Column] = if position_reference {
-        POSITION_REFERENCE
-    } else {
-        &[]
-    };
-    COLUMNS.iter().chain(extra.iter()).collect()
+/// position, then [`SLACK_CABLE`] when the cable can go slack (so other runs' files are as
+/// they always were).
+pub fn for_run(position_reference: bool, slack_cable: bool) -> Vec<&'static Column> {
+    let pick = |on: bool, cols: &'static [Column]| if on { cols } else { &[] };
+    COLUMNS
+        .iter()
+        .chain(pick(position_reference, POSITION_REFERENCE).iter())
+        .chain(pick(slack_cable, SLACK_CABLE).iter())
+        .collect()
 }

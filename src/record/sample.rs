@@ -4,6 +4,7 @@ use nalgebra::Vector3;
 
 use crate::environment::Air;
 use crate::model::{Energy, ExternalWrench, State};
+use crate::plant::CableReport;
 use uosl_controllers::{Command, Reference};
 
 /// What recorders see at each sample time.
@@ -40,6 +41,8 @@ pub struct Sample {
     pub command: Option<Command>,
     /// The reference at this time (closed loop only).
     pub reference: Option<Reference>,
+    /// The cable's mode and hook-load distance, for a cable that can go slack.
+    pub cable: Option<CableReport>,
 }
 
 impl Sample {

@@ -145,6 +145,7 @@ impl Run {
                     air: self.environment.disturbances.air,
                     command,
                     reference: self.driver.reference(t),
+                    cable: plant.cable(),
                 };
                 recorder.record(&sample).map_err(SimError::Recorder)?;
             }
