@@ -232,6 +232,9 @@ pub struct RunMetrics {
     pub swing_rms_beta_deg: f64,
     /// Largest |φ|, |θ| over the run [deg].
     pub max_tilt_deg: f64,
+    /// Time the cable spent slack [s], for a cable that can go slack (absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub slack_time_s: Option<f64>,
     /// What the controller believed of the vehicle, beside the truth, when it was told
     /// something else (`[controller.model]`); absent otherwise.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -280,6 +283,18 @@ pub struct ModelRecord {
     pub truth: ModelValues,
 }
 
+/// Time the cable was slack [s]: each sample's interval to the next, while slack.
+fn slack_time(samples: &[Sample]) -> Option<f64> {
+    samples.first()?.cable?;
+    Some(
+        samples
+            .windows(2)
+            .filter(|w| w[0].cable.is_some_and(|c| !c.taut))
+            .map(|w| w[1].time - w[0].time)
+            .sum(),
+    )
+}
+
 /// Computes a run's metrics.
 pub fn run_metrics(
     samples: &[Sample],
@@ -305,6 +320,7 @@ pub fn run_metrics(
             .iter()
             .map(|s| s.state.q[3].abs().max(s.state.q[4].abs()).to_degrees())
             .fold(0.0, f64::max),
+        slack_time_s: slack_time(samples),
         controller_model: None,
     }
 }

@@ -260,6 +260,7 @@ fn estimate() -> Estimate {
         attitude_rates: Vector3::new(0.8, -0.6, 1.1),
         swing_angles: Vector2::new(0.25, -0.3),
         swing_rates: Vector2::new(0.9, -1.2),
+        cable_distance: None,
     }
 }
 

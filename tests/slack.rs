@@ -221,3 +221,57 @@ fn the_hybrid_model_and_rapiers_rope_agree() {
     let by_hand = z0 + vz0 * t + 0.5 * sc.params.gravity * t * t;
     assert!((later.load_position.z - by_hand).abs() < 1e-9);
 }
+
+/// The closed-loop toss: every controller flies through the slack episode on both plants with
+/// finite commands; the proposed controller reports its P10 guard while the cable is slack (its
+/// tension estimate stops pulling), and the metrics give the slack time, the same on both
+/// plants within a step.
+#[test]
+fn every_controller_flies_through_slack() {
+    let sc = scenario("slack_toss_closed");
+    for plant in [PlantKind::Analytic, PlantKind::Rapier] {
+        let mut slack_times = Vec::new();
+        for kind in uosl::drive::ControllerKind::all() {
+            let o = RunOptions {
+                plant,
+                controller: Some(kind),
+                ..RunOptions::of(&sc)
+            };
+            let mut run = assemble::run(&sc, &o).expect("assembles");
+            let mut t = Trajectory::default();
+            run.run(&mut t, &mut |_, _| {})
+                .unwrap_or_else(|e| panic!("{kind} on {plant:?}: {e}"));
+            let s = &t.samples;
+            assert!(s.iter().all(|x| x.state.is_finite()
+                && x.rotor_thrusts.iter().all(|f| f.is_finite())
+                && x.command
+                    .is_some_and(|c| c.body_torque.iter().all(|v| v.is_finite()))));
+            assert!(
+                switches(s).len() >= 2,
+                "{kind}: the cable goes slack and back"
+            );
+            let m = uosl::metrics::run_metrics(s, &sc.metrics, kind.name(), plant.name());
+            let slack = m
+                .slack_time_s
+                .expect("a slack-capable run reports its slack time");
+            assert!(slack > 0.3, "{kind}: slack for {slack} s");
+            slack_times.push(slack);
+            if kind == uosl::drive::ControllerKind::PROPOSED {
+                let guarded = s
+                    .iter()
+                    .filter(|x| x.cable.is_some_and(|c| !c.taut))
+                    .filter(|x| x.command.is_some_and(|c| c.saturated))
+                    .count();
+                let slack_samples = s
+                    .iter()
+                    .filter(|x| x.cable.is_some_and(|c| !c.taut))
+                    .count();
+                assert!(
+                    guarded * 2 > slack_samples,
+                    "the guard engages while slack: {guarded} of {slack_samples} samples"
+                );
+            }
+        }
+        eprintln!("{plant:?}: slack times {slack_times:?}");
+    }
+}

@@ -64,6 +64,9 @@ pub struct Estimate {
     pub swing_angles: Vector2<f64>,
     /// Swing rates `σ̇` [rad/s].
     pub swing_rates: Vector2<f64>,
+    /// Measured hook-load distance [m], when a sensor gives it (a cable that can go slack);
+    /// `None`: the cable is taken as taut at its length.
+    pub cable_distance: Option<f64>,
 }
 
 /// What the controller is asked to do.

@@ -16,13 +16,21 @@ pub use trajectory::{LoadPathSettings, LoadTrajectory, PathKind, PathPoint, Path
 
 use crate::environment::{perfect_estimate, Sensors};
 use crate::model::{Params, State};
+use crate::plant::CableReport;
 use uosl_controllers::{Command, Controller, Reference};
 
 /// What decides the rotor thrusts: an input schedule or a controller.
 pub trait Driver {
     /// Rotor thrusts for the step that starts at step `k` (time `t`), and the controller's
-    /// command when one was computed.
-    fn drive(&mut self, k: u64, t: f64, state: &State) -> ([f64; 4], Option<Command>);
+    /// command when one was computed. `cable` is the cable's mode and distance when it can go
+    /// slack (the controller's sensors see the distance).
+    fn drive(
+        &mut self,
+        k: u64,
+        t: f64,
+        state: &State,
+        cable: Option<CableReport>,
+    ) -> ([f64; 4], Option<Command>);
     /// The reference at `t`, when there is one.
     fn reference(&self, _t: f64) -> Option<Reference> {
         None
@@ -40,7 +48,13 @@ pub struct OpenLoop {
 }
 
 impl Driver for OpenLoop {
-    fn drive(&mut self, _k: u64, t: f64, _state: &State) -> ([f64; 4], Option<Command>) {
+    fn drive(
+        &mut self,
+        _k: u64,
+        t: f64,
+        _state: &State,
+        _cable: Option<CableReport>,
+    ) -> ([f64; 4], Option<Command>) {
         (self.inputs.rotor_thrusts(&self.params, t, self.dt), None)
     }
 }
@@ -107,12 +121,22 @@ impl ClosedLoopDriver {
 }
 
 impl Driver for ClosedLoopDriver {
-    fn drive(&mut self, k: u64, t: f64, state: &State) -> ([f64; 4], Option<Command>) {
+    fn drive(
+        &mut self,
+        k: u64,
+        t: f64,
+        state: &State,
+        cable: Option<CableReport>,
+    ) -> ([f64; 4], Option<Command>) {
         // The sensors run at every step (their own rates and delays), the controller at its tick.
-        let estimate = match self.sensors.as_mut() {
+        let mut estimate = match self.sensors.as_mut() {
             Some(s) => s.measure(t, state),
             None => perfect_estimate(state),
         };
+        // The hook-load distance of a cable that can go slack, measured exactly (the swing
+        // sensor's camera sees the load; its rate and delay are the swing channel's only for
+        // the direction).
+        estimate.cable_distance = cable.map(|c| c.distance);
         if k.is_multiple_of(self.control_every) || self.held.is_none() {
             let period = self.dt * self.control_every as f64;
             let c = self.controllers.active(t);

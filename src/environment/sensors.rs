@@ -190,6 +190,7 @@ impl Sensors {
             attitude_rates: imu.fixed_rows::<3>(3).into_owned(),
             swing_angles: swing.fixed_rows::<2>(0).into_owned(),
             swing_rates: swing.fixed_rows::<2>(2).into_owned(),
+            cable_distance: None,
         }
     }
 }
@@ -203,5 +204,6 @@ pub fn perfect_estimate(state: &State) -> Estimate {
         attitude_rates: state.attitude_rates(),
         swing_angles: state.swing_angles(),
         swing_rates: state.swing_rates(),
+        cable_distance: None,
     }
 }

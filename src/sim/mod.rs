@@ -38,7 +38,7 @@ pub fn prepare(
 ) -> (State, Option<Command>) {
     let t = k as f64 * dt;
     let state = plant.state();
-    let (thrusts, command) = driver.drive(k, t, &state);
+    let (thrusts, command) = driver.drive(k, t, &state, plant.cable());
     input.rotor_thrusts = env.actuators.apply(&thrusts, dt);
     let context = Context {
         params: &env.params,

@@ -199,6 +199,10 @@ impl Default for CascadeOptions {
     }
 }
 
+/// A measured hook-load distance this far short of the cable length is a slack cable [m]
+/// (docs/controller.md P10).
+pub const SLACK_TOLERANCE_M: f64 = 1e-3;
+
 /// The paper's controller.
 #[derive(Clone, Debug)]
 pub struct CascadeController {
@@ -428,6 +432,18 @@ impl Controller for CascadeController {
             TensionEstimate::Paper => tension::paper(&v, &f, e, collective, &w_dot_cmd, &sigma_dd),
         };
         cmd.tension_estimate = Some(ft);
+        // P10: a cable that does not pull (measured slack: the hook-load distance short of l;
+        // or an estimate that says it pushes) exerts no torque on the UAV; cancelling a tension
+        // it does not have would add a torque. The guard is reported.
+        let slack = e
+            .cable_distance
+            .is_some_and(|d| d < v.cable_length - SLACK_TOLERANCE_M);
+        let ft = if f.n.dot(&ft) < 0.0 && !slack {
+            ft
+        } else {
+            cmd.saturated = true;
+            Vector3::zeros()
+        };
         // Steps 12-14: cable torque and attitude law.
         let (tau_ft, tau_b) =
             attitude::body_torque(&v, &f, e, &eta_dd_cmd, &ft, self.options.cable_torque);
