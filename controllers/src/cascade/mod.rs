@@ -279,6 +279,10 @@ impl Frame {
         let n = cable_direction_of(&sw);
         let ns = swing_jacobian_of(&sw);
         let l = v.suspension_point;
+        // A slack cable's load is nearer than l: its tangential velocity is d N_σ σ̇ (P10).
+        let length = e
+            .cable_distance
+            .map_or(v.cable_length, |d| d.min(v.cable_length));
         let load_velocity = load_velocity(
             &e.uav_velocity,
             &r,
@@ -286,7 +290,7 @@ impl Frame {
             &l,
             &ns,
             &e.swing_rates,
-            v.cable_length,
+            length,
         );
         let hook_accel_vel = hook_accel_bias(&r, &rv_dot, &e.attitude_rates, &w, &l);
         Self {
