@@ -145,6 +145,16 @@ pub fn slack_cable(sc: &Scenario, kind: PlantKind) -> bool {
     }
 }
 
+/// What a run of `sc` on `kind` records (closed loop, position reference, slack cable), for
+/// its columns.
+pub fn run_kind(sc: &Scenario, kind: PlantKind) -> crate::record::columns::RunKind {
+    crate::record::columns::RunKind {
+        closed_loop: sc.closed_loop().is_some(),
+        position_reference: sc.closed_loop().is_some_and(|c| c.position_reference()),
+        slack_cable: slack_cable(sc, kind),
+    }
+}
+
 /// The open-loop schedule, with each trimmed segment's hover trim at the initial attitude.
 fn input_schedule(sc: &Scenario, segments: &[crate::config::OpenLoopSegment]) -> InputSchedule {
     let segments = segments

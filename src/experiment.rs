@@ -56,10 +56,8 @@ pub fn run_recorded(
 ) -> Result<RunOutput> {
     let mut run = assemble::run(sc, o)?;
     ensure_dir(dir)?;
-    let columns = crate::record::columns::for_run(
-        sc.closed_loop().is_some_and(|c| c.position_reference()),
-        assemble::slack_cable(sc, o.plant),
-    );
+    let columns = crate::record::columns::for_run(assemble::run_kind(sc, o.plant));
+    let columns_written = columns.clone();
     let mut csv = CsvRecorder::create_with(&dir.join("trajectory.csv"), columns.clone())?;
     let mut traj = Trajectory::default();
     let mut rrd_rec =
@@ -85,6 +83,10 @@ pub fn run_recorded(
     }
     let mut metrics = run_metrics(&traj.samples, &sc.metrics, &label, o.plant.name());
     metrics.controller_model = assemble::model_record(sc);
+    metrics.columns = std::iter::once("t")
+        .chain(columns_written.iter().map(|c| c.csv))
+        .map(str::to_string)
+        .collect();
     write_atomic(
         &dir.join("metrics.json"),
         serde_json::to_string_pretty(&metrics)?.as_bytes(),

@@ -232,6 +232,9 @@ pub struct RunMetrics {
     pub swing_rms_beta_deg: f64,
     /// Largest |φ|, |θ| over the run [deg].
     pub max_tilt_deg: f64,
+    /// The columns of the run's `trajectory.csv`, in order (absent when nothing was written).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub columns: Vec<String>,
     /// Time the cable spent slack [s], for a cable that can go slack (absent otherwise).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub slack_time_s: Option<f64>,
@@ -320,6 +323,7 @@ pub fn run_metrics(
             .iter()
             .map(|s| s.state.q[3].abs().max(s.state.q[4].abs()).to_degrees())
             .fold(0.0, f64::max),
+        columns: Vec::new(),
         slack_time_s: slack_time(samples),
         controller_model: None,
     }

@@ -11,6 +11,9 @@ pub struct Column {
     pub rrd: &'static str,
     /// Its value in a sample (`None`: not defined, e.g. a controller internal in open loop).
     pub value: fn(&Sample) -> Option<f64>,
+    /// Defined only in closed loop (a controller internal or the reference): left out of an
+    /// open-loop run's files.
+    pub closed_loop: bool,
 }
 
 macro_rules! col {
@@ -19,6 +22,15 @@ macro_rules! col {
             csv: $csv,
             rrd: $rrd,
             value: |$s: &Sample| $e,
+            closed_loop: false,
+        }
+    };
+    (closed_loop $csv:literal, $rrd:literal, |$s:ident| $e:expr) => {
+        Column {
+            csv: $csv,
+            rrd: $rrd,
+            value: |$s: &Sample| $e,
+            closed_loop: true,
         }
     };
 }
@@ -76,13 +88,13 @@ pub const COLUMNS: &[Column] = &[
     col!("xp_z_dot", "plots/load_velocity/z", |s| Some(
         s.load_velocity.z
     )),
-    col!("xp_x_dot_d", "plots/load_velocity/x_d", |s| s
+    col!(closed_loop "xp_x_dot_d", "plots/load_velocity/x_d", |s| s
         .reference
         .map(|r| r.load_velocity.x)),
-    col!("xp_y_dot_d", "plots/load_velocity/y_d", |s| s
+    col!(closed_loop "xp_y_dot_d", "plots/load_velocity/y_d", |s| s
         .reference
         .map(|r| r.load_velocity.y)),
-    col!("xp_z_dot_d", "plots/load_velocity/z_d", |s| s
+    col!(closed_loop "xp_z_dot_d", "plots/load_velocity/z_d", |s| s
         .reference
         .map(|r| r.load_velocity.z)),
     col!("tension_x", "plots/tension/true_x", |s| Some(
@@ -136,106 +148,106 @@ pub const COLUMNS: &[Column] = &[
         s.external.uav_force.z
     )),
     // Controller internals (closed loop).
-    col!("phi_d", "plots/attitude/phi_d", |s| s
+    col!(closed_loop "phi_d", "plots/attitude/phi_d", |s| s
         .command
         .map(|c| c.attitude_desired.x)),
-    col!("theta_d", "plots/attitude/theta_d", |s| s
+    col!(closed_loop "theta_d", "plots/attitude/theta_d", |s| s
         .command
         .map(|c| c.attitude_desired.y)),
-    col!("psi_d", "plots/attitude/psi_d", |s| s
+    col!(closed_loop "psi_d", "plots/attitude/psi_d", |s| s
         .command
         .map(|c| c.attitude_desired.z)),
-    col!("alpha_d", "plots/swing/alpha_d", |s| s
+    col!(closed_loop "alpha_d", "plots/swing/alpha_d", |s| s
         .command
         .map(|c| c.swing_desired.x)),
-    col!("beta_d", "plots/swing/beta_d", |s| s
+    col!(closed_loop "beta_d", "plots/swing/beta_d", |s| s
         .command
         .map(|c| c.swing_desired.y)),
-    col!("alpha_ddot_cmd", "plots/swing_accel/alpha_cmd", |s| s
+    col!(closed_loop "alpha_ddot_cmd", "plots/swing_accel/alpha_cmd", |s| s
         .command
         .map(|c| c.swing_accel_cmd.x)),
-    col!("beta_ddot_cmd", "plots/swing_accel/beta_cmd", |s| s
+    col!(closed_loop "beta_ddot_cmd", "plots/swing_accel/beta_cmd", |s| s
         .command
         .map(|c| c.swing_accel_cmd.y)),
-    col!("alpha_ddot_v", "plots/swing_accel/alpha_v", |s| s
+    col!(closed_loop "alpha_ddot_v", "plots/swing_accel/alpha_v", |s| s
         .command
         .map(|c| c.swing_accel_virtual.x)),
-    col!("beta_ddot_v", "plots/swing_accel/beta_v", |s| s
+    col!(closed_loop "beta_ddot_v", "plots/swing_accel/beta_v", |s| s
         .command
         .map(|c| c.swing_accel_virtual.y)),
-    col!("hook_accel_x_d", "plots/hook_accel/x_d", |s| s
+    col!(closed_loop "hook_accel_x_d", "plots/hook_accel/x_d", |s| s
         .command
         .map(|c| c.hook_accel_desired.x)),
-    col!("hook_accel_y_d", "plots/hook_accel/y_d", |s| s
+    col!(closed_loop "hook_accel_y_d", "plots/hook_accel/y_d", |s| s
         .command
         .map(|c| c.hook_accel_desired.y)),
-    col!("hook_accel_z_d", "plots/hook_accel/z_d", |s| s
+    col!(closed_loop "hook_accel_z_d", "plots/hook_accel/z_d", |s| s
         .command
         .map(|c| c.hook_accel_desired.z)),
-    col!("phi_ddot_tr", "plots/attitude_accel/phi_tr", |s| s
+    col!(closed_loop "phi_ddot_tr", "plots/attitude_accel/phi_tr", |s| s
         .command
         .map(|c| c.attitude_accel_tr.x)),
-    col!("theta_ddot_tr", "plots/attitude_accel/theta_tr", |s| s
+    col!(closed_loop "theta_ddot_tr", "plots/attitude_accel/theta_tr", |s| s
         .command
         .map(|c| c.attitude_accel_tr.y)),
-    col!("psi_ddot_tr", "plots/attitude_accel/psi_tr", |s| s
+    col!(closed_loop "psi_ddot_tr", "plots/attitude_accel/psi_tr", |s| s
         .command
         .map(|c| c.attitude_accel_tr.z)),
-    col!("collective", "plots/thrust/collective", |s| s
+    col!(closed_loop "collective", "plots/thrust/collective", |s| s
         .command
         .map(|c| c.collective)),
-    col!("thrust_x", "plots/thrust/x", |s| s
+    col!(closed_loop "thrust_x", "plots/thrust/x", |s| s
         .command
         .map(|c| c.thrust_vector.x)),
-    col!("thrust_y", "plots/thrust/y", |s| s
+    col!(closed_loop "thrust_y", "plots/thrust/y", |s| s
         .command
         .map(|c| c.thrust_vector.y)),
-    col!("thrust_z", "plots/thrust/z", |s| s
+    col!(closed_loop "thrust_z", "plots/thrust/z", |s| s
         .command
         .map(|c| c.thrust_vector.z)),
-    col!("tau_x", "plots/torque/tau_x", |s| s
+    col!(closed_loop "tau_x", "plots/torque/tau_x", |s| s
         .command
         .map(|c| c.body_torque.x)),
-    col!("tau_y", "plots/torque/tau_y", |s| s
+    col!(closed_loop "tau_y", "plots/torque/tau_y", |s| s
         .command
         .map(|c| c.body_torque.y)),
-    col!("tau_z", "plots/torque/tau_z", |s| s
+    col!(closed_loop "tau_z", "plots/torque/tau_z", |s| s
         .command
         .map(|c| c.body_torque.z)),
-    col!("tau_ft_x", "plots/torque/cable_x", |s| s
+    col!(closed_loop "tau_ft_x", "plots/torque/cable_x", |s| s
         .command
         .map(|c| c.cable_torque.x)),
-    col!("tau_ft_y", "plots/torque/cable_y", |s| s
+    col!(closed_loop "tau_ft_y", "plots/torque/cable_y", |s| s
         .command
         .map(|c| c.cable_torque.y)),
-    col!("tau_ft_z", "plots/torque/cable_z", |s| s
+    col!(closed_loop "tau_ft_z", "plots/torque/cable_z", |s| s
         .command
         .map(|c| c.cable_torque.z)),
-    col!("tension_d_x", "plots/tension/desired_x", |s| s
+    col!(closed_loop "tension_d_x", "plots/tension/desired_x", |s| s
         .command
         .map(|c| c.tension_desired.x)),
-    col!("tension_d_y", "plots/tension/desired_y", |s| s
+    col!(closed_loop "tension_d_y", "plots/tension/desired_y", |s| s
         .command
         .map(|c| c.tension_desired.y)),
-    col!("tension_d_z", "plots/tension/desired_z", |s| s
+    col!(closed_loop "tension_d_z", "plots/tension/desired_z", |s| s
         .command
         .map(|c| c.tension_desired.z)),
-    col!("tension_est_x", "plots/tension/estimate_x", |s| s
+    col!(closed_loop "tension_est_x", "plots/tension/estimate_x", |s| s
         .command
         .and_then(|c| c.tension_estimate)
         .map(|f| f.x)),
-    col!("tension_est_y", "plots/tension/estimate_y", |s| s
+    col!(closed_loop "tension_est_y", "plots/tension/estimate_y", |s| s
         .command
         .and_then(|c| c.tension_estimate)
         .map(|f| f.y)),
-    col!("tension_est_z", "plots/tension/estimate_z", |s| s
+    col!(closed_loop "tension_est_z", "plots/tension/estimate_z", |s| s
         .command
         .and_then(|c| c.tension_estimate)
         .map(|f| f.z)),
-    col!("tension_est", "plots/tension/estimate", |s| s
+    col!(closed_loop "tension_est", "plots/tension/estimate", |s| s
         .command
         .and_then(|c| c.tension_scalar(&s.state.swing_angles()))),
-    col!("saturated", "plots/guards/saturated", |s| s
+    col!(closed_loop "saturated", "plots/guards/saturated", |s| s
         .command
         .map(|c| f64::from(u8::from(c.saturated)))),
 ];
@@ -243,15 +255,15 @@ pub const COLUMNS: &[Column] = &[
 /// Columns of a run whose reference is a load position (after [`COLUMNS`]): the desired load
 /// position and the distance to it.
 pub const POSITION_REFERENCE: &[Column] = &[
-    col!("xp_x_d", "plots/load_position/xp_x_d", |s| s
+    col!(closed_loop "xp_x_d", "plots/load_position/xp_x_d", |s| s
         .reference
         .and_then(|r| r.load_position)
         .map(|p| p.x)),
-    col!("xp_y_d", "plots/load_position/xp_y_d", |s| s
+    col!(closed_loop "xp_y_d", "plots/load_position/xp_y_d", |s| s
         .reference
         .and_then(|r| r.load_position)
         .map(|p| p.y)),
-    col!("xp_z_d", "plots/load_position/xp_z_d", |s| s
+    col!(closed_loop "xp_z_d", "plots/load_position/xp_z_d", |s| s
         .reference
         .and_then(|r| r.load_position)
         .map(|p| p.z)),
@@ -269,14 +281,27 @@ pub const SLACK_CABLE: &[Column] = &[
         .map(|c| c.distance)),
 ];
 
-/// The columns of a run: [`COLUMNS`], then [`POSITION_REFERENCE`] when the reference is a load
-/// position, then [`SLACK_CABLE`] when the cable can go slack (so other runs' files are as
-/// they always were).
-pub fn for_run(position_reference: bool, slack_cable: bool) -> Vec<&'static Column> {
+/// What a run records, for choosing its columns.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RunKind {
+    /// A controller flies it (else an open-loop schedule: no controller internals, no reference).
+    pub closed_loop: bool,
+    /// Its reference is a load position.
+    pub position_reference: bool,
+    /// Its cable can go slack.
+    pub slack_cable: bool,
+}
+
+/// The columns of a run: those of [`COLUMNS`] that apply (an open-loop run has no controller
+/// internals or reference, so those are left out rather than written empty), then
+/// [`POSITION_REFERENCE`] when the reference is a load position, then [`SLACK_CABLE`] when the
+/// cable can go slack.
+pub fn for_run(kind: RunKind) -> Vec<&'static Column> {
     let pick = |on: bool, cols: &'static [Column]| if on { cols } else { &[] };
     COLUMNS
         .iter()
-        .chain(pick(position_reference, POSITION_REFERENCE).iter())
-        .chain(pick(slack_cable, SLACK_CABLE).iter())
+        .filter(|c| kind.closed_loop || !c.closed_loop)
+        .chain(pick(kind.position_reference, POSITION_REFERENCE).iter())
+        .chain(pick(kind.slack_cable, SLACK_CABLE).iter())
         .collect()
 }

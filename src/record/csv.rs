@@ -44,6 +44,24 @@ impl CsvRecorder {
     }
 }
 
+/// Appends `x` in the shortest text that reads back to the same `f64`: Rust's positional
+/// shortest round-trip form, or ryu's exponent form when that is shorter (`1.5e-26` rather than
+/// 26 zeros). Both are exact, so the file parses to the same bits either way; ties keep the
+/// positional form, so whole numbers stay `3`, not `3.0`.
+pub fn push_number(out: &mut String, x: f64) {
+    use std::fmt::Write as _;
+    let start = out.len();
+    let _ = write!(out, "{x}");
+    if x.is_finite() && out.len() - start > 6 {
+        let mut b = ryu::Buffer::new();
+        let e = b.format_finite(x);
+        if e.len() < out.len() - start {
+            out.truncate(start);
+            out.push_str(e);
+        }
+    }
+}
+
 impl Recorder for CsvRecorder {
     fn record(&mut self, s: &Sample) -> anyhow::Result<()> {
         if !s.on_grid {
@@ -51,14 +69,11 @@ impl Recorder for CsvRecorder {
         }
         let w = self.file.writer();
         let mut row = String::with_capacity(1600);
-        use std::fmt::Write as _;
-        let _ = write!(row, "{}", s.time);
+        push_number(&mut row, s.time);
         for c in &self.columns {
-            match (c.value)(s) {
-                Some(v) => {
-                    let _ = write!(row, ",{v}");
-                }
-                None => row.push(','),
+            row.push(',');
+            if let Some(v) = (c.value)(s) {
+                push_number(&mut row, v);
             }
         }
         row.push('\n');

@@ -283,15 +283,7 @@ impl Frame {
         let length = e
             .cable_distance
             .map_or(v.cable_length, |d| d.min(v.cable_length));
-        let load_velocity = load_velocity(
-            &e.uav_velocity,
-            &r,
-            &w,
-            &l,
-            &ns,
-            &e.swing_rates,
-            length,
-        );
+        let load_velocity = load_velocity(&e.uav_velocity, &r, &w, &l, &ns, &e.swing_rates, length);
         let hook_accel_vel = hook_accel_bias(&r, &rv_dot, &e.attitude_rates, &w, &l);
         Self {
             r,
