@@ -178,6 +178,53 @@ pub fn write_report(
     Ok(s)
 }
 
+/// The scenario's metric windows for the figures, each labelled with the metric's name and the
+/// paper's figures for it (the proposed controller's), where the paper reports them.
+pub fn plot_windows(sc: &Scenario) -> Vec<crate::record::plots::Window> {
+    sc.metrics
+        .iter()
+        .map(|m| {
+            let signal = serde_json::to_value(m.signal)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap_or_default();
+            let paper = m
+                .paper
+                .get("proposed")
+                .map(|vals| {
+                    vals.iter()
+                        .map(|(k, v)| format!("{k} {v}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                })
+                .filter(|s| !s.is_empty());
+            crate::record::plots::Window {
+                t_start: m.t_start,
+                t_end: m.t_end,
+                signal,
+                label: match paper {
+                    Some(p) => format!("{} (paper: {p})", m.name),
+                    None => m.name.clone(),
+                },
+            }
+        })
+        .collect()
+}
+
+/// Which of the paper's figures `sc` corresponds to: the roll bench (E2), attitude tracking with
+/// the outer loops off (E1), or a flight (E3/E4); none in open loop.
+pub fn paper_layout(sc: &Scenario) -> Option<crate::record::plots::PaperLayout> {
+    use crate::record::plots::PaperLayout;
+    let cl = sc.closed_loop()?;
+    Some(if sc.plant.roll_bench {
+        PaperLayout::RollBench
+    } else if !cl.options.outer_loops {
+        PaperLayout::Attitude
+    } else {
+        PaperLayout::Flight
+    })
+}
+
 impl RunOutput {
     /// This run as the figures see it.
     pub fn plot_run(&self) -> PlotRun<'_> {

@@ -363,7 +363,12 @@ fn simulate(
     });
     let run = run_one(sc, &o, &dir, target, quiet)?;
     if sc.record.plots {
-        uosl::record::plots::write_run_plots(&dir.join("plots"), &[run.plot_run()])?;
+        uosl::record::plots::write_run_plots(
+            &dir.join("plots"),
+            &[run.plot_run()],
+            &uosl::experiment::plot_windows(sc),
+            uosl::experiment::paper_layout(sc),
+        )?;
     }
     let rrd_written = file.map(|f| f.finish()).transpose()?;
     drop(run);
@@ -431,7 +436,12 @@ fn compare(
     let md = write_report(sc, o.plant, &runs, &dir)?;
     if sc.record.plots {
         let plots: Vec<_> = runs.iter().map(RunOutput::plot_run).collect();
-        uosl::record::plots::write_run_plots(&dir.join("plots"), &plots)?;
+        uosl::record::plots::write_run_plots(
+            &dir.join("plots"),
+            &plots,
+            &uosl::experiment::plot_windows(sc),
+            uosl::experiment::paper_layout(sc),
+        )?;
     }
     let rrd_written = file.map(|f| f.finish()).transpose()?;
     let dest = out.finish("compare", &sc.file)?;

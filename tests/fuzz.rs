@@ -296,7 +296,13 @@ fn exercise_scenario(file: &Path, cli: (f64, f64), plots: bool, tally: &Tally) {
                         label: "fuzz",
                         samples: &traj.samples,
                     };
-                    uosl::record::plots::write_run_plots(&dir, &[run]).expect("plots");
+                    uosl::record::plots::write_run_plots(
+                        &dir,
+                        &[run],
+                        &uosl::experiment::plot_windows(&sc),
+                        uosl::experiment::paper_layout(&sc),
+                    )
+                    .expect("plots");
                 }
             }
             Err(e) => {

@@ -37,6 +37,7 @@ fn section7_controller_tick() {
         attitude_rates: Vector3::new(0.1, -0.2, 0.05),
         swing_angles: Vector2::new(0.1, -0.15),
         swing_rates: Vector2::new(0.3, -0.2),
+        cable_distance: None,
     };
     let r = Reference {
         load_velocity: Vector3::new(0.07, -0.42, -0.03),

@@ -1,6 +1,9 @@
-//! Paper-style figures as PNG (plotters, bitmap backend, a bundled font: no system libraries):
-//! load velocity, altitude, swing angles, attitude, tension estimate vs truth, rotor thrusts.
-//! Desired signals beside the actual ones; several runs overlay (`compare`).
+//! Paper-style figures as PNG and SVG (plotters; a bundled font, no system libraries): load
+//! velocity, altitude, swing angles, attitude, tension estimate vs truth, rotor thrusts, and one
+//! figure in the layout of the paper's own for the experiment. One panel per signal axis,
+//! stacked on a shared time axis; one colour per run (controller, from a colour-blind-safe
+//! palette), solid for what happened, dashed for what was asked; the legend beside the panels,
+//! never on the data; the metric windows shaded, with the paper's number where it gives one.
 
 use std::path::{Path, PathBuf};
 
@@ -22,27 +25,37 @@ fn register_font() {
     });
 }
 
-const PALETTE: [RGBColor; 8] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-    RGBColor(255, 127, 14),
-    RGBColor(23, 190, 207),
-    RGBColor(140, 86, 75),
-    RGBColor(127, 127, 127),
+/// The Okabe-Ito palette (colour-blind safe), one colour per run.
+pub const PALETTE: [RGBColor; 7] = [
+    RGBColor(0, 114, 178),
+    RGBColor(213, 94, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(204, 121, 167),
+    RGBColor(230, 159, 0),
+    RGBColor(86, 180, 233),
+    RGBColor(0, 0, 0),
 ];
 
-/// One line of a figure.
-struct Line {
-    label: String,
-    points: Vec<(f64, f64)>,
-    color: RGBColor,
-    desired: bool,
+/// How a signal is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Stroke {
+    /// What happened.
+    Solid,
+    /// What was asked (a reference, a desired value) or an estimate.
+    Dashed,
+    /// A second measured signal in the same panel.
+    Dotted,
 }
 
-/// A signal of a figure: its name, and how to read it (`None` when undefined).
-type Signal = (&'static str, fn(&Sample) -> Option<f64>, bool);
+/// A signal of a panel: its name, how to read it (`None` when undefined), how to draw it.
+type Signal = (&'static str, fn(&Sample) -> Option<f64>, Stroke);
+
+/// One panel: its axis label, its signals, and the metric signals whose windows it shades.
+struct Panel {
+    y_label: &'static str,
+    signals: Vec<Signal>,
+    metric_signals: &'static [&'static str],
+}
 
 /// One run to plot: its label (a controller name) and its samples.
 #[derive(Clone, Copy)]
@@ -53,35 +66,661 @@ pub struct PlotRun<'a> {
     pub samples: &'a [Sample],
 }
 
-fn lines(runs: &[PlotRun], signals: &[Signal]) -> Vec<Line> {
-    let mut out = Vec::new();
-    for (ri, run) in runs.iter().enumerate() {
-        for (si, (name, f, desired)) in signals.iter().enumerate() {
-            let points: Vec<(f64, f64)> = run
-                .samples
-                .iter()
-                .filter_map(|s| f(s).map(|v| (s.time, v)))
-                .filter(|p| p.1.is_finite())
-                .collect();
-            if points.is_empty() {
+/// A time window where a metric is computed, shaded in the panels that show its signal.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Window {
+    /// Start and end [s].
+    pub t_start: f64,
+    /// End [s].
+    pub t_end: f64,
+    /// The metric's signal (its name in a scenario file: `load_vy`, `alpha`, `phi`, ...).
+    pub signal: String,
+    /// A short label: the metric's name and the paper's figure, if it reports one.
+    pub label: String,
+}
+
+/// Which of the paper's figures a run corresponds to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PaperLayout {
+    /// E1 (Fig. 5): attitude tracking, φ, θ, ψ.
+    Attitude,
+    /// E2 (Fig. 7): the roll bench, attitude and rotor signals.
+    RollBench,
+    /// E3/E4 (Figs. 8-9): load velocity and altitude, swing, attitude, tension, rotors.
+    Flight,
+}
+
+fn deg(x: f64) -> f64 {
+    x.to_degrees()
+}
+
+fn panels_velocity() -> Vec<Panel> {
+    vec![
+        Panel {
+            y_label: "ẋ_p [m/s]",
+            signals: vec![
+                ("ẋ_p", |s| Some(s.load_velocity.x), Stroke::Solid),
+                (
+                    "ẋ_pd",
+                    |s| s.reference.map(|r| r.load_velocity.x),
+                    Stroke::Dashed,
+                ),
+            ],
+            metric_signals: &["load_vx"],
+        },
+        Panel {
+            y_label: "ẏ_p [m/s]",
+            signals: vec![
+                ("ẏ_p", |s| Some(s.load_velocity.y), Stroke::Solid),
+                (
+                    "ẏ_pd",
+                    |s| s.reference.map(|r| r.load_velocity.y),
+                    Stroke::Dashed,
+                ),
+            ],
+            metric_signals: &["load_vy"],
+        },
+        Panel {
+            y_label: "ż_p [m/s]",
+            signals: vec![
+                ("ż_p", |s| Some(s.load_velocity.z), Stroke::Solid),
+                (
+                    "ż_pd",
+                    |s| s.reference.map(|r| r.load_velocity.z),
+                    Stroke::Dashed,
+                ),
+            ],
+            metric_signals: &["load_vz"],
+        },
+    ]
+}
+
+fn panel_altitude() -> Panel {
+    Panel {
+        y_label: "altitude [m]",
+        signals: vec![
+            ("UAV", |s| Some(-s.state.q[2]), Stroke::Solid),
+            ("load", |s| Some(-s.load_position.z), Stroke::Dotted),
+        ],
+        metric_signals: &[],
+    }
+}
+
+fn panels_swing() -> Vec<Panel> {
+    vec![
+        Panel {
+            y_label: "α [deg]",
+            signals: vec![
+                ("α", |s| Some(deg(s.state.q[6])), Stroke::Solid),
+                (
+                    "α_d",
+                    |s| {
+                        s.command
+                            .filter(|c| c.tension_desired.z < 0.0)
+                            .map(|c| deg(c.swing_desired.x))
+                    },
+                    Stroke::Dashed,
+                ),
+            ],
+            metric_signals: &["alpha"],
+        },
+        Panel {
+            y_label: "β [deg]",
+            signals: vec![
+                ("β", |s| Some(deg(s.state.q[7])), Stroke::Solid),
+                (
+                    "β_d",
+                    |s| {
+                        s.command
+                            .filter(|c| c.tension_desired.z < 0.0)
+                            .map(|c| deg(c.swing_desired.y))
+                    },
+                    Stroke::Dashed,
+                ),
+            ],
+            metric_signals: &["beta"],
+        },
+    ]
+}
+
+fn panels_attitude() -> Vec<Panel> {
+    vec![
+        Panel {
+            y_label: "φ [deg]",
+            signals: vec![
+                ("φ", |s| Some(deg(s.state.q[3])), Stroke::Solid),
+                (
+                    "φ_d",
+                    |s| s.command.map(|c| deg(c.attitude_desired.x)),
+                    Stroke::Dashed,
+                ),
+            ],
+            metric_signals: &["phi", "phi_err"],
+        },
+        Panel {
+            y_label: "θ [deg]",
+            signals: vec![
+                ("θ", |s| Some(deg(s.state.q[4])), Stroke::Solid),
+                (
+                    "θ_d",
+                    |s| s.command.map(|c| deg(c.attitude_desired.y)),
+                    Stroke::Dashed,
+                ),
+            ],
+            metric_signals: &["theta", "theta_err"],
+        },
+        Panel {
+            y_label: "ψ [deg]",
+            signals: vec![
+                ("ψ", |s| Some(deg(s.state.q[5])), Stroke::Solid),
+                (
+                    "ψ_d",
+                    |s| s.command.map(|c| deg(c.attitude_desired.z)),
+                    Stroke::Dashed,
+                ),
+            ],
+            metric_signals: &["psi", "psi_err"],
+        },
+    ]
+}
+
+fn panel_tension() -> Panel {
+    Panel {
+        y_label: "|n·F_t| [N]",
+        signals: vec![
+            ("true", |s| Some(-s.tension()), Stroke::Solid),
+            (
+                "estimate",
+                |s| {
+                    s.command
+                        .and_then(|c| c.tension_scalar(&s.state.swing_angles()))
+                        .map(|t| -t)
+                },
+                Stroke::Dashed,
+            ),
+        ],
+        metric_signals: &["tension_true", "tension_est", "tension_est_err"],
+    }
+}
+
+fn panels_rotors() -> Vec<Panel> {
+    vec![
+        Panel {
+            y_label: "F1 [N]",
+            signals: vec![("F1", |s| Some(s.rotor_thrusts[0]), Stroke::Solid)],
+            metric_signals: &[],
+        },
+        Panel {
+            y_label: "F2 [N]",
+            signals: vec![("F2", |s| Some(s.rotor_thrusts[1]), Stroke::Solid)],
+            metric_signals: &[],
+        },
+        Panel {
+            y_label: "F3 [N]",
+            signals: vec![("F3", |s| Some(s.rotor_thrusts[2]), Stroke::Solid)],
+            metric_signals: &[],
+        },
+        Panel {
+            y_label: "F4 [N]",
+            signals: vec![("F4", |s| Some(s.rotor_thrusts[3]), Stroke::Solid)],
+            metric_signals: &[],
+        },
+    ]
+}
+
+fn panels_position() -> Vec<Panel> {
+    vec![
+        Panel {
+            y_label: "x_p [m]",
+            signals: vec![
+                ("x_p", |s| Some(s.load_position.x), Stroke::Solid),
+                (
+                    "x_pd",
+                    |s| s.reference?.load_position.map(|p| p.x),
+                    Stroke::Dashed,
+                ),
+            ],
+            metric_signals: &[],
+        },
+        Panel {
+            y_label: "y_p [m]",
+            signals: vec![
+                ("y_p", |s| Some(s.load_position.y), Stroke::Solid),
+                (
+                    "y_pd",
+                    |s| s.reference?.load_position.map(|p| p.y),
+                    Stroke::Dashed,
+                ),
+            ],
+            metric_signals: &[],
+        },
+        Panel {
+            y_label: "‖ξ_p − ξ_pd‖ [m]",
+            signals: vec![("error", |s| s.load_position_error(), Stroke::Solid)],
+            metric_signals: &["load_pos_err"],
+        },
+    ]
+}
+
+/// One signal of one run, ready to draw: the run's index, the signal, its points.
+type Drawn<'a> = (usize, &'a Signal, Vec<(f64, f64)>);
+
+/// Width of every figure and height per panel [px]; the legend column's width.
+const WIDTH: u32 = 1100;
+const PANEL_HEIGHT: u32 = 190;
+const LEGEND_WIDTH: u32 = 190;
+
+/// The points of one signal of one run.
+fn points(run: &PlotRun, f: fn(&Sample) -> Option<f64>) -> Vec<(f64, f64)> {
+    run.samples
+        .iter()
+        .filter_map(|s| f(s).map(|v| (s.time, v)))
+        .filter(|p| p.1.is_finite())
+        .collect()
+}
+
+/// Draws stacked panels sharing the time axis into `root`, with a legend column.
+fn draw_stack<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    panels: &[Panel],
+    runs: &[PlotRun],
+    windows: &[Window],
+) -> Result<(), String> {
+    let err = |e: &dyn std::fmt::Display| e.to_string();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let root = root
+        .titled(title, ("sans-serif", 22))
+        .map_err(|e| err(&e))?;
+    let (plot_area, legend_area) = root.split_horizontally(root.dim_in_pixel().0 - LEGEND_WIDTH);
+    let rows = plot_area.split_evenly((panels.len(), 1));
+    // One time axis for every panel.
+    let all: Vec<(f64, f64)> = runs
+        .iter()
+        .flat_map(|r| r.samples.iter().map(|s| (s.time, 0.0)))
+        .collect();
+    let (t0, t1, _, _) = bounds(all.iter());
+    for (pi, (panel, area)) in panels.iter().zip(rows.iter()).enumerate() {
+        let lines: Vec<Drawn> = runs
+            .iter()
+            .enumerate()
+            .flat_map(|(ri, run)| {
+                panel
+                    .signals
+                    .iter()
+                    .map(move |sig| (ri, sig, points(run, sig.1)))
+            })
+            .filter(|(_, _, p)| !p.is_empty())
+            .collect();
+        let (_, _, y0, y1) = bounds(lines.iter().flat_map(|l| l.2.iter()));
+        let pad = ((y1 - y0) * 0.08).max(1e-6);
+        let last = pi + 1 == panels.len();
+        let mut chart = ChartBuilder::on(area)
+            .margin_left(8)
+            .margin_right(8)
+            .margin_top(4)
+            .x_label_area_size(if last { 36 } else { 8 })
+            .y_label_area_size(72)
+            .build_cartesian_2d(t0..t1, (y0 - pad)..(y1 + pad))
+            .map_err(|e| err(&e))?;
+        let mut mesh = chart.configure_mesh();
+        mesh.y_desc(panel.y_label)
+            .label_style(("sans-serif", 13))
+            .axis_desc_style(("sans-serif", 14))
+            .y_labels(5)
+            .x_labels(10);
+        if last {
+            mesh.x_desc("time [s]");
+        } else {
+            mesh.x_label_formatter(&|_| String::new());
+        }
+        mesh.draw().map_err(|e| err(&e))?;
+        // Metric windows of this panel's signals, shaded, with their label.
+        // Windows of the same span share one shading and one label.
+        let mut shown: Vec<Window> = Vec::new();
+        for w in windows
+            .iter()
+            .filter(|w| panel.metric_signals.contains(&w.signal.as_str()))
+        {
+            match shown
+                .iter_mut()
+                .find(|x| x.t_start == w.t_start && x.t_end == w.t_end)
+            {
+                Some(x) => {
+                    x.label.push_str("; ");
+                    x.label.push_str(&w.label);
+                }
+                None => shown.push(w.clone()),
+            }
+        }
+        for w in &shown {
+            let (a, b) = (w.t_start.max(t0), w.t_end.min(t1));
+            if b <= a {
                 continue;
             }
-            let label = if runs.len() > 1 {
-                format!("{} {name}", run.label)
-            } else {
-                name.to_string()
-            };
-            // Colours by signal; with several runs, by run and signal.
-            let color = PALETTE[(ri * signals.len() + si) % PALETTE.len()];
-            out.push(Line {
-                label,
-                points,
-                color,
-                desired: *desired,
-            });
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(a, y0 - pad), (b, y1 + pad)],
+                    RGBColor(120, 120, 120).mix(0.12).filled(),
+                )))
+                .map_err(|e| err(&e))?;
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    w.label.clone(),
+                    (a, y1 + pad),
+                    ("sans-serif", 11).into_font().color(&RGBColor(80, 80, 80)),
+                )))
+                .map_err(|e| err(&e))?;
+        }
+        for (ri, sig, pts) in &lines {
+            let color = PALETTE[ri % PALETTE.len()];
+            match sig.2 {
+                Stroke::Solid => chart
+                    .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
+                    .map(|_| ()),
+                Stroke::Dashed => chart
+                    .draw_series(DashedLineSeries::new(
+                        pts.iter().copied(),
+                        6,
+                        4,
+                        color.mix(0.85).stroke_width(1),
+                    ))
+                    .map(|_| ()),
+                Stroke::Dotted => chart
+                    .draw_series(DashedLineSeries::new(
+                        pts.iter().copied(),
+                        2,
+                        3,
+                        color.stroke_width(2),
+                    ))
+                    .map(|_| ()),
+            }
+            .map_err(|e| err(&e))?;
         }
     }
-    out
+    // The legend: one entry per run (its colour), then the line styles.
+    let mut y = 40;
+    let entry = |y: i32, text: &str, color: RGBColor, stroke: Stroke| -> Result<(), String> {
+        let (x0, x1) = (10, 40);
+        match stroke {
+            Stroke::Solid => legend_area.draw(&PathElement::new(
+                vec![(x0, y), (x1, y)],
+                color.stroke_width(2),
+            )),
+            Stroke::Dashed => legend_area
+                .draw(&PathElement::new(
+                    vec![(x0, y), (x0 + 10, y)],
+                    color.stroke_width(1),
+                ))
+                .and_then(|_| {
+                    legend_area.draw(&PathElement::new(
+                        vec![(x0 + 18, y), (x1, y)],
+                        color.stroke_width(1),
+                    ))
+                }),
+            Stroke::Dotted => legend_area
+                .draw(&PathElement::new(
+                    vec![(x0, y), (x0 + 4, y)],
+                    color.stroke_width(2),
+                ))
+                .and_then(|_| {
+                    legend_area.draw(&PathElement::new(
+                        vec![(x0 + 12, y), (x0 + 16, y)],
+                        color.stroke_width(2),
+                    ))
+                })
+                .and_then(|_| {
+                    legend_area.draw(&PathElement::new(
+                        vec![(x0 + 24, y), (x0 + 28, y)],
+                        color.stroke_width(2),
+                    ))
+                }),
+        }
+        .map_err(|e| e.to_string())?;
+        legend_area
+            .draw(&Text::new(
+                text.to_string(),
+                (x1 + 8, y - 7),
+                ("sans-serif", 13),
+            ))
+            .map_err(|e| e.to_string())
+    };
+    if runs.len() > 1 || runs.first().is_some_and(|r| !r.label.is_empty()) {
+        for (ri, run) in runs.iter().enumerate() {
+            entry(y, run.label, PALETTE[ri % PALETTE.len()], Stroke::Solid)?;
+            y += 22;
+        }
+        y += 12;
+    }
+    let gray = RGBColor(90, 90, 90);
+    entry(y, "actual", gray, Stroke::Solid)?;
+    entry(y + 22, "desired / estimate", gray, Stroke::Dashed)?;
+    if panels
+        .iter()
+        .any(|p| p.signals.iter().any(|s| s.2 == Stroke::Dotted))
+    {
+        entry(y + 44, "load", gray, Stroke::Dotted)?;
+    }
+    if !windows.is_empty() {
+        legend_area
+            .draw(&Rectangle::new(
+                [(10, y + 62), (40, y + 76)],
+                RGBColor(120, 120, 120).mix(0.12).filled(),
+            ))
+            .map_err(|e| e.to_string())?;
+        legend_area
+            .draw(&Text::new(
+                "metric window".to_string(),
+                (48, y + 62),
+                ("sans-serif", 13),
+            ))
+            .map_err(|e| e.to_string())?;
+    }
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+/// Writes one stacked figure as `dir/NAME.png` and `dir/NAME.svg`, each under a temporary name
+/// renamed when complete.
+fn write_figure(
+    dir: &Path,
+    name: &str,
+    title: &str,
+    panels: &[Panel],
+    runs: &[PlotRun],
+    windows: &[Window],
+    written: &mut Vec<PathBuf>,
+) -> Result<()> {
+    register_font();
+    let size = (WIDTH, PANEL_HEIGHT * panels.len() as u32 + 50);
+    let png = dir.join(format!("{name}.png"));
+    let tmp = dir.join(format!(".{name}.{}.partial.png", std::process::id()));
+    draw_stack(
+        BitMapBackend::new(&tmp, size).into_drawing_area(),
+        title,
+        panels,
+        runs,
+        windows,
+    )
+    .map_err(|e| anyhow!("{}: {e}", png.display()))?;
+    super::rename_into_place(&tmp, &png)?;
+    written.push(png);
+    let svg = dir.join(format!("{name}.svg"));
+    let tmp = dir.join(format!(".{name}.{}.partial.svg", std::process::id()));
+    draw_stack(
+        SVGBackend::new(&tmp, size).into_drawing_area(),
+        title,
+        panels,
+        runs,
+        windows,
+    )
+    .map_err(|e| anyhow!("{}: {e}", svg.display()))?;
+    super::rename_into_place(&tmp, &svg)?;
+    written.push(svg);
+    Ok(())
+}
+
+/// Writes the figures of one or more runs of a scenario into `dir` (PNG and SVG each): load
+/// velocity, altitude, swing, attitude, tension, rotors, the load's position and path for a
+/// position reference, and `paper_figure` in the layout of the paper's own figure for the
+/// experiment when `layout` is given. `windows` are shaded where their signal is shown.
+pub fn write_run_plots(
+    dir: &Path,
+    runs: &[PlotRun],
+    windows: &[Window],
+    layout: Option<PaperLayout>,
+) -> Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create plot directory {}", dir.display()))?;
+    let mut written = Vec::new();
+    let figures: Vec<(&str, &str, Vec<Panel>)> = vec![
+        ("load_velocity", "Load velocity", panels_velocity()),
+        ("altitude", "Altitude", vec![panel_altitude()]),
+        ("swing", "Swing angles", panels_swing()),
+        ("attitude", "UAV attitude", panels_attitude()),
+        (
+            "tension",
+            "Cable tension: estimate vs truth",
+            vec![panel_tension()],
+        ),
+        ("rotors", "Rotor thrusts", panels_rotors()),
+    ];
+    for (name, title, panels) in &figures {
+        write_figure(dir, name, title, panels, runs, windows, &mut written)?;
+    }
+    let position_reference = runs.iter().any(|r| {
+        r.samples
+            .iter()
+            .any(|s| s.reference.is_some_and(|x| x.load_position.is_some()))
+    });
+    if position_reference {
+        write_figure(
+            dir,
+            "load_position",
+            "Load position",
+            &panels_position(),
+            runs,
+            windows,
+            &mut written,
+        )?;
+        write_path(dir, runs, &mut written)?;
+    }
+    if let Some(layout) = layout {
+        let (title, panels): (&str, Vec<Panel>) = match layout {
+            PaperLayout::Attitude => ("Attitude tracking (the paper's Fig. 5)", panels_attitude()),
+            PaperLayout::RollBench => (
+                "Roll bench (the paper's Fig. 7): attitude and rotors",
+                std::iter::once(panels_attitude().remove(0))
+                    .chain(panels_rotors())
+                    .collect(),
+            ),
+            PaperLayout::Flight => (
+                "Flight (the paper's Figs. 8-9): velocity and altitude, swing, attitude, tension, rotors",
+                panels_velocity()
+                    .into_iter()
+                    .take(2)
+                    .chain(std::iter::once(panel_altitude()))
+                    .chain(panels_swing())
+                    .chain(panels_attitude())
+                    .chain(std::iter::once(panel_tension()))
+                    .chain(panels_rotors())
+                    .collect(),
+            ),
+        };
+        write_figure(
+            dir,
+            "paper_figure",
+            title,
+            &panels,
+            runs,
+            windows,
+            &mut written,
+        )?;
+    }
+    Ok(written)
+}
+
+/// The load's path seen from above (north up, east right), actual solid, desired dashed.
+fn write_path(dir: &Path, runs: &[PlotRun], written: &mut Vec<PathBuf>) -> Result<()> {
+    register_font();
+    let path = dir.join("load_path.png");
+    let tmp = dir.join(format!(".load_path.{}.partial.png", std::process::id()));
+    {
+        let root = BitMapBackend::new(&tmp, (900, 800)).into_drawing_area();
+        let err = |e: &dyn std::fmt::Display| anyhow!("{}: {e}", path.display());
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let pts: Vec<(f64, f64)> = runs
+            .iter()
+            .flat_map(|r| r.samples.iter())
+            .flat_map(|s| {
+                let d = s.reference.and_then(|r| r.load_position);
+                std::iter::once((s.load_position.y, s.load_position.x)).chain(d.map(|p| (p.y, p.x)))
+            })
+            .collect();
+        let (x0, x1, y0, y1) = bounds(pts.iter());
+        // Equal scales on both axes.
+        let half = 0.55 * (x1 - x0).max(y1 - y0);
+        let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+        let mut chart = ChartBuilder::on(&root)
+            .caption("Load path from above", ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d((cx - half)..(cx + half), (cy - half)..(cy + half))
+            .map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc("east [m]")
+            .y_desc("north [m]")
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(|e| err(&e))?;
+        for (ri, run) in runs.iter().enumerate() {
+            let color = PALETTE[ri % PALETTE.len()];
+            let actual: Vec<(f64, f64)> = run
+                .samples
+                .iter()
+                .map(|s| (s.load_position.y, s.load_position.x))
+                .collect();
+            let desired: Vec<(f64, f64)> = run
+                .samples
+                .iter()
+                .filter_map(|s| s.reference?.load_position.map(|p| (p.y, p.x)))
+                .collect();
+            let name = if run.label.is_empty() {
+                "load"
+            } else {
+                run.label
+            };
+            chart
+                .draw_series(LineSeries::new(actual, color.stroke_width(2)))
+                .map_err(|e| err(&e))?
+                .label(name.to_string())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+            chart
+                .draw_series(DashedLineSeries::new(
+                    desired,
+                    6,
+                    4,
+                    color.mix(0.85).stroke_width(1),
+                ))
+                .map_err(|e| err(&e))?;
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::LowerRight)
+            .label_font(("sans-serif", 13))
+            .draw()
+            .map_err(|e| err(&e))?;
+        root.present().map_err(|e| err(&e))?;
+    }
+    super::rename_into_place(&tmp, &path)?;
+    written.push(path);
+    Ok(())
 }
 
 /// The bounding box `(x0, x1, y0, y1)` of some points, never empty or degenerate: a span that
@@ -112,247 +751,6 @@ fn bounds<'a>(points: impl Iterator<Item = &'a (f64, f64)>) -> (f64, f64, f64, f
         }
     };
     (x0, span(x0, x1, 1.0), y0, span(y0, y1, 1e-6))
-}
-
-/// Draws one figure of signals against time into `path`.
-fn figure(path: &Path, title: &str, y_label: &str, lines: &[Line]) -> Result<()> {
-    figure_xy(path, title, "time [s]", y_label, lines)
-}
-
-/// Draws one figure into `path`.
-fn figure_xy(path: &Path, title: &str, x_label: &str, y_label: &str, lines: &[Line]) -> Result<()> {
-    register_font();
-    let (x0, x1, y0, y1) = bounds(lines.iter().flat_map(|l| l.points.iter()));
-    let pad = ((y1 - y0) * 0.08).max(1e-6);
-    let (y0, y1) = (y0 - pad, y1 + pad);
-    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
-    let err = |e: &dyn std::fmt::Display| anyhow!("{}: {e}", path.display());
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 24))
-        .margin(12)
-        .x_label_area_size(44)
-        .y_label_area_size(70)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(|e| err(&e))?;
-    chart
-        .configure_mesh()
-        .x_desc(x_label)
-        .y_desc(y_label)
-        .label_style(("sans-serif", 15))
-        .axis_desc_style(("sans-serif", 17))
-        .draw()
-        .map_err(|e| err(&e))?;
-    for l in lines {
-        let style = if l.desired {
-            l.color.mix(0.6).stroke_width(1)
-        } else {
-            l.color.stroke_width(2)
-        };
-        let legend_style = style;
-        chart
-            .draw_series(LineSeries::new(l.points.iter().copied(), style))
-            .map_err(|e| err(&e))?
-            .label(&l.label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], legend_style));
-    }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))?;
-    Ok(())
-}
-
-/// Writes the paper-style figures of one or more runs of a scenario into `dir`; returns the
-/// files written.
-pub fn write_run_plots(dir: &Path, runs: &[PlotRun]) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create plot directory {}", dir.display()))?;
-    let figures: Vec<(&str, &str, &str, Vec<Signal>)> = vec![
-        (
-            "load_velocity",
-            "Load velocity",
-            "load velocity [m/s]",
-            vec![
-                ("ẋ_p", |s| Some(s.load_velocity.x), false),
-                ("ẏ_p", |s| Some(s.load_velocity.y), false),
-                ("ẋ_pd", |s| s.reference.map(|r| r.load_velocity.x), true),
-                ("ẏ_pd", |s| s.reference.map(|r| r.load_velocity.y), true),
-            ],
-        ),
-        (
-            "altitude",
-            "Altitude",
-            "altitude above z = 0 [m]",
-            vec![
-                ("UAV", |s| Some(-s.state.q[2]), false),
-                ("load", |s| Some(-s.load_position.z), false),
-            ],
-        ),
-        (
-            "swing",
-            "Swing angles",
-            "swing angle [deg]",
-            vec![
-                ("α", |s| Some(s.state.q[6].to_degrees()), false),
-                ("β", |s| Some(s.state.q[7].to_degrees()), false),
-                (
-                    "α_d",
-                    |s| {
-                        s.command
-                            .filter(|c| c.tension_desired.z < 0.0)
-                            .map(|c| c.swing_desired.x.to_degrees())
-                    },
-                    true,
-                ),
-                (
-                    "β_d",
-                    |s| {
-                        s.command
-                            .filter(|c| c.tension_desired.z < 0.0)
-                            .map(|c| c.swing_desired.y.to_degrees())
-                    },
-                    true,
-                ),
-            ],
-        ),
-        (
-            "attitude",
-            "UAV attitude",
-            "Euler angle [deg]",
-            vec![
-                ("φ", |s| Some(s.state.q[3].to_degrees()), false),
-                ("θ", |s| Some(s.state.q[4].to_degrees()), false),
-                ("ψ", |s| Some(s.state.q[5].to_degrees()), false),
-                (
-                    "φ_d",
-                    |s| s.command.map(|c| c.attitude_desired.x.to_degrees()),
-                    true,
-                ),
-                (
-                    "θ_d",
-                    |s| s.command.map(|c| c.attitude_desired.y.to_degrees()),
-                    true,
-                ),
-            ],
-        ),
-        (
-            "tension",
-            "Cable tension: estimate vs truth",
-            "tension |n·F_t| [N]",
-            vec![
-                ("true", |s| Some(-s.tension()), false),
-                (
-                    "estimate",
-                    |s| {
-                        s.command
-                            .and_then(|c| c.tension_scalar(&s.state.swing_angles()))
-                            .map(|t| -t)
-                    },
-                    true,
-                ),
-            ],
-        ),
-        (
-            "rotors",
-            "Rotor thrusts",
-            "thrust [N]",
-            vec![
-                ("F1", |s| Some(s.rotor_thrusts[0]), false),
-                ("F2", |s| Some(s.rotor_thrusts[1]), false),
-                ("F3", |s| Some(s.rotor_thrusts[2]), false),
-                ("F4", |s| Some(s.rotor_thrusts[3]), false),
-            ],
-        ),
-    ];
-    let mut figures = figures;
-    let position_reference = runs.iter().any(|r| {
-        r.samples
-            .iter()
-            .any(|s| s.reference.is_some_and(|x| x.load_position.is_some()))
-    });
-    if position_reference {
-        figures.push((
-            "load_position",
-            "Load position",
-            "load position [m]",
-            vec![
-                ("x_p", |s| Some(s.load_position.x), false),
-                ("y_p", |s| Some(s.load_position.y), false),
-                (
-                    "x_pd",
-                    |s| s.reference.and_then(|r| r.load_position).map(|p| p.x),
-                    true,
-                ),
-                (
-                    "y_pd",
-                    |s| s.reference.and_then(|r| r.load_position).map(|p| p.y),
-                    true,
-                ),
-                ("‖ξ_p − ξ_pd‖", |s| s.load_position_error(), false),
-            ],
-        ));
-    }
-    let mut written = Vec::new();
-    for (file, title, y_label, signals) in figures {
-        let path = dir.join(format!("{file}.png"));
-        // Rendered under a temporary name, renamed when complete.
-        let tmp = dir.join(format!(".{file}.{}.partial.png", std::process::id()));
-        figure(&tmp, title, y_label, &lines(runs, &signals))?;
-        super::rename_into_place(&tmp, &path)?;
-        written.push(path);
-    }
-    if position_reference {
-        // The path seen from above: north up, east right.
-        let mut paths = Vec::new();
-        for (ri, run) in runs.iter().enumerate() {
-            let color = PALETTE[(2 * ri) % PALETTE.len()];
-            let name = |what: &str| {
-                if runs.len() > 1 {
-                    format!("{} {what}", run.label)
-                } else {
-                    what.to_string()
-                }
-            };
-            paths.push(Line {
-                label: name("load"),
-                points: run
-                    .samples
-                    .iter()
-                    .map(|s| (s.load_position.y, s.load_position.x))
-                    .collect(),
-                color,
-                desired: false,
-            });
-            paths.push(Line {
-                label: name("desired"),
-                points: run
-                    .samples
-                    .iter()
-                    .filter_map(|s| s.reference?.load_position.map(|p| (p.y, p.x)))
-                    .collect(),
-                color: PALETTE[(2 * ri + 1) % PALETTE.len()],
-                desired: true,
-            });
-        }
-        let path = dir.join("load_path.png");
-        let tmp = dir.join(format!(".load_path.{}.partial.png", std::process::id()));
-        figure_xy(
-            &tmp,
-            "Load path from above",
-            "east [m]",
-            "north [m]",
-            &paths,
-        )?;
-        super::rename_into_place(&tmp, &path)?;
-        written.push(path);
-    }
-    Ok(written)
 }
 
 /// A scatter figure: one colour per named point set.
