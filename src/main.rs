@@ -349,10 +349,11 @@ fn simulate(
     let dir = out.path().to_path_buf();
     let root = assemble::label(sc, o.controller);
     let file = match rrd_path(sc, rrd, &out) {
-        Some(p) => Some(RrdFile::create(
+        Some(p) => Some(RrdFile::create_at(
             &p,
             &format!("uosl-{}", sc.name),
             std::slice::from_ref(&root),
+            sc.record.open_at_end,
         )?),
         None => None,
     };
@@ -413,10 +414,11 @@ fn compare(
     };
     let roots: Vec<String> = kinds.iter().map(|k| assemble::label(sc, *k)).collect();
     let file = match rrd_path(sc, rrd, &out) {
-        Some(p) => Some(RrdFile::create(
+        Some(p) => Some(RrdFile::create_at(
             &p,
             &format!("uosl-{}-compare", sc.name),
             &roots,
+            sc.record.open_at_end,
         )?),
         None => None,
     };

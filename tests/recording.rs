@@ -99,21 +99,25 @@ fn compare_records_every_controller_under_its_own_root() {
         rows.get("/proposed/world/desired_load_velocity"),
         Some(&121)
     );
-    // Figures overlay both controllers.
-    for f in [
-        "load_velocity",
-        "altitude",
-        "swing",
-        "attitude",
-        "tension",
-        "rotors",
+    // Figures overlay both controllers, one panel per signal axis (190 px each, plus the
+    // title), as PNG and SVG; the paper's layout of E1 (attitude tracking) has 3 panels.
+    for (f, panels) in [
+        ("load_velocity", 3),
+        ("altitude", 1),
+        ("swing", 2),
+        ("attitude", 3),
+        ("tension", 1),
+        ("rotors", 4),
+        ("paper_figure", 3),
     ] {
         let png = out.join("plots").join(format!("{f}.png"));
         let decoder =
             png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
         let reader = decoder.read_info().expect("a PNG");
         let info = reader.info();
-        assert_eq!((info.width, info.height), (1000, 560), "{f}");
+        assert_eq!((info.width, info.height), (1100, 190 * panels + 50), "{f}");
+        let svg = std::fs::read_to_string(out.join("plots").join(format!("{f}.svg"))).unwrap();
+        assert!(svg.starts_with("<svg") && svg.contains("</svg>"), "{f}.svg");
     }
 }
 

@@ -277,6 +277,8 @@ pub struct RecordSettings {
     pub scalar_every: u64,
     /// Write `DIR/plots/*.png`.
     pub plots: bool,
+    /// Open the `.rrd` at its last time instead of playing it from the start.
+    pub open_at_end: bool,
 }
 
 impl Scenario {

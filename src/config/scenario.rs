@@ -335,6 +335,7 @@ impl Scenario {
                 scene_hz: spec.record.scene_hz,
                 scalar_every: spec.record.scalar_every,
                 plots: spec.record.plots,
+                open_at_end: spec.record.open_at_end,
             },
             limits: super::Limits {
                 max_steps: spec.limits.max_steps,

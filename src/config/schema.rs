@@ -163,6 +163,7 @@ pub(crate) struct RecordSpec {
     pub scene_hz: f64,
     pub scalar_every: u64,
     pub plots: bool,
+    pub open_at_end: bool,
 }
 
 impl Default for RecordSpec {
@@ -172,6 +173,7 @@ impl Default for RecordSpec {
             scene_hz: 60.0,
             scalar_every: 1,
             plots: true,
+            open_at_end: false,
         }
     }
 }

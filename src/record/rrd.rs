@@ -43,6 +43,7 @@ pub struct RrdFile {
     stream: RecordingStream,
     tmp: PathBuf,
     dest: PathBuf,
+    roots: Vec<String>,
 }
 
 impl RrdFile {
@@ -50,6 +51,18 @@ impl RrdFile {
     /// with a fixed recording id and no wall-clock log time, and sends the default blueprint
     /// for the given run roots.
     pub fn create(dest: &Path, recording_id: &str, roots: &[String]) -> Result<Self> {
+        Self::create_at(dest, recording_id, roots, false)
+    }
+
+    /// [`RrdFile::create`]; with `at_end`, the viewer opens at the last time (following the
+    /// data) instead of playing from the start: for looking at a chosen moment, by recording
+    /// a run that ends there.
+    pub fn create_at(
+        dest: &Path,
+        recording_id: &str,
+        roots: &[String],
+        at_end: bool,
+    ) -> Result<Self> {
         let tmp = super::partial_path(dest)?;
         // Fail early, with the path, if the directory is not writable.
         std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
@@ -58,7 +71,7 @@ impl RrdFile {
             .save(&tmp)
             .with_context(|| format!("cannot record to {}", tmp.display()))?;
         stream.set_log_time_enabled(false);
-        blueprint(roots).send(
+        blueprint(roots, at_end).send(
             &stream,
             rerun::blueprint::BlueprintActivation {
                 make_active: true,
@@ -69,6 +82,7 @@ impl RrdFile {
             stream,
             tmp,
             dest: dest.to_path_buf(),
+            roots: roots.to_vec(),
         })
     }
 
@@ -88,10 +102,14 @@ impl RrdFile {
     }
 }
 
-/// The default layout: the 3-D view beside grouped time-series panels, one set per run.
-fn blueprint(roots: &[String]) -> rerun::blueprint::Blueprint {
+/// The default layout: the 3-D view beside grouped time-series panels, one set per run. Each
+/// run's 3-D view has its origin at `world/follow`, a frame that moves with the UAV without
+/// turning, so the camera follows the vehicle from a few metres; a comparison adds one view of
+/// every run together, following the first.
+fn blueprint(roots: &[String], at_end: bool) -> rerun::blueprint::Blueprint {
     use rerun::blueprint::{
-        Blueprint, ContainerLike, Horizontal, Spatial3DView, Tabs, TimeSeriesView, Vertical,
+        Blueprint, ContainerLike, Horizontal, Spatial3DView, Tabs, TimePanel, TimeSeriesView,
+        Vertical,
     };
     let panels = [
         ("load velocity [m/s]", "plots/load_velocity"),
@@ -101,14 +119,21 @@ fn blueprint(roots: &[String]) -> rerun::blueprint::Blueprint {
         ("tension [N]", "plots/tension"),
         ("rotor thrusts [N]", "plots/rotors"),
     ];
-    let scene: Vec<ContainerLike> = roots
-        .iter()
-        .map(|r| {
-            Spatial3DView::new(format!("{r}: 3-D"))
-                .with_origin(format!("{r}/world"))
-                .into()
-        })
-        .collect();
+    let mut scene: Vec<ContainerLike> = Vec::new();
+    if roots.len() > 1 {
+        scene.push(
+            Spatial3DView::new("all runs: 3-D")
+                .with_origin(format!("{}/world/follow", roots[0]))
+                .with_contents(roots.iter().map(|r| format!("{r}/world/**")))
+                .into(),
+        );
+    }
+    scene.extend(roots.iter().map(|r| {
+        Spatial3DView::new(format!("{r}: 3-D"))
+            .with_origin(format!("{r}/world/follow"))
+            .with_contents([format!("{r}/world/**")])
+            .into()
+    }));
     let plots: Vec<ContainerLike> = panels
         .iter()
         .map(|(title, path)| {
@@ -116,10 +141,17 @@ fn blueprint(roots: &[String]) -> rerun::blueprint::Blueprint {
             TimeSeriesView::new(*title).with_contents(contents).into()
         })
         .collect();
-    Blueprint::new(Horizontal::new([
+    let b = Blueprint::new(Horizontal::new([
         Tabs::new(scene).into(),
         Vertical::new(plots).into(),
-    ]))
+    ]));
+    if at_end {
+        b.with_time_panel(
+            TimePanel::new().with_play_state(rerun::blueprint::components::PlayState::Following),
+        )
+    } else {
+        b
+    }
 }
 
 /// What the scene needs of one frame (f32: rerun's precision).
@@ -133,6 +165,10 @@ struct Frame {
     tension: [f32; 3],
     velocity_d: Option<[f32; 3]>,
     load_desired: Option<[f32; 3]>,
+    slack: bool,
+    /// The last [`TRAIL_S`] of the UAV's and the load's paths, thinned to [`TRAIL_DT`].
+    trail_uav: Vec<[f32; 3]>,
+    trail_load: Vec<[f32; 3]>,
     load_force: [f32; 3],
     uav_force: [f32; 3],
     wind: [f32; 3],
@@ -150,10 +186,13 @@ struct Writer {
     params: Params,
     scalars: Vec<(Vec<f64>, Vec<f64>)>,
     frames: Vec<Frame>,
-    trail_uav: Vec<[f32; 3]>,
-    trail_load: Vec<[f32; 3]>,
+    recent: std::collections::VecDeque<(f64, [f32; 3], [f32; 3])>,
     trail_desired: Vec<[f32; 3]>,
     columns: Vec<&'static Column>,
+    /// Colour of this run (its place among the file's runs).
+    color: rerun::Color,
+    /// Altitude of the local ground grid (NED z) [m], set at the first frame.
+    grid_z: Option<f32>,
 }
 
 /// What the recorder hands its writer thread, in batches (one wake-up per batch).
@@ -185,6 +224,24 @@ pub struct RrdRecorder {
 /// Samples (and frames) buffered before a block is sent.
 const BLOCK: usize = 1500;
 
+/// Length of the short trail [s] and the spacing of its points [s].
+const TRAIL_S: f64 = 3.0;
+const TRAIL_DT: f64 = 0.1;
+/// Spacing and half width of the local ground grid [m].
+const GRID_STEP: f32 = 0.5;
+const GRID_HALF: f32 = 3.0;
+
+/// A blue-to-red colour for a fraction in [0, 1] (clamped).
+fn ramp(x: f32) -> rerun::Color {
+    let x = if x.is_finite() {
+        x.clamp(0.0, 1.0)
+    } else {
+        1.0
+    };
+    let lerp = |a: f32, b: f32| (a + (b - a) * x) as u8;
+    rerun::Color::from_rgb(lerp(40.0, 220.0), lerp(110.0, 50.0), lerp(220.0, 40.0))
+}
+
 /// Newtons to metres for the force arrows.
 const ARROW_M_PER_N: f32 = 0.05;
 
@@ -208,10 +265,15 @@ impl RrdRecorder {
             params: params.clone(),
             scalars: columns.iter().map(|_| (Vec::new(), Vec::new())).collect(),
             frames: Vec::new(),
-            trail_uav: Vec::new(),
-            trail_load: Vec::new(),
+            recent: std::collections::VecDeque::new(),
             trail_desired: Vec::new(),
             columns: columns.clone(),
+            color: {
+                let i = file.roots.iter().position(|r| r == root).unwrap_or(0);
+                let c = super::plots::PALETTE[i % super::plots::PALETTE.len()];
+                rerun::Color::from_rgb(c.0, c.1, c.2)
+            },
+            grid_z: None,
         };
         let (tx, rx) = std::sync::mpsc::channel::<Msg>();
         let worker = std::thread::spawn(move || -> Result<()> {
@@ -290,8 +352,25 @@ impl Writer {
     }
 
     fn push_frame(&mut self, f: Frame) -> Result<()> {
-        self.trail_uav.push(f.uav);
-        self.trail_load.push(f.load);
+        let mut f = f;
+        // The short trail: points at least TRAIL_DT apart over the last TRAIL_S.
+        if self
+            .recent
+            .back()
+            .is_none_or(|(t, _, _)| f.t - t >= TRAIL_DT - 1e-9)
+        {
+            self.recent.push_back((f.t, f.uav, f.load));
+        }
+        while self
+            .recent
+            .front()
+            .is_some_and(|(t, _, _)| f.t - t > TRAIL_S)
+        {
+            self.recent.pop_front();
+        }
+        f.trail_uav = self.recent.iter().map(|x| x.1).chain([f.uav]).collect();
+        f.trail_load = self.recent.iter().map(|x| x.2).chain([f.load]).collect();
+        self.grid_z.get_or_insert(f.load[2] + 0.5);
         if let Some(p) = f.load_desired {
             self.trail_desired.push(p);
         }
@@ -319,14 +398,31 @@ impl Writer {
                 &rerun::SeriesLines::new().with_names([col.csv]),
             )?;
         }
-        // Trails: the whole path of UAV and load, static.
+        // Styles of the moving parts, for every time.
+        rec.log_static(self.path("world/follow"), &rerun::ViewCoordinates::FRD())?;
+        rec.log_static(
+            self.path("world/hook"),
+            &rerun::Points3D::update_fields()
+                .with_radii([0.025])
+                .with_colors([rerun::Color::from_rgb(240, 228, 66)]),
+        )?;
+        rec.log_static(
+            self.path("world/load"),
+            &rerun::Ellipsoids3D::update_fields().with_colors([self.color]),
+        )?;
         rec.log_static(
             self.path("world/trail/uav"),
-            &rerun::LineStrips3D::new([self.trail_uav.clone()]),
+            &rerun::LineStrips3D::update_fields().with_colors([self.color]),
         )?;
         rec.log_static(
             self.path("world/trail/load"),
-            &rerun::LineStrips3D::new([self.trail_load.clone()]),
+            &rerun::LineStrips3D::update_fields()
+                .with_colors([rerun::Color::from_rgb(150, 150, 150)]),
+        )?;
+        rec.log_static(
+            self.path("world/ground"),
+            &rerun::LineStrips3D::update_fields()
+                .with_colors([rerun::Color::from_rgb(110, 110, 110)]),
         )?;
         if !self.trail_desired.is_empty() {
             // The marker of where the load should be: its size and colour, for every time.
@@ -382,18 +478,84 @@ impl Writer {
                 .with_many_quaternion(f.iter().map(|x| rerun::Quaternion::from_xyzw(x.quat)))
                 .columns_of_unit_batches()?,
         )?;
+        // The frame the camera follows: the UAV's position, not its attitude.
+        rec.send_columns(
+            self.path("world/follow"),
+            [times()],
+            rerun::Transform3D::update_fields()
+                .with_many_translation(f.iter().map(|x| x.uav))
+                .columns_of_unit_batches()?,
+        )?;
         rec.send_columns(
             self.path("world/hook"),
             [times()],
             rerun::Points3D::new(f.iter().map(|x| x.hook)).columns_of_unit_batches()?,
         )?;
+        // The cable coloured by its pull against the hover value m_p g (blue slack-ish to red
+        // at three times it), grey when slack.
+        let hover = (self.params.load_mass * self.params.gravity) as f32;
         rec.send_columns(
             self.path("world/cable"),
             [times()],
             rerun::LineStrips3D::new(f.iter().map(|x| [x.hook, x.load]))
+                .with_colors(f.iter().map(|x| {
+                    if x.slack {
+                        rerun::Color::from_rgb(160, 160, 160)
+                    } else {
+                        let t = x.tension.iter().map(|c| c * c).sum::<f32>().sqrt();
+                        ramp(t / (3.0 * hover))
+                    }
+                }))
+                .with_radii(std::iter::repeat_n(0.006f32, n))
                 .columns_of_unit_batches()?,
         )?;
-        let r = 0.04f32;
+        // The rotor discs coloured by their thrust fraction of the rotor limit.
+        let f_max = self.params.max_rotor_thrust as f32;
+        rec.send_columns(
+            self.path("world/uav/rotors"),
+            [times()],
+            rerun::Ellipsoids3D::update_fields()
+                .with_colors(f.iter().flat_map(|x| x.thrusts.map(|ti| ramp(ti / f_max))))
+                .columns(std::iter::repeat_n(4, n))?,
+        )?;
+        rec.send_columns(
+            self.path("world/trail/uav"),
+            [times()],
+            rerun::LineStrips3D::new(f.iter().map(|x| x.trail_uav.clone()))
+                .columns_of_unit_batches()?,
+        )?;
+        rec.send_columns(
+            self.path("world/trail/load"),
+            [times()],
+            rerun::LineStrips3D::new(f.iter().map(|x| x.trail_load.clone()))
+                .columns_of_unit_batches()?,
+        )?;
+        // A local ground grid under the vehicle, its lines fixed in the world (so it shows the
+        // motion) and re-centred as the vehicle moves; 6 m across, 0.5 m apart, 0.5 m below
+        // where the load started.
+        let z = self.grid_z.unwrap_or(0.0);
+        let grid = |c: [f32; 3]| {
+            let (step, half) = (GRID_STEP, GRID_HALF);
+            let (cx, cy) = ((c[0] / step).round() * step, (c[1] / step).round() * step);
+            let k = (half / step) as i32;
+            (-k..=k)
+                .flat_map(move |i| {
+                    let o = i as f32 * step;
+                    [
+                        vec![[cx + o, cy - half, z], [cx + o, cy + half, z]],
+                        vec![[cx - half, cy + o, z], [cx + half, cy + o, z]],
+                    ]
+                })
+                .collect::<Vec<_>>()
+        };
+        let strips: Vec<Vec<Vec<[f32; 3]>>> = f.iter().map(|x| grid(x.uav)).collect();
+        rec.send_columns(
+            self.path("world/ground"),
+            [times()],
+            rerun::LineStrips3D::new(strips.iter().flatten().cloned())
+                .columns(strips.iter().map(|s| s.len()))?,
+        )?;
+        let r = 0.06f32;
         rec.send_columns(
             self.path("world/load"),
             [times()],
@@ -484,17 +646,21 @@ impl Writer {
             .collect()
     }
 
-    /// Airframe (in the UAV's frame) and the ground grid, static.
+    /// Airframe (in the UAV's frame, in the run's colour), static.
     fn log_static_geometry(&self) -> Result<()> {
         let rec = &self.stream;
         let rotors = self.rotor_positions();
         rec.log_static(
             self.path("world/uav/frame"),
-            &rerun::Boxes3D::from_half_sizes([[0.08, 0.08, 0.03]]),
+            &rerun::Boxes3D::from_half_sizes([[0.08, 0.08, 0.03]])
+                .with_colors([self.color])
+                .with_fill_mode(rerun::FillMode::Solid),
         )?;
         rec.log_static(
             self.path("world/uav/arms"),
-            &rerun::LineStrips3D::new(rotors.iter().map(|r| [[0.0, 0.0, 0.0], *r])),
+            &rerun::LineStrips3D::new(rotors.iter().map(|r| [[0.0, 0.0, 0.0], *r]))
+                .with_colors([self.color])
+                .with_radii([0.008]),
         )?;
         let rr = (self.params.arm_length * 0.55) as f32;
         rec.log_static(
@@ -503,18 +669,6 @@ impl Writer {
                 rotors.iter().copied(),
                 std::iter::repeat_n([rr, rr, 0.004], 4),
             ),
-        )?;
-        let (half, step) = (20.0f32, 1.0f32);
-        let k = (half / step) as i32;
-        let mut lines = Vec::new();
-        for i in -k..=k {
-            let c = i as f32 * step;
-            lines.push([[c, -half, 0.0], [c, half, 0.0]]);
-            lines.push([[-half, c, 0.0], [half, c, 0.0]]);
-        }
-        rec.log_static(
-            self.path("world/ground"),
-            &rerun::LineStrips3D::new(lines).with_colors([rerun::Color::from_rgb(90, 90, 90)]),
         )?;
         Ok(())
     }
@@ -546,6 +700,9 @@ impl Recorder for RrdRecorder {
                 tension: f32s(&s.cable_force),
                 velocity_d: s.reference.map(|r| f32s(&r.load_velocity)),
                 load_desired: s.reference.and_then(|r| r.load_position).map(|p| f32s(&p)),
+                slack: s.cable.is_some_and(|c| !c.taut),
+                trail_uav: Vec::new(),
+                trail_load: Vec::new(),
                 load_force: f32s(&s.external.load_force),
                 uav_force: f32s(&s.external.uav_force),
                 wind: f32s(&s.air.wind),
