@@ -860,3 +860,54 @@ fn min_snap_matches_the_quadratic_programme() {
     }
     assert!(worst < 1e-6, "closed form vs QP: {worst:e} m");
 }
+
+/// A trajectory from a CSV file: positions interpolated linearly, the velocity columns used when
+/// given; the load follows it; a bad row is the scenario field's error naming the file and line.
+#[test]
+fn a_csv_trajectory_is_flown_and_checked() {
+    let dir = tmpdir("csv-path");
+    let mut csv = String::from("# a 2 m move north in 8 s, then hold\nt,x,y,z,vx,vy,vz\n");
+    for k in 0..=80 {
+        let t = k as f64 * 0.1;
+        let s = t / 8.0;
+        let blend = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
+        let rate = 30.0 * s * s * (1.0 - s) * (1.0 - s) / 8.0;
+        csv.push_str(&format!(
+            "{t},{},0,-9.05,{},0,0\n",
+            -0.12 + 2.0 * blend,
+            2.0 * rate
+        ));
+    }
+    std::fs::write(dir.join("path.csv"), &csv).unwrap();
+    let f = write_scenario(
+        &dir,
+        "csvpath",
+        "duration = 14.0\n[initial]\nposition = [0.0, 0.0, -10.0]\n[plant]\nkind = \"analytic\"\n[controller]\n[trajectory]\nfile = \"path.csv\"\n",
+    );
+    let s = fly(&load_with(&f, &[]), PlantKind::Analytic);
+    let mid = s.iter().find(|x| x.time >= 4.0 - 1e-9).unwrap();
+    let r = mid.reference.unwrap();
+    assert!(
+        (r.load_position.unwrap().x - 0.88).abs() < 1e-9,
+        "{:?}",
+        r.load_position
+    );
+    assert!((r.load_velocity.x - 2.0 * 30.0 / 16.0 / 8.0).abs() < 1e-9);
+    let end = s.last().unwrap();
+    assert!(
+        (end.load_position.x - 1.88).abs() < 0.05,
+        "{}",
+        end.load_position
+    );
+    std::fs::write(dir.join("bad.csv"), "t,x,y,z\n0,0,0,0\n1,NaN,0,0\n").unwrap();
+    let bad = write_scenario(
+        &dir,
+        "badpath",
+        "duration = 1.0\n[controller]\n[trajectory]\nfile = \"bad.csv\"\n",
+    );
+    let e = Scenario::load(&bad).unwrap_err().to_string();
+    assert!(
+        e.contains("badpath.toml") && e.contains("trajectory.file") && e.contains("bad.csv:3:"),
+        "{e}"
+    );
+}
