@@ -289,6 +289,23 @@ pub fn driver(
     controller: Option<ControllerKind>,
     dt: f64,
 ) -> Result<Box<dyn Driver>, AssembleError> {
+    driver_with(sc, controller.map(Chosen::Kind), dt)
+}
+
+/// The controller of a run when not the scenario's: a built-in one by name, or one built
+/// elsewhere (a user's, e.g. from Python).
+pub enum Chosen {
+    /// A built-in controller, with the scenario's gains table and believed model.
+    Kind(ControllerKind),
+    /// A controller built elsewhere (wrapped in the position loop for a position reference).
+    Custom(Box<dyn uosl_controllers::Controller>),
+}
+
+fn driver_with(
+    sc: &Scenario,
+    controller: Option<Chosen>,
+    dt: f64,
+) -> Result<Box<dyn Driver>, AssembleError> {
     Ok(match &sc.drive {
         Drive::OpenLoop(segments) => {
             if controller.is_some() {
@@ -307,8 +324,21 @@ pub fn driver(
             let every = sample_ratio(1.0 / cl.rate_hz, dt).map_err(|e| {
                 AssembleError::Options(format!("{}: controller period: {e}", sc.file.display()))
             })?;
+            let schedule = match controller {
+                None => controllers(cl, sc, None)?,
+                Some(Chosen::Kind(k)) => controllers(cl, sc, Some(k))?,
+                Some(Chosen::Custom(c)) => ControllerSchedule::single(if cl.position_reference() {
+                    Box::new(crate::drive::PositionTracking {
+                        inner: c,
+                        position: uosl_controllers::position::LoadPositionLoop::default(),
+                        model: controller_model(sc),
+                    })
+                } else {
+                    c
+                }),
+            };
             let mut d = ClosedLoopDriver::new(
-                controllers(cl, sc, controller)?,
+                schedule,
                 ReferenceProfile {
                     segments: cl.reference.clone(),
                     path: cl
@@ -340,6 +370,32 @@ pub fn run(sc: &Scenario, o: &RunOptions) -> Result<Run, AssembleError> {
     sc.check_work(o.dt, o.sample)
         .map_err(|e| AssembleError::Options(format!("{}: {e}", sc.file.display())))?;
     let driver = driver(sc, o.controller, o.dt)?;
+    Ok(Run::new(
+        plant(sc, o.plant)?,
+        driver,
+        environment(sc),
+        timing,
+    ))
+}
+
+/// [`run`] with a controller built elsewhere (a user's) for the whole run, behind the
+/// scenario's sensors, reference, disturbances and motors: the same assembly as every run.
+pub fn run_with_controller(
+    sc: &Scenario,
+    o: &RunOptions,
+    controller: Box<dyn uosl_controllers::Controller>,
+) -> Result<Run, AssembleError> {
+    let timing = RunTiming::new(sc.duration, o.dt, o.sample)
+        .map_err(|e| AssembleError::Options(format!("sample period: {e}")))?;
+    sc.check_work(o.dt, o.sample)
+        .map_err(|e| AssembleError::Options(format!("{}: {e}", sc.file.display())))?;
+    if sc.closed_loop().is_none() {
+        return Err(AssembleError::Options(format!(
+            "{}: an open-loop scenario has no controller to replace",
+            sc.file.display()
+        )));
+    }
+    let driver = driver_with(sc, Some(Chosen::Custom(controller)), o.dt)?;
     Ok(Run::new(
         plant(sc, o.plant)?,
         driver,
