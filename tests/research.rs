@@ -8,14 +8,14 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{paper_params, tmpdir, uosl};
+use common::{fly, paper_params, tmpdir, uosl};
 use nalgebra::{Vector2, Vector3};
-use uosl::assemble::{self, RunOptions};
+use uosl::assemble;
 use uosl::config::Scenario;
 use uosl::drive::{LoadPathSettings, LoadTrajectory, PathKind};
 use uosl::model::{Kinematics, State, Vector8};
 use uosl::plant::PlantKind;
-use uosl::record::{Sample, Trajectory};
+use uosl::record::Sample;
 use uosl_controllers::cascade::{CableTorque, OuterCTerm, SwingLoopC};
 use uosl_controllers::{
     CascadeController, CascadeGains, CascadeOptions, Controller, Estimate, MixerInverse, Reference,
@@ -36,18 +36,6 @@ fn write_scenario(dir: &Path, name: &str, body: &str) -> PathBuf {
     let f = dir.join(format!("{name}.toml"));
     std::fs::write(&f, text).unwrap();
     f
-}
-
-/// Every sample of `sc` on `plant`.
-fn fly(sc: &Scenario, plant: PlantKind) -> Vec<Sample> {
-    let o = RunOptions {
-        plant,
-        ..RunOptions::of(sc)
-    };
-    let mut run = assemble::run(sc, &o).expect("assembles");
-    let mut t = Trajectory::default();
-    run.run(&mut t, &mut |_, _| {}).expect("runs");
-    t.samples
 }
 
 fn load_with(f: &Path, sets: &[(&str, &str)]) -> Scenario {

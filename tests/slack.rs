@@ -4,26 +4,14 @@
 
 mod common;
 
-use common::{paper_params, scenario};
+use common::{fly, paper_params, scenario};
 use nalgebra::{Matrix3, Vector3};
 use uosl::assemble::{self, RunOptions};
-use uosl::config::Scenario;
 use uosl::model::kinematics::body_to_inertial;
 use uosl::model::{Kinematics, State};
 use uosl::plant::hybrid::jerk;
 use uosl::plant::{Free, HybridPlant, Plant, PlantInput, PlantKind};
 use uosl::record::{Sample, Trajectory};
-
-fn fly(sc: &Scenario, plant: PlantKind) -> Vec<Sample> {
-    let o = RunOptions {
-        plant,
-        ..RunOptions::of(sc)
-    };
-    let mut run = assemble::run(sc, &o).expect("assembles");
-    let mut t = Trajectory::default();
-    run.run(&mut t, &mut |_, _| {}).expect("runs");
-    t.samples
-}
 
 /// Times at which the cable changes mode, in the recorded samples.
 fn switches(s: &[Sample]) -> Vec<(f64, bool)> {

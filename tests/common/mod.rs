@@ -44,3 +44,18 @@ pub fn scenario(name: &str) -> uosl::config::Scenario {
 pub fn controller(name: &str) -> uosl::drive::ControllerKind {
     uosl::drive::ControllerKind::from_name(name).expect("a built-in controller")
 }
+
+/// Every recorded sample of `sc` run on `plant`, in memory (the run must complete).
+pub fn fly(
+    sc: &uosl::config::Scenario,
+    plant: uosl::plant::PlantKind,
+) -> Vec<uosl::record::Sample> {
+    let o = uosl::assemble::RunOptions {
+        plant,
+        ..uosl::assemble::RunOptions::of(sc)
+    };
+    let mut run = uosl::assemble::run(sc, &o).expect("assembles");
+    let mut t = uosl::record::Trajectory::default();
+    run.run(&mut t, &mut |_, _| {}).expect("runs");
+    t.samples
+}
