@@ -10,9 +10,14 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 "$venv/bin/pip" install --quiet --upgrade pip
 "$venv/bin/pip" install --quiet "maturin>=1.9,<2" "numpy>=1.23" "pytest>=7"
-# The CLI the tests compare against.
-cargo build --release --quiet --bin uosl
+# The CLI the tests compare against: the caller's build (UOSL_BIN, as `cargo test` passes it),
+# or a release build.
+if [ -z "${UOSL_BIN:-}" ]; then
+  cargo build --release --quiet --bin uosl
+  export UOSL_BIN=$PWD/target/release/uosl
+fi
 # The extension's lock pins the same versions as the root workspace's.
 cp Cargo.lock python/Cargo.lock
+echo "python-tests: building the extension (pip install ./python; the first build takes minutes)" >&2
 "$venv/bin/pip" install --quiet ./python
 "$venv/bin/python" -m pytest -q python/tests "$@"

@@ -2,6 +2,7 @@
 
 import csv
 import json
+import os
 import pathlib
 import subprocess
 
@@ -12,6 +13,7 @@ import uosl
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 SCENARIOS = ROOT / "assets" / "scenarios"
+UOSL_BIN = os.environ.get("UOSL_BIN", str(ROOT / "target" / "release" / "uosl"))
 
 
 def test_bad_scenarios_are_config_errors(tmp_path):
@@ -33,7 +35,7 @@ def test_simulate_matches_the_cli_bit_for_bit(tmp_path):
     r = uosl.simulate(sc)
     cli = tmp_path / "cli"
     subprocess.run(
-        [str(ROOT / "target" / "release" / "uosl"), "-q", "simulate", str(SCENARIOS / "hover_swing.toml"),
+        [UOSL_BIN, "-q", "simulate", str(SCENARIOS / "hover_swing.toml"),
          "--plant", "analytic", "--set", "record.plots=false", "--out", str(cli)],
         check=True,
     )
