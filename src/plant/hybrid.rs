@@ -48,11 +48,12 @@ pub struct Free {
     pub load_velocity: Vector3<f64>,
 }
 
-/// The cable's mode.
+/// The cable's mode (plain data, no heap: copied once per step without allocating).
 #[derive(Clone, Debug)]
+#[allow(clippy::large_enum_variant)] // one per plant
 enum Mode {
     /// The 8-DOF model, with its input-independent terms at the state.
-    Taut(State, Box<ModelAt>),
+    Taut(State, ModelAt),
     /// Free bodies.
     Slack(Free),
 }
@@ -149,14 +150,13 @@ impl Free {
 }
 
 /// The free bodies of a taut state (the same positions and velocities).
-fn free_of(p: &Params, s: &State, at: &ModelAt) -> Free {
+fn free_of(s: &State, at: &ModelAt) -> Free {
     let mut uav_q = [0.0; 6];
     let mut uav_qdot = [0.0; 6];
     for i in 0..6 {
         uav_q[i] = s.q[i];
         uav_qdot[i] = s.qdot[i];
     }
-    let _ = p;
     Free {
         uav_q,
         uav_qdot,
@@ -306,7 +306,7 @@ impl HybridPlant {
         let here = ModelAt::new(&params, &initial);
         Self {
             params,
-            mode: Mode::Taut(initial, Box::new(here)),
+            mode: Mode::Taut(initial, here),
             input_work: 0.0,
             tension: Vector3::zeros(),
             time: 0.0,
@@ -365,7 +365,7 @@ impl Plant for HybridPlant {
                     // Pushes from the start: the cable goes slack at once.
                     let t0 = tension_at(&p, &s0, input).map_err(diverged)?;
                     if t0 >= 0.0 && events < MAX_EVENTS_PER_STEP {
-                        self.mode = Mode::Slack(free_of(&p, &s0, &here));
+                        self.mode = Mode::Slack(free_of(&s0, &here));
                         self.slack_since.push((now, None));
                         events += 1;
                         continue;
@@ -374,7 +374,7 @@ impl Plant for HybridPlant {
                     let t1 = tension_at(&p, &s1, input).map_err(diverged)?;
                     if t1 < 0.0 || events >= MAX_EVENTS_PER_STEP {
                         self.input_work += w;
-                        self.mode = Mode::Taut(s1, Box::new(at1));
+                        self.mode = Mode::Taut(s1, at1);
                         left = 0.0;
                         continue;
                     }
@@ -386,7 +386,7 @@ impl Plant for HybridPlant {
                     });
                     let (s, at, w) = rk4(&p, &s0, &here, input, tau).map_err(diverged)?;
                     self.input_work += w;
-                    self.mode = Mode::Slack(free_of(&p, &s, &at));
+                    self.mode = Mode::Slack(free_of(&s, &at));
                     self.slack_since.push((now + tau, None));
                     left -= tau;
                     events += 1;
@@ -417,7 +417,7 @@ impl Plant for HybridPlant {
                                 last.1 = Some(t_event);
                             }
                             let at = ModelAt::new(&p, &s);
-                            self.mode = Mode::Taut(s, Box::new(at));
+                            self.mode = Mode::Taut(s, at);
                         }
                         None => self.mode = Mode::Slack(f),
                     }
