@@ -463,10 +463,34 @@ impl PySimulator {
         Ok(())
     }
 
-    /// One plant step with these rotor thrusts [N] (quad-X numbering, held over the step, then
-    /// through the motors and with the environment's forces).
-    fn step(&mut self, rotor_thrusts: [f64; 4]) -> PyResult<()> {
-        self.thrusts.set(rotor_thrusts);
+    /// One plant step, held over the step, then through the motors and with the environment's
+    /// forces: either `rotor_thrusts` [N] (quad-X numbering), or `collective` thrust [N,
+    /// positive up] with `body_torque` [N·m, FRD], mixed by the vehicle's exact allocation.
+    #[pyo3(signature = (rotor_thrusts=None, collective=None, body_torque=None))]
+    fn step(
+        &mut self,
+        rotor_thrusts: Option<[f64; 4]>,
+        collective: Option<f64>,
+        body_torque: Option<[f64; 3]>,
+    ) -> PyResult<()> {
+        let thrusts = match (rotor_thrusts, collective, body_torque) {
+            (Some(f), None, None) => f,
+            (None, Some(up), torque) => {
+                self.scenario
+                    .params
+                    .mixer()
+                    .thrusts(&uosl_controllers::Wrench {
+                        collective: -up,
+                        torque: nalgebra::Vector3::from(torque.unwrap_or([0.0; 3])),
+                    })
+            }
+            _ => {
+                return Err(PyValueError::new_err(
+                    "step: give rotor_thrusts, or collective (with an optional body_torque)",
+                ))
+            }
+        };
+        self.thrusts.set(thrusts);
         self.run
             .step()
             .map_err(|e| SimulationError::new_err(e.to_string()))?;

@@ -103,3 +103,22 @@ def test_a_python_controller_error_is_raised():
 
     with pytest.raises(KeyError, match="my bug"):
         uosl.simulate(sc, controller=broken)
+
+
+def test_simulator_takes_a_wrench():
+    """Collective thrust and body torque through the exact mixer: a pure collective is the
+    same input as four equal rotor thrusts (bit for bit), and a roll torque rolls right."""
+    sc = uosl.load_scenario(SCENARIOS / "hover_trim.toml")
+    a = uosl.Simulator(sc, plant="analytic")
+    b = uosl.Simulator(sc, plant="analytic")
+    m = (1.32 + 0.066) * 9.81
+    for _ in range(200):
+        a.step(collective=m, body_torque=[0.0, 0.0, 0.0])
+        b.step([m / 4] * 4)
+    assert np.array_equal(a.state["q"], b.state["q"])
+    c = uosl.Simulator(sc, plant="analytic")
+    for _ in range(100):
+        c.step(collective=m, body_torque=[0.01, 0.0, 0.0])
+    assert c.state["qdot"][3] - b.state["qdot"][3] > 0.01
+    with pytest.raises(ValueError):
+        a.step([1, 1, 1, 1], collective=3.0)
