@@ -515,6 +515,12 @@ fn recorded_series_run_and_bad_ones_name_the_line() {
             ),
         );
         let e = Scenario::load(&f).expect_err(why).to_string();
+        // The scenario's field first, then the data file's line.
+        assert!(e.contains(&format!("s{i}.toml")), "case {i}: {e}");
+        assert!(
+            e.contains("disturbances.force_file[0].file"),
+            "case {i}: {e}"
+        );
         assert!(e.contains(&format!("{name}{line}")), "case {i}: {e}");
         assert!(e.contains(why), "case {i}: {e}");
     }

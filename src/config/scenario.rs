@@ -192,7 +192,9 @@ impl Scenario {
                 ));
             }
             let path = dir.join(&ff.file);
-            let rows = read_series(
+            let rows = series(
+                &c,
+                &format!("{field}.file"),
                 &path,
                 &SeriesColumns {
                     required: &["fx", "fy", "fz"],
@@ -201,13 +203,13 @@ impl Scenario {
                 true,
             )?;
             if ff.body == PushTarget::Load && !rows[0].groups[0].is_empty() {
-                return Err(ConfigError::Line {
-                    file: path,
-                    line: 1,
-                    reason:
-                        "torque columns (tx, ty, tz) act on the UAV only; this file pushes the load"
-                            .into(),
-                });
+                return Err(c.fail(
+                    format!("{field}.file"),
+                    format!(
+                        "{}:1: torque columns (tx, ty, tz) act on the UAV only; this file pushes the load",
+                        path.display()
+                    ),
+                ));
             }
             forces.push(RecordedForce {
                 series: TimeSeries {
