@@ -9,11 +9,15 @@ use nalgebra::Vector3;
 
 use crate::config::{ConfigError, Drive, OpenLoopInput, Scenario};
 use crate::drive::{
-    ClosedLoopDriver, ControllerKind, ControllerSchedule, ControllerSetup, Driver, InputSchedule,
-    InputSegment, LoadTrajectory, OpenLoop, ReferenceProfile, SegmentInput,
+    ActionKind, AgentDriver, ClosedLoopDriver, ControllerKind, ControllerSchedule, ControllerSetup,
+    Driver, InputSchedule, InputSegment, LoadTrajectory, OpenLoop, ReferenceProfile, SegmentInput,
 };
 use crate::environment::{
     Actuators, Disturbances, DownwashModel, DragModel, Environment, Sensors, Wind,
+};
+use crate::episode::{
+    Episode, EpisodeSettings, EpisodeStart, FailureBounds, InitialSpread, RewardWeights,
+    VehicleFacts,
 };
 use crate::model::hover_trim;
 use crate::plant::{AnalyticCable, AnalyticPlant, HybridPlant, Plant, PlantKind, RapierPlant};
@@ -301,6 +305,28 @@ pub enum Chosen {
     Custom(Box<dyn uosl_controllers::Controller>),
 }
 
+/// The reference of a closed-loop scenario: its `[[reference]]` segments and `[trajectory]`.
+fn reference_profile(
+    cl: &crate::config::ClosedLoop,
+    sc: &Scenario,
+) -> Result<ReferenceProfile, AssembleError> {
+    Ok(ReferenceProfile {
+        segments: cl.reference.clone(),
+        path: cl
+            .trajectory
+            .as_ref()
+            .map(LoadTrajectory::new)
+            .transpose()
+            .map_err(|reason| {
+                AssembleError::Config(ConfigError::Invalid {
+                    file: sc.file.clone(),
+                    field: "trajectory".into(),
+                    reason,
+                })
+            })?,
+    })
+}
+
 fn driver_with(
     sc: &Scenario,
     controller: Option<Chosen>,
@@ -337,26 +363,7 @@ fn driver_with(
                     c
                 }),
             };
-            let mut d = ClosedLoopDriver::new(
-                schedule,
-                ReferenceProfile {
-                    segments: cl.reference.clone(),
-                    path: cl
-                        .trajectory
-                        .as_ref()
-                        .map(LoadTrajectory::new)
-                        .transpose()
-                        .map_err(|reason| {
-                            AssembleError::Config(ConfigError::Invalid {
-                                file: sc.file.clone(),
-                                field: "trajectory".into(),
-                                reason,
-                            })
-                        })?,
-                },
-                every,
-                dt,
-            );
+            let mut d = ClosedLoopDriver::new(schedule, reference_profile(cl, sc)?, every, dt);
             d.sensors = (!sc.sensors.is_perfect()).then(|| Sensors::new(sc.sensors, sc.seed));
             Box::new(d)
         }
@@ -410,4 +417,167 @@ pub fn rrd_settings(sc: &Scenario) -> RrdSettings {
         scene_hz: sc.record.scene_hz,
         scalar_every: sc.record.scalar_every,
     }
+}
+
+/// A run of `sc` on `kind` driven by an agent's actions of `action`, held `every` plant steps,
+/// behind the scenario's sensors and reference (empty for an open-loop scenario): what an
+/// episode and the Python `Simulator` step.
+pub fn agent_run(
+    sc: &Scenario,
+    kind: PlantKind,
+    action: ActionKind,
+    every: u64,
+) -> Result<Run<AgentDriver>, AssembleError> {
+    let timing = RunTiming::new(sc.duration, sc.dt(), sc.sample)
+        .map_err(|e| AssembleError::Options(format!("sample period: {e}")))?;
+    let reference = match sc.closed_loop() {
+        Some(cl) => reference_profile(cl, sc)?,
+        None => ReferenceProfile::default(),
+    };
+    let driver = AgentDriver::new(
+        action,
+        attitude_loop(sc, action)?,
+        sc.params.mixer(),
+        sc.params.max_rotor_thrust,
+        reference,
+        (!sc.sensors.is_perfect()).then(|| Sensors::new(sc.sensors, sc.seed)),
+        every,
+        sc.dt(),
+    );
+    Ok(Run::new(
+        plant(sc, kind)?,
+        Box::new(driver),
+        environment(sc),
+        timing,
+    ))
+}
+
+/// The attitude loop under an agent's attitude action: the scenario's controller with its outer
+/// loops off (as in the paper's E1), its gains and believed model; `None` for other actions.
+fn attitude_loop(
+    s: &Scenario,
+    action: ActionKind,
+) -> Result<Option<Box<dyn uosl_controllers::Controller>>, AssembleError> {
+    if action != ActionKind::Attitude {
+        return Ok(None);
+    }
+    let Some(cl) = s.closed_loop() else {
+        return Ok(None);
+    };
+    let options = uosl_controllers::CascadeOptions {
+        outer_loops: false,
+        ..cl.options
+    };
+    let setup = ControllerSetup {
+        model: controller_model(s),
+        options: &options,
+        gains: cl.gains_of(cl.controller),
+        position_loop: false,
+    };
+    cl.controller.build(&setup).map(Some).map_err(|reason| {
+        AssembleError::Config(ConfigError::Invalid {
+            file: s.file.clone(),
+            field: format!("controller.gains.{}", cl.controller),
+            reason,
+        })
+    })
+}
+
+/// What a learning environment asks of a scenario's episodes (docs/learning.md).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EpisodeOptions {
+    /// The plant.
+    pub plant: PlantKind,
+    /// The action.
+    pub action: ActionKind,
+    /// Initial-state randomisation.
+    pub spread: InitialSpread,
+    /// The default reward's weights.
+    pub reward: RewardWeights,
+}
+
+/// Episodes of `sc` for a learning agent: each reset builds the scenario's run (plant,
+/// sensors, reference, environment, timing) from a fresh seed and a spread initial state, with
+/// the agent's driver in place of the controllers (for the attitude action, the scenario
+/// controller's attitude loop alone flies the agent's attitude). An episode lasts the
+/// scenario's duration and ends early past `[limits] failure_swing_deg`/`failure_tilt_deg`.
+pub fn episode(sc: &Scenario, o: &EpisodeOptions) -> Result<Episode, AssembleError> {
+    let fail = |field: &str, reason: String| {
+        AssembleError::Config(ConfigError::Invalid {
+            file: sc.file.clone(),
+            field: field.into(),
+            reason,
+        })
+    };
+    let cl = sc.closed_loop().ok_or_else(|| {
+        fail(
+            "controller",
+            "a learning environment needs a closed-loop scenario: its [controller] rate_hz is \
+             the agent's rate and its [[reference]] the task"
+                .into(),
+        )
+    })?;
+    let dt = sc.dt();
+    let every = sample_ratio(1.0 / cl.rate_hz, dt)
+        .map_err(|e| fail("controller.rate_hz", format!("controller period: {e}")))?;
+    sc.check_work(dt, sc.sample)
+        .map_err(|e| AssembleError::Options(format!("{}: {e}", sc.file.display())))?;
+    // The spread must keep roll, pitch and the swing angles short of ±90°.
+    for (i, name) in [
+        (3, "roll"),
+        (4, "pitch"),
+        (6, "swing alpha"),
+        (7, "swing beta"),
+    ] {
+        let (base, w) = (sc.initial.q[i], o.spread.q[i]);
+        if !(w.is_finite() && w >= 0.0) || (base.abs() + w) >= std::f64::consts::FRAC_PI_2 {
+            return Err(AssembleError::Options(format!(
+                "initial spread: {name} {:.3}° ± {:.3}° reaches the ±90° singularity",
+                base.to_degrees(),
+                w.to_degrees()
+            )));
+        }
+    }
+    if let Some(i) = o
+        .spread
+        .q
+        .iter()
+        .chain(&o.spread.qdot)
+        .position(|w| !(w.is_finite() && *w >= 0.0))
+    {
+        return Err(AssembleError::Options(format!(
+            "initial spread: component {i} must be a finite half-width >= 0"
+        )));
+    }
+    // Build once here, so a scenario that cannot run fails now with its field.
+    agent_run(sc, o.plant, o.action, every)?;
+    let template = sc.clone();
+    let (plant_kind, action) = (o.plant, o.action);
+    let factory = move |start: &EpisodeStart| -> Result<Run<AgentDriver>, String> {
+        let mut s = template.clone();
+        s.seed = start.seed;
+        s.initial = start.initial;
+        agent_run(&s, plant_kind, action, every).map_err(|e| e.to_string())
+    };
+    let p = &sc.params;
+    let mixer = p.mixer();
+    let facts = VehicleFacts {
+        max_rotor_thrust: p.max_rotor_thrust,
+        hover_rotor_thrust: (p.uav_mass + p.load_mass) * p.gravity / 4.0,
+        max_tilt_torque: 2.0 * mixer.arm_projection * p.max_rotor_thrust,
+        max_yaw_torque: 2.0 * mixer.torque_ratio * p.max_rotor_thrust,
+        believed: controller_model(sc),
+    };
+    let settings = EpisodeSettings {
+        action: o.action,
+        max_steps: ((sc.duration * cl.rate_hz).round() as u64).max(1),
+        spread: o.spread,
+        reward: o.reward,
+        failure: FailureBounds {
+            swing: sc.limits.failure_swing_deg.to_radians(),
+            tilt: sc.limits.failure_tilt_deg.to_radians(),
+        },
+    };
+    Episode::new(Box::new(factory), sc.initial, settings, facts, sc.seed)
+        .map_err(|e| AssembleError::Options(format!("{}: {e}", sc.file.display())))
 }

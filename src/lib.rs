@@ -13,6 +13,7 @@ pub mod bench;
 pub mod config;
 pub mod drive;
 pub mod environment;
+pub mod episode;
 pub mod experiment;
 pub mod metrics;
 pub mod model;

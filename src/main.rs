@@ -467,7 +467,7 @@ fn compare_variants(
     let o = run_options(sc, plant, None, None)?;
     let out = OutputDir::create(&out_dir(out, sc))?;
     let dir = out.path().to_path_buf();
-    let limits = FailureLimits::default();
+    let limits = FailureLimits::of(sc);
     let bar = progress_bar(quiet, 1);
     let outcomes = run_variants(sc, &o, &limits, &mut |i, n| {
         bar.set_length(n as u64);

@@ -89,12 +89,13 @@ pub struct FailureLimits {
     pub max_tilt_deg: f64,
 }
 
-impl Default for FailureLimits {
-    /// 45° each, the bounds of the bundled sweeps.
-    fn default() -> Self {
+impl FailureLimits {
+    /// The scenario's `[limits] failure_swing_deg` and `failure_tilt_deg` (45° each unless it
+    /// says otherwise).
+    pub fn of(sc: &Scenario) -> Self {
         Self {
-            max_swing_deg: 45.0,
-            max_tilt_deg: 45.0,
+            max_swing_deg: sc.limits.failure_swing_deg,
+            max_tilt_deg: sc.limits.failure_tilt_deg,
         }
     }
 }

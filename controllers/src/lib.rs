@@ -134,7 +134,7 @@ impl Command {
 }
 
 /// A controller: estimate and reference in, command out. `dt` is the time since the last call [s].
-pub trait Controller {
+pub trait Controller: Send {
     /// A short name for reports.
     fn name(&self) -> &'static str;
     /// One tick.

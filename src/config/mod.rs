@@ -97,12 +97,17 @@ pub const DEFAULT_MAX_SAMPLES: u64 = 10_000_000;
 
 /// `[limits]`: a run refuses to start when it would do more work than this (so no accepted
 /// input can hang the program or fill the disk). Raise them in the scenario when you mean it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Limits {
     /// Most engine steps (plant steps × rapier's `engine_steps`) of one run.
     pub max_steps: u64,
     /// Most recorded samples of one run.
     pub max_samples: u64,
+    /// A run whose swing |α| or |β| passes this has failed [deg] (`uosl compare --variants`
+    /// reports it; the learning environments terminate an episode there).
+    pub failure_swing_deg: f64,
+    /// A run whose tilt |φ| or |θ| passes this has failed [deg].
+    pub failure_tilt_deg: f64,
 }
 
 /// `[plant]`: which plant, its step and its options.

@@ -125,6 +125,18 @@ impl Scenario {
         if spec.limits.max_steps == 0 || spec.limits.max_samples == 0 {
             return Err(c.fail("limits", "max_steps and max_samples must be at least 1"));
         }
+        for (field, v) in [
+            ("limits.failure_swing_deg", spec.limits.failure_swing_deg),
+            ("limits.failure_tilt_deg", spec.limits.failure_tilt_deg),
+        ] {
+            c.open_range(
+                field,
+                v,
+                0.0,
+                90.0,
+                "a failure bound is an angle short of the ±90° singularity",
+            )?;
+        }
         let initial = initial_state(&c, &spec.initial)?;
         for (i, m) in spec.metrics.iter().enumerate() {
             let f = |name: &str| format!("metrics[{i}].{name}");
@@ -342,6 +354,8 @@ impl Scenario {
             limits: super::Limits {
                 max_steps: spec.limits.max_steps,
                 max_samples: spec.limits.max_samples,
+                failure_swing_deg: spec.limits.failure_swing_deg,
+                failure_tilt_deg: spec.limits.failure_tilt_deg,
             },
         })
         .and_then(|sc: Scenario| {

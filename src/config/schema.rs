@@ -79,6 +79,8 @@ pub(crate) struct ScenarioFile {
 pub(crate) struct LimitsSpec {
     pub max_steps: u64,
     pub max_samples: u64,
+    pub failure_swing_deg: f64,
+    pub failure_tilt_deg: f64,
 }
 
 impl Default for LimitsSpec {
@@ -86,6 +88,8 @@ impl Default for LimitsSpec {
         Self {
             max_steps: super::DEFAULT_MAX_STEPS,
             max_samples: super::DEFAULT_MAX_SAMPLES,
+            failure_swing_deg: 45.0,
+            failure_tilt_deg: 45.0,
         }
     }
 }

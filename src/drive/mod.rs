@@ -2,12 +2,14 @@
 //! controllers (by time, with the paper's switch) behind the sensors, following a reference.
 //! The controller registry (name → constructor) is here too.
 
+mod agent;
 mod position;
 mod reference;
 mod registry;
 mod schedule;
 mod trajectory;
 
+pub use agent::{wrap_angle, ActionKind, AgentDriver};
 pub use position::PositionTracking;
 pub use reference::{ReferenceProfile, ReferenceSegment};
 pub use registry::{ControllerKind, ControllerSetup, NamedGains};
@@ -17,10 +19,10 @@ pub use trajectory::{LoadPathSettings, LoadTrajectory, PathKind, PathPoint, Path
 use crate::environment::{perfect_estimate, Sensors};
 use crate::model::{Params, State};
 use crate::plant::CableReport;
-use uosl_controllers::{Command, Controller, Reference};
+use uosl_controllers::{Command, Controller, Estimate, Reference};
 
 /// What decides the rotor thrusts: an input schedule or a controller.
-pub trait Driver {
+pub trait Driver: Send {
     /// Rotor thrusts for the step that starts at step `k` (time `t`), and the controller's
     /// command when one was computed. `cable` is the cable's mode and distance when it can go
     /// slack (the controller's sensors see the distance).
@@ -85,6 +87,24 @@ impl ControllerSchedule {
     }
 }
 
+/// What the controller sees at `t`: the sensors' estimate of `state` (perfect without sensors),
+/// with the hook-load distance of a cable that can go slack, measured exactly (the swing
+/// sensor's camera sees the load; its rate and delay are the swing channel's only for the
+/// direction). Called once per plant step: the sensors keep their own rates and delays.
+pub fn measure(
+    sensors: Option<&mut Sensors>,
+    t: f64,
+    state: &State,
+    cable: Option<CableReport>,
+) -> Estimate {
+    let mut estimate = match sensors {
+        Some(s) => s.measure(t, state),
+        None => perfect_estimate(state),
+    };
+    estimate.cable_distance = cable.map(|c| c.distance);
+    estimate
+}
+
 /// Closed-loop driver: every `control_every` steps the true state goes through the sensors
 /// (perfect for now) to the active controller, whose rotor thrusts are held until its next tick.
 pub struct ClosedLoopDriver {
@@ -129,14 +149,7 @@ impl Driver for ClosedLoopDriver {
         cable: Option<CableReport>,
     ) -> ([f64; 4], Option<Command>) {
         // The sensors run at every step (their own rates and delays), the controller at its tick.
-        let mut estimate = match self.sensors.as_mut() {
-            Some(s) => s.measure(t, state),
-            None => perfect_estimate(state),
-        };
-        // The hook-load distance of a cable that can go slack, measured exactly (the swing
-        // sensor's camera sees the load; its rate and delay are the swing channel's only for
-        // the direction).
-        estimate.cable_distance = cable.map(|c| c.distance);
+        let estimate = measure(self.sensors.as_mut(), t, state, cable);
         if k.is_multiple_of(self.control_every) || self.held.is_none() {
             let period = self.dt * self.control_every as f64;
             let c = self.controllers.active(t);

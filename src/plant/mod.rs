@@ -165,7 +165,7 @@ pub struct EnergyBalance {
 }
 
 /// The system being simulated: the analytic model or the rapier rigid-body world.
-pub trait Plant {
+pub trait Plant: Send {
     /// A short name (`"analytic"` or `"rapier"`).
     fn name(&self) -> &'static str;
     /// The true state now.

@@ -28,9 +28,9 @@ pub enum SimError {
 
 /// One step's data path before the plant moves: true state → driver (sensors → controller →
 /// mixer) → actuators → + disturbances, into `input`. Returns the state and the command.
-pub fn prepare(
+pub fn prepare<D: Driver + ?Sized>(
     plant: &dyn Plant,
-    driver: &mut dyn Driver,
+    driver: &mut D,
     env: &mut Environment,
     input: &mut PlantInput,
     k: u64,
@@ -51,12 +51,14 @@ pub fn prepare(
     (state, command)
 }
 
-/// A run ready to go: its plant, driver, environment and timing, and where it is.
-pub struct Run {
+/// A run ready to go: its plant, driver, environment and timing, and where it is. The driver
+/// is any [`Driver`] (`Run` alone is `Run<dyn Driver>`); a concrete one stays reachable, as
+/// the learning environment's agent driver must (`crate::episode`).
+pub struct Run<D: Driver + ?Sized = dyn Driver> {
     /// The system being simulated.
     pub plant: Box<dyn Plant>,
     /// What decides the rotor thrusts.
-    pub driver: Box<dyn Driver>,
+    pub driver: Box<D>,
     /// Disturbances and motors.
     pub environment: Environment,
     /// Step, length, sample grid.
@@ -65,11 +67,11 @@ pub struct Run {
     k: u64,
 }
 
-impl Run {
+impl<D: Driver + ?Sized> Run<D> {
     /// A run of these parts, at step 0.
     pub fn new(
         plant: Box<dyn Plant>,
-        driver: Box<dyn Driver>,
+        driver: Box<D>,
         environment: Environment,
         timing: RunTiming,
     ) -> Self {
@@ -99,6 +101,88 @@ impl Run {
         Ok(())
     }
 
+    /// The step the run is at (the next to be taken).
+    pub fn step_index(&self) -> u64 {
+        self.k
+    }
+
+    /// Simulated time [s] at the current step.
+    pub fn time(&self) -> f64 {
+        self.k as f64 * self.timing.dt
+    }
+
+    /// The input the plant was last given (rotor thrusts after the motors, external wrench).
+    pub fn last_input(&self) -> &PlantInput {
+        &self.input
+    }
+
+    /// A push acts on the step that starts at `t`.
+    fn pushing(&self, t: f64, dt: f64) -> bool {
+        self.environment.disturbances.pushes.iter().any(|p| {
+            let mut w = ExternalWrench::default();
+            p.add_to(&mut w, t, dt);
+            w != ExternalWrench::default()
+        })
+    }
+
+    /// What the recorders get at step `k`: the plant as it is, the input prepared for the
+    /// step that starts there, and the driver's command and reference.
+    pub fn sample(
+        &self,
+        k: u64,
+        state: State,
+        command: Option<Command>,
+        on_grid: bool,
+        pushing: bool,
+    ) -> Sample {
+        let t = k as f64 * self.timing.dt;
+        let plant = self.plant.as_ref();
+        let balance = plant.energy_balance();
+        Sample {
+            step: k,
+            time: t,
+            on_grid,
+            state,
+            load_position: plant.load_position(),
+            load_velocity: plant.load_velocity(),
+            cable_force: plant.cable_tension(),
+            energy: balance.energy,
+            input_work: balance.input_work,
+            rotor_thrusts: self.input.rotor_thrusts,
+            external: self.input.external,
+            pushing,
+            air: self.environment.disturbances.air,
+            command,
+            reference: self.driver.reference(t),
+            cable: plant.cable(),
+        }
+    }
+
+    /// One step of the whole loop that also hands `recorder` the step's sample where
+    /// [`Run::run`] would (the sample grid, pushes, and where the recorder asks).
+    pub fn step_recorded(&mut self, recorder: &mut dyn Recorder) -> Result<(), SimError> {
+        let dt = self.timing.dt;
+        let k = self.k;
+        let (state, command) = prepare(
+            self.plant.as_ref(),
+            self.driver.as_mut(),
+            &mut self.environment,
+            &mut self.input,
+            k,
+            dt,
+        );
+        let on_grid = k.is_multiple_of(self.timing.sample_every);
+        let pushing = self.pushing(k as f64 * dt, dt);
+        if on_grid || pushing || recorder.wants(k, k as f64 * dt) {
+            recorder
+                .record(&self.sample(k, state, command, on_grid, pushing))
+                .map_err(SimError::Recorder)?;
+        }
+        self.plant.step(&self.input, dt)?;
+        self.k = k + 1;
+        Ok(())
+    }
+
     /// Runs to the end from where it is, handing `recorder` a sample every `sample_every`
     /// steps (and wherever it or a push asks for one); `progress(k, n)` every few hundred
     /// steps.
@@ -121,32 +205,9 @@ impl Run {
             );
             let on_grid = k % timing.sample_every == 0;
             // A push may be shorter than any grid: offer its steps to the recorders.
-            let pushing = self.environment.disturbances.pushes.iter().any(|p| {
-                let mut w = ExternalWrench::default();
-                p.add_to(&mut w, t, dt);
-                w != ExternalWrench::default()
-            });
+            let pushing = self.pushing(t, dt);
             if on_grid || pushing || recorder.wants(k, t) {
-                let plant = self.plant.as_ref();
-                let balance = plant.energy_balance();
-                let sample = Sample {
-                    step: k,
-                    time: t,
-                    on_grid,
-                    state,
-                    load_position: plant.load_position(),
-                    load_velocity: plant.load_velocity(),
-                    cable_force: plant.cable_tension(),
-                    energy: balance.energy,
-                    input_work: balance.input_work,
-                    rotor_thrusts: self.input.rotor_thrusts,
-                    external: self.input.external,
-                    pushing,
-                    air: self.environment.disturbances.air,
-                    command,
-                    reference: self.driver.reference(t),
-                    cable: plant.cable(),
-                };
+                let sample = self.sample(k, state, command, on_grid, pushing);
                 recorder.record(&sample).map_err(SimError::Recorder)?;
             }
             self.k = k;

@@ -1,0 +1,464 @@
+//! Episodes for learning agents (docs/learning.md): one run of a scenario stepped one controller
+//! period at a time by an agent's action, with an observation (the sensors' estimate and the
+//! reference), a reward, and termination on the scenario's failure bounds or divergence. The
+//! run is the composition root's (`crate::assemble::episode`), so an agent flies the same plant,
+//! sensors, disturbances and motors as every controller. [`EpisodeBatch`] steps many episodes in
+//! parallel (rayon), each independent of the others and of the thread count.
+
+mod observation;
+mod reward;
+
+pub use observation::{observation_bounds, OBSERVATION_DIM, OBSERVATION_NAMES};
+pub use reward::RewardWeights;
+
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::{RngExt, SeedableRng};
+use rayon::prelude::*;
+
+use crate::drive::{ActionKind, AgentDriver};
+use crate::model::State;
+use crate::record::Recorder;
+use crate::sim::Run;
+use uosl_controllers::{Estimate, Reference, VehicleModel};
+
+/// The number of action components of every kind.
+pub const ACTION_DIM: usize = 4;
+
+/// Half-widths of the uniform spread added to the scenario's initial state at each reset
+/// (zero: every episode starts where the scenario does).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct InitialSpread {
+    /// For `q` [m, rad].
+    pub q: [f64; 8],
+    /// For `q̇` [m/s, rad/s].
+    pub qdot: [f64; 8],
+}
+
+impl InitialSpread {
+    /// `base` moved by a uniform draw in ±half-width per component (all 16 drawn, whatever
+    /// their widths, so a width changes no other component's draw).
+    pub fn apply(&self, base: &State, rng: &mut Xoshiro256PlusPlus) -> State {
+        let mut s = *base;
+        for i in 0..8 {
+            s.q[i] += self.q[i] * (2.0 * rng.random::<f64>() - 1.0);
+        }
+        for i in 0..8 {
+            s.qdot[i] += self.qdot[i] * (2.0 * rng.random::<f64>() - 1.0);
+        }
+        s
+    }
+}
+
+/// Where an episode has failed: the scenario's `[limits] failure_swing_deg` and
+/// `failure_tilt_deg`, in radians.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FailureBounds {
+    /// Largest |α|, |β| [rad].
+    pub swing: f64,
+    /// Largest |φ|, |θ| [rad].
+    pub tilt: f64,
+}
+
+/// How episodes run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EpisodeSettings {
+    /// The action.
+    pub action: ActionKind,
+    /// Agent steps (controller periods) before truncation.
+    pub max_steps: u64,
+    /// Initial-state randomisation.
+    pub spread: InitialSpread,
+    /// The default reward's weights.
+    pub reward: RewardWeights,
+    /// Termination bounds.
+    pub failure: FailureBounds,
+}
+
+/// What the vehicle's numbers mean to the agent: action bounds and the effort reference.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VehicleFacts {
+    /// Largest rotor thrust `F_max` [N].
+    pub max_rotor_thrust: f64,
+    /// Rotor thrust of a trimmed hover, `(m_q + m_p) g / 4` [N].
+    pub hover_rotor_thrust: f64,
+    /// Largest roll and pitch torque the rotors give, `2 l_r/√2 F_max` [N·m].
+    pub max_tilt_torque: f64,
+    /// Largest yaw torque, `2 c_q F_max` [N·m].
+    pub max_yaw_torque: f64,
+    /// The vehicle as the controllers believe it (for the load position estimate).
+    pub believed: VehicleModel,
+}
+
+/// Where an episode starts: its seed (for every random process of the run) and initial state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EpisodeStart {
+    /// The run's seed.
+    pub seed: u64,
+    /// The initial state.
+    pub initial: State,
+}
+
+/// Builds one episode's run (the composition root's closure over its scenario).
+pub type RunFactory =
+    Box<dyn FnMut(&EpisodeStart) -> Result<Run<AgentDriver>, String> + Send + Sync>;
+
+/// Why an episode cannot go on.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum EpisodeError {
+    /// The action is not one the space holds (wrong length or not finite).
+    #[error("action: {0}")]
+    Action(String),
+    /// A step after the episode ended, before a reset.
+    #[error("the episode has ended: reset it before stepping")]
+    Ended,
+    /// The run could not be built or recorded.
+    #[error("{0}")]
+    Run(String),
+}
+
+/// What one agent step gave.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StepOutcome {
+    /// The reward of the step (docs/learning.md 4).
+    pub reward: f64,
+    /// The episode failed: past the failure bounds, or the plant left its domain.
+    pub terminated: bool,
+    /// The episode reached its length.
+    pub truncated: bool,
+    /// Why it terminated.
+    pub failure: Option<String>,
+}
+
+/// One episode: a run driven by an agent.
+pub struct Episode {
+    factory: RunFactory,
+    base: State,
+    settings: EpisodeSettings,
+    facts: VehicleFacts,
+    stream: Xoshiro256PlusPlus,
+    run: Run<AgentDriver>,
+    steps: u64,
+    ended: bool,
+    seed: u64,
+}
+
+impl Episode {
+    /// An episode of the runs `factory` builds from `base` (the scenario's initial state),
+    /// its seed stream started from `seed` (the scenario's).
+    pub fn new(
+        mut factory: RunFactory,
+        base: State,
+        settings: EpisodeSettings,
+        facts: VehicleFacts,
+        seed: u64,
+    ) -> Result<Self, EpisodeError> {
+        let run = factory(&EpisodeStart {
+            seed,
+            initial: base,
+        })
+        .map_err(EpisodeError::Run)?;
+        Ok(Self {
+            factory,
+            base,
+            settings,
+            facts,
+            stream: Xoshiro256PlusPlus::seed_from_u64(seed),
+            run,
+            steps: 0,
+            ended: false,
+            seed,
+        })
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &EpisodeSettings {
+        &self.settings
+    }
+
+    /// The vehicle facts.
+    pub fn facts(&self) -> &VehicleFacts {
+        &self.facts
+    }
+
+    /// The run as it is (plant, driver, environment).
+    pub fn run(&self) -> &Run<AgentDriver> {
+        &self.run
+    }
+
+    /// The seed of the current episode's run.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// Agent steps taken in this episode.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Lowest and highest action of the episode's kind (docs/learning.md 2): rotor thrusts
+    /// normalised to [−1, 1]; wrench and attitude in physical units.
+    pub fn action_bounds(&self) -> ([f64; ACTION_DIM], [f64; ACTION_DIM]) {
+        let f = &self.facts;
+        let up = 4.0 * f.max_rotor_thrust;
+        match self.settings.action {
+            ActionKind::RotorThrusts => ([-1.0; 4], [1.0; 4]),
+            ActionKind::Wrench => (
+                [
+                    0.0,
+                    -f.max_tilt_torque,
+                    -f.max_tilt_torque,
+                    -f.max_yaw_torque,
+                ],
+                [up, f.max_tilt_torque, f.max_tilt_torque, f.max_yaw_torque],
+            ),
+            ActionKind::Attitude => {
+                let tilt = self.settings.failure.tilt;
+                let pi = std::f64::consts::PI;
+                ([-tilt, -tilt, -pi, 0.0], [tilt, tilt, pi, up])
+            }
+        }
+    }
+
+    /// The action in physical units, clipped to the bounds; an action that is not 4 finite
+    /// numbers is an error.
+    pub fn physical_action(&self, action: &[f64]) -> Result<[f64; 4], EpisodeError> {
+        if action.len() != ACTION_DIM {
+            return Err(EpisodeError::Action(format!(
+                "{} numbers given, the {} space has {ACTION_DIM}",
+                action.len(),
+                self.settings.action
+            )));
+        }
+        if let Some(i) = action.iter().position(|a| !a.is_finite()) {
+            return Err(EpisodeError::Action(format!(
+                "component {i} is {} (actions must be finite)",
+                action[i]
+            )));
+        }
+        let (lo, hi) = self.action_bounds();
+        let a: [f64; 4] = std::array::from_fn(|i| action[i].clamp(lo[i], hi[i]));
+        Ok(match self.settings.action {
+            // [−1, 1] onto [0, F_max].
+            ActionKind::RotorThrusts => a.map(|x| 0.5 * (x + 1.0) * self.facts.max_rotor_thrust),
+            _ => a,
+        })
+    }
+
+    /// Starts a new episode; `seed` restarts the seed stream (as gymnasium's `reset(seed=)`),
+    /// otherwise the stream goes on. Writes the first observation into `obs`.
+    pub fn reset(&mut self, seed: Option<u64>, obs: &mut [f64]) -> Result<(), EpisodeError> {
+        if let Some(s) = seed {
+            self.stream = Xoshiro256PlusPlus::seed_from_u64(s);
+        }
+        let run_seed = self.stream.random::<u64>();
+        let mut init_rng = Xoshiro256PlusPlus::seed_from_u64(run_seed ^ 0x494E_4954_5354_4154);
+        let initial = self.settings.spread.apply(&self.base, &mut init_rng);
+        self.run = (self.factory)(&EpisodeStart {
+            seed: run_seed,
+            initial,
+        })
+        .map_err(EpisodeError::Run)?;
+        self.seed = run_seed;
+        self.steps = 0;
+        self.ended = false;
+        self.observe(obs);
+        Ok(())
+    }
+
+    /// The sensors' estimate now (what the observation is made of).
+    pub fn estimate(&mut self) -> Estimate {
+        let run = &mut self.run;
+        let (k, t) = (run.step_index(), run.time());
+        let state = run.plant.state();
+        let cable = run.plant.cable();
+        run.driver.observe(k, t, &state, cable)
+    }
+
+    /// The reference now.
+    pub fn reference(&self) -> Reference {
+        self.run.driver.reference.at(self.run.time())
+    }
+
+    /// The observation now (docs/learning.md 3) into `obs` ([`OBSERVATION_DIM`] numbers).
+    pub fn observe(&mut self, obs: &mut [f64]) {
+        let e = self.estimate();
+        let r = self.reference();
+        observation::write(&e, &r, &self.facts.believed, obs);
+    }
+
+    /// One agent step: the action held for one controller period, then the observation into
+    /// `obs`. With `recorder`, each plant step's sample goes to it where a run would record.
+    pub fn step(
+        &mut self,
+        action: &[f64],
+        obs: &mut [f64],
+        mut recorder: Option<&mut dyn Recorder>,
+    ) -> Result<StepOutcome, EpisodeError> {
+        if self.ended {
+            return Err(EpisodeError::Ended);
+        }
+        let a = self.physical_action(action)?;
+        self.run.driver.set_action(a);
+        let mut failure = None;
+        for _ in 0..self.run.driver.control_every() {
+            let r = match recorder.as_deref_mut() {
+                Some(rec) => self.run.step_recorded(rec).map_err(|e| e.to_string()),
+                None => self.run.step().map_err(|e| e.to_string()),
+            };
+            if let Err(e) = r {
+                failure = Some(e);
+                break;
+            }
+        }
+        self.steps += 1;
+        let state = self.run.plant.state();
+        if failure.is_none() {
+            failure = self.past_bounds(&state);
+        }
+        self.observe(obs);
+        let reward = reward::default_reward(&self.settings.reward, &self.run, &self.facts);
+        let terminated = failure.is_some();
+        let truncated = !terminated && self.steps >= self.settings.max_steps;
+        self.ended = terminated || truncated;
+        Ok(StepOutcome {
+            reward,
+            terminated,
+            truncated,
+            failure,
+        })
+    }
+
+    /// Hands `recorder` the sample of the current step (the end of an episode).
+    pub fn record_now(&self, recorder: &mut dyn Recorder) -> Result<(), EpisodeError> {
+        let k = self.run.step_index();
+        let sample = self
+            .run
+            .sample(k, self.run.plant.state(), None, true, false);
+        recorder
+            .record(&sample)
+            .map_err(|e| EpisodeError::Run(format!("recording failed: {e:#}")))
+    }
+
+    /// The failure the true state shows, if any.
+    fn past_bounds(&self, s: &State) -> Option<String> {
+        let b = self.settings.failure;
+        let swing = s.q[6].abs().max(s.q[7].abs());
+        let tilt = s.q[3].abs().max(s.q[4].abs());
+        if swing.is_nan() || swing > b.swing {
+            Some(format!(
+                "swing {:.1}° past the failure bound {:.1}° at t = {:.3} s",
+                swing.to_degrees(),
+                b.swing.to_degrees(),
+                self.run.time()
+            ))
+        } else if tilt.is_nan() || tilt > b.tilt {
+            Some(format!(
+                "tilt {:.1}° past the failure bound {:.1}° at t = {:.3} s",
+                tilt.to_degrees(),
+                b.tilt.to_degrees(),
+                self.run.time()
+            ))
+        } else {
+            None
+        }
+    }
+}
+
+/// Many independent episodes stepped together, in parallel, with gymnasium's next-step
+/// autoreset: the step after an episode ends resets it (reward 0, not terminated, not
+/// truncated) instead of stepping it. Every episode has its own seed stream, so a batch is
+/// bit-identical whatever the number of threads.
+pub struct EpisodeBatch {
+    /// The episodes.
+    pub episodes: Vec<Episode>,
+    autoreset: Vec<bool>,
+}
+
+impl EpisodeBatch {
+    /// A batch of these episodes.
+    pub fn new(episodes: Vec<Episode>) -> Self {
+        let n = episodes.len();
+        Self {
+            episodes,
+            autoreset: vec![false; n],
+        }
+    }
+
+    /// Number of episodes.
+    pub fn len(&self) -> usize {
+        self.episodes.len()
+    }
+
+    /// No episodes.
+    pub fn is_empty(&self) -> bool {
+        self.episodes.is_empty()
+    }
+
+    /// Resets every episode; with `seed`, episode `i` restarts its stream from `seed + i`
+    /// (gymnasium's convention for vector environments). `obs` holds `len × OBSERVATION_DIM`.
+    pub fn reset(&mut self, seed: Option<u64>, obs: &mut [f64]) -> Result<(), EpisodeError> {
+        let results: Vec<Result<(), EpisodeError>> = self
+            .episodes
+            .par_iter_mut()
+            .zip(obs.par_chunks_mut(OBSERVATION_DIM))
+            .enumerate()
+            .map(|(i, (e, o))| e.reset(seed.map(|s| s.wrapping_add(i as u64)), o))
+            .collect();
+        self.autoreset.iter_mut().for_each(|a| *a = false);
+        results.into_iter().collect()
+    }
+
+    /// One step of every episode with `actions` (`len × ACTION_DIM`); observations into `obs`.
+    /// Episodes that ended on the previous step are reset instead (their action is ignored).
+    /// The first bad action (by index) is the error, and then no episode has moved.
+    pub fn step(
+        &mut self,
+        actions: &[f64],
+        obs: &mut [f64],
+    ) -> Result<Vec<StepOutcome>, EpisodeError> {
+        let n = self.episodes.len();
+        if actions.len() != n * ACTION_DIM {
+            return Err(EpisodeError::Action(format!(
+                "{} numbers given for {n} environments of {ACTION_DIM}",
+                actions.len()
+            )));
+        }
+        for (i, (e, a)) in self
+            .episodes
+            .iter()
+            .zip(actions.chunks(ACTION_DIM))
+            .enumerate()
+        {
+            if !self.autoreset[i] {
+                e.physical_action(a)
+                    .map_err(|err| EpisodeError::Action(format!("environment {i}: {err}")))?;
+            }
+        }
+        let results: Vec<Result<StepOutcome, EpisodeError>> = self
+            .episodes
+            .par_iter_mut()
+            .zip(self.autoreset.par_iter())
+            .zip(actions.par_chunks(ACTION_DIM))
+            .zip(obs.par_chunks_mut(OBSERVATION_DIM))
+            .map(|(((e, &reset), a), o)| {
+                if reset {
+                    e.reset(None, o).map(|_| StepOutcome::default())
+                } else {
+                    e.step(a, o, None)
+                }
+            })
+            .collect();
+        let mut out = Vec::with_capacity(n);
+        for (i, r) in results.into_iter().enumerate() {
+            let r = r?;
+            self.autoreset[i] = r.terminated || r.truncated;
+            out.push(r);
+        }
+        Ok(out)
+    }
+
+    /// Episodes that will reset at the next step.
+    pub fn pending_resets(&self) -> &[bool] {
+        &self.autoreset
+    }
+}
