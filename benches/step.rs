@@ -126,6 +126,54 @@ fn closed_loop_steps(c: &mut Criterion) {
     }
 }
 
+fn episode_steps(c: &mut Criterion) {
+    use uosl::assemble::EpisodeOptions;
+    use uosl::drive::ActionKind;
+    use uosl::episode::{EpisodeBatch, InitialSpread, RewardWeights, OBSERVATION_DIM};
+    // hover_swing, long enough that no pass ends an episode; the attitude action (level, hover
+    // collective) beside the scenario's closed loop on the same plant.
+    let mut sc = scenario("hover_swing");
+    sc.duration = 600.0;
+    let hover = (sc.params.uav_mass + sc.params.load_mass) * sc.params.gravity;
+    let action = [0.0, 0.0, 0.0, hover];
+    for kind in [PlantKind::Analytic, PlantKind::Rapier] {
+        let mut stepper = run_of(&sc, kind);
+        c.bench_function(&format!("closed_loop/{}_hover_swing", kind.name()), |b| {
+            b.iter(|| stepper.step().unwrap())
+        });
+        let o = EpisodeOptions {
+            plant: kind,
+            action: ActionKind::Attitude,
+            spread: InitialSpread::default(),
+            reward: RewardWeights::default(),
+        };
+        let mut ep = uosl::assemble::episode(&sc, &o).unwrap();
+        let mut obs = [0.0; OBSERVATION_DIM];
+        ep.reset(Some(0), &mut obs).unwrap();
+        c.bench_function(&format!("episode/{}_attitude_step", kind.name()), |b| {
+            b.iter(|| {
+                let out = ep.step(black_box(&action), &mut obs, None).unwrap();
+                if out.terminated || out.truncated {
+                    ep.reset(None, &mut obs).unwrap();
+                }
+            })
+        });
+        for n in [16, 256] {
+            let mut batch = EpisodeBatch::new(
+                (0..n)
+                    .map(|_| uosl::assemble::episode(&sc, &o).unwrap())
+                    .collect(),
+            );
+            let mut obs = vec![0.0; n * OBSERVATION_DIM];
+            batch.reset(Some(0), &mut obs).unwrap();
+            let actions: Vec<f64> = (0..n).flat_map(|_| action).collect();
+            c.bench_function(&format!("episode/{}_batch_{n}_step", kind.name()), |b| {
+                b.iter(|| batch.step(black_box(&actions), &mut obs).unwrap())
+            });
+        }
+    }
+}
+
 fn recording_per_sample(c: &mut Criterion) {
     use uosl::record::Recorder;
     use uosl::record::{
@@ -169,6 +217,6 @@ fn recording_per_sample(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(30).warm_up_time(std::time::Duration::from_millis(300)).measurement_time(std::time::Duration::from_secs(2));
-    targets = model_terms, plant_steps, controller_updates, closed_loop_steps, recording_per_sample
+    targets = model_terms, plant_steps, controller_updates, closed_loop_steps, episode_steps, recording_per_sample
 }
 criterion_main!(benches);

@@ -9,7 +9,7 @@ if [ ! -x "$venv/bin/python" ]; then
   python3 -m venv "$venv"
 fi
 "$venv/bin/pip" install --quiet --upgrade pip
-"$venv/bin/pip" install --quiet "maturin>=1.9,<2" "numpy>=1.23" "pytest>=7"
+"$venv/bin/pip" install --quiet "maturin>=1.9,<2" "numpy>=1.23" "pytest>=7" "gymnasium>=1.1" "dask[distributed]>=2024.1"
 # The CLI the tests compare against: the caller's build (UOSL_BIN, as `cargo test` passes it),
 # or a release build.
 if [ -z "${UOSL_BIN:-}" ]; then

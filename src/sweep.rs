@@ -189,6 +189,12 @@ impl std::str::FromStr for Shard {
 /// Runs one job in memory: its scenario (the sweep's fields, the job's values, its seed), the
 /// whole loop with nothing written, and its metrics. `keep` writes the run's trajectory and
 /// metrics into that directory too.
+/// Runs job `index` of `sweep` alone (what a distributed executor runs per task, e.g. the
+/// Python package's `uosl.sweep`): the same row as [`run`] gives it.
+pub fn run_one(sweep: &Sweep, index: u64) -> Row {
+    run_job(sweep, &job(sweep, index), None, &AtomicU64::new(0))
+}
+
 fn run_job(sweep: &Sweep, job: &Job, keep: Option<&Path>, stepping_ns: &AtomicU64) -> Row {
     let mut sets: Vec<(String, String)> = sweep.set.clone();
     sets.extend(job.values.iter().cloned());

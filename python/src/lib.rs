@@ -3,22 +3,28 @@
 //! (`uosl::assemble`): Python gets no second wiring. The pure-Python package `uosl` wraps this
 //! module (python/uosl/__init__.py).
 
-use std::cell::Cell;
 use std::path::PathBuf;
-use std::rc::Rc;
+use std::sync::{Arc, Mutex};
 
-use numpy::PyArray1;
+use numpy::{
+    PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
+};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use uosl::assemble::EpisodeOptions;
 use uosl::assemble::{self, AssembleError, RunOptions};
 use uosl::config::{ConfigError as RustConfigError, Scenario};
-use uosl::drive::{ControllerKind, Driver};
-use uosl::model::State;
-use uosl::plant::{CableReport, PlantKind};
+use uosl::drive::{ActionKind, AgentDriver, ControllerKind};
+use uosl::episode::{
+    observation_bounds, Episode, EpisodeBatch, InitialSpread, RewardWeights, ACTION_DIM,
+    OBSERVATION_DIM, OBSERVATION_NAMES,
+};
+use uosl::plant::PlantKind;
 use uosl::record::columns::for_run;
+use uosl::record::rrd::{RrdFile, RrdRecorder};
 use uosl::record::Trajectory;
 use uosl::sim::Run;
 use uosl_controllers::{Command, Controller, Estimate, Reference};
@@ -68,6 +74,7 @@ fn controller_kind(name: Option<&str>) -> PyResult<Option<ControllerKind>> {
 #[pyclass(name = "Scenario", module = "uosl", frozen)]
 struct PyScenario {
     inner: Scenario,
+    sets: Vec<(String, String)>,
 }
 
 #[pymethods]
@@ -102,6 +109,24 @@ impl PyScenario {
         self.inner.plant.kind.name()
     }
 
+    /// The `--set`-style edits it was loaded with, as `(key, toml_text)` pairs.
+    #[getter]
+    fn sets(&self) -> Vec<(String, String)> {
+        self.sets.clone()
+    }
+
+    /// Its controller's rate [Hz] (`None` for an open-loop scenario).
+    #[getter]
+    fn rate_hz(&self) -> Option<f64> {
+        self.inner.closed_loop().map(|c| c.rate_hz)
+    }
+
+    /// Its seed.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.inner.seed
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "Scenario(name={:?}, file={:?}, duration={} s, dt={} s)",
@@ -119,7 +144,7 @@ impl PyScenario {
 #[pyo3(signature = (path, sets=Vec::new()))]
 fn load_scenario(path: PathBuf, sets: Vec<(String, String)>) -> PyResult<PyScenario> {
     Scenario::load_with(&path, &sets)
-        .map(|inner| PyScenario { inner })
+        .map(|inner| PyScenario { inner, sets })
         .map_err(config_error)
 }
 
@@ -178,7 +203,7 @@ fn reference_dict<'py>(py: Python<'py>, r: &Reference) -> PyResult<Bound<'py, Py
 /// raises stops the run and is re-raised by `simulate`.
 struct PythonController {
     callable: Py<PyAny>,
-    error: Rc<Cell<Option<PyErr>>>,
+    error: Arc<Mutex<Option<PyErr>>>,
     ticks: u64,
 }
 
@@ -203,7 +228,7 @@ impl Controller for PythonController {
             },
             Err(err) => {
                 // A non-finite command stops the plant at once; simulate raises the error.
-                self.error.set(Some(err));
+                *self.error.lock().expect("not poisoned") = Some(err);
                 Command {
                     rotor_thrusts: [f64::NAN; 4],
                     ..Default::default()
@@ -234,7 +259,7 @@ fn simulate<'py>(
         ..RunOptions::of(sc)
     };
     if let Some(callable) = python_controller {
-        let error = Rc::new(Cell::new(None));
+        let error = Arc::new(Mutex::new(None));
         let c = PythonController {
             callable,
             error: error.clone(),
@@ -243,7 +268,7 @@ fn simulate<'py>(
         let mut run = assemble::run_with_controller(sc, &o, Box::new(c)).map_err(assemble_error)?;
         let mut t = Trajectory::default();
         let result = run.run(&mut t, &mut |_, _| {});
-        if let Some(e) = error.take() {
+        if let Some(e) = error.lock().expect("not poisoned").take() {
             return Err(e);
         }
         result.map_err(|e| SimulationError::new_err(e.to_string()))?;
@@ -391,44 +416,48 @@ impl PyBuiltin {
     }
 }
 
-/// The thrusts Python asked for, held until the next `step`.
-struct Held(Rc<Cell<[f64; 4]>>);
-
-impl Driver for Held {
-    fn drive(
-        &mut self,
-        _k: u64,
-        _t: f64,
-        _state: &State,
-        _cable: Option<CableReport>,
-    ) -> ([f64; 4], Option<Command>) {
-        (self.0.get(), None)
-    }
+/// The true state of a plant as a dict of float64 arrays.
+fn state_dict<'py>(py: Python<'py>, p: &dyn uosl::plant::Plant) -> PyResult<Bound<'py, PyDict>> {
+    let s = p.state();
+    let d = PyDict::new(py);
+    d.set_item("q", PyArray1::from_slice(py, s.q.as_slice()))?;
+    d.set_item("qdot", PyArray1::from_slice(py, s.qdot.as_slice()))?;
+    d.set_item(
+        "load_position",
+        PyArray1::from_slice(py, p.load_position().as_slice()),
+    )?;
+    d.set_item(
+        "load_velocity",
+        PyArray1::from_slice(py, p.load_velocity().as_slice()),
+    )?;
+    d.set_item(
+        "cable_force",
+        PyArray1::from_slice(py, p.cable_tension().as_slice()),
+    )?;
+    Ok(d)
 }
 
-/// One plant of a scenario with its environment (wind, drag, downwash, pushes, motors), stepped
-/// from Python one plant step at a time.
+/// The estimate of a run driven by an agent, measured once per step (as its controller tick
+/// would see it).
+fn run_estimate(run: &mut Run<AgentDriver>) -> Estimate {
+    let (k, t) = (run.step_index(), run.time());
+    let state = run.plant.state();
+    let cable = run.plant.cable();
+    run.driver.observe(k, t, &state, cable)
+}
+
+/// One plant of a scenario with its environment (wind, drag, downwash, pushes, motors) and
+/// sensors, stepped from Python one plant step at a time.
 #[pyclass(name = "Simulator", module = "uosl", unsendable)]
 struct PySimulator {
     scenario: Scenario,
     plant: PlantKind,
-    run: Run,
-    thrusts: Rc<Cell<[f64; 4]>>,
-    steps: u64,
+    run: Run<AgentDriver>,
 }
 
 impl PySimulator {
-    fn build(sc: &Scenario, plant: PlantKind) -> PyResult<(Run, Rc<Cell<[f64; 4]>>)> {
-        let timing = uosl::sim::RunTiming::new(sc.duration, sc.dt(), sc.sample)
-            .map_err(ConfigError::new_err)?;
-        let thrusts = Rc::new(Cell::new([0.0; 4]));
-        let run = Run::new(
-            assemble::plant(sc, plant).map_err(config_error)?,
-            Box::new(Held(thrusts.clone())),
-            assemble::environment(sc),
-            timing,
-        );
-        Ok((run, thrusts))
+    fn build(sc: &Scenario, plant: PlantKind) -> PyResult<Run<AgentDriver>> {
+        assemble::agent_run(sc, plant, ActionKind::RotorThrusts, 1).map_err(assemble_error)
     }
 }
 
@@ -439,27 +468,22 @@ impl PySimulator {
     fn new(scenario: &PyScenario, plant: Option<&str>) -> PyResult<Self> {
         let sc = scenario.inner.clone();
         let plant = plant_kind(plant, &sc)?;
-        let (run, thrusts) = Self::build(&sc, plant)?;
+        let run = Self::build(&sc, plant)?;
         Ok(Self {
             scenario: sc,
             plant,
             run,
-            thrusts,
-            steps: 0,
         })
     }
 
     /// Back to the scenario's initial state; `seed` replaces the scenario's seed (every random
-    /// process of the environment derives from it).
+    /// process of the environment and the sensors derives from it).
     #[pyo3(signature = (seed=None))]
     fn reset(&mut self, seed: Option<u64>) -> PyResult<()> {
         if let Some(s) = seed {
             self.scenario.seed = s;
         }
-        let (run, thrusts) = Self::build(&self.scenario, self.plant)?;
-        self.run = run;
-        self.thrusts = thrusts;
-        self.steps = 0;
+        self.run = Self::build(&self.scenario, self.plant)?;
         Ok(())
     }
 
@@ -490,18 +514,16 @@ impl PySimulator {
                 ))
             }
         };
-        self.thrusts.set(thrusts);
+        self.run.driver.set_action(thrusts);
         self.run
             .step()
-            .map_err(|e| SimulationError::new_err(e.to_string()))?;
-        self.steps += 1;
-        Ok(())
+            .map_err(|e| SimulationError::new_err(e.to_string()))
     }
 
     /// Simulated time [s].
     #[getter]
     fn time(&self) -> f64 {
-        self.steps as f64 * self.run.timing.dt
+        self.run.time()
     }
 
     /// The true state: `q`, `qdot` (8 each: UAV position NED [m], ZYX Euler angles [rad], swing
@@ -509,25 +531,494 @@ impl PySimulator {
     /// cable's force on the load [N], NED, mean over the last step).
     #[getter]
     fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let p = self.run.plant.as_ref();
-        let s = p.state();
-        let d = PyDict::new(py);
-        d.set_item("q", PyArray1::from_slice(py, s.q.as_slice()))?;
-        d.set_item("qdot", PyArray1::from_slice(py, s.qdot.as_slice()))?;
-        d.set_item(
-            "load_position",
-            PyArray1::from_slice(py, p.load_position().as_slice()),
-        )?;
-        d.set_item(
-            "load_velocity",
-            PyArray1::from_slice(py, p.load_velocity().as_slice()),
-        )?;
-        d.set_item(
-            "cable_force",
-            PyArray1::from_slice(py, p.cable_tension().as_slice()),
-        )?;
-        Ok(d)
+        state_dict(py, self.run.plant.as_ref())
     }
+
+    /// What the scenario's sensors give now (the estimate a controller gets: noise, biases,
+    /// rates and delays of `[sensors]`), as a dict of float64 arrays.
+    #[getter]
+    fn estimate<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        estimate_dict(py, &run_estimate(&mut self.run))
+    }
+
+    /// The scenario's reference now (a dict, as a Python controller gets it).
+    #[getter]
+    fn reference<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        reference_dict(py, &self.run.driver.reference.at(self.run.time()))
+    }
+}
+
+/// Builds the episode options from Python's arguments.
+fn episode_options(
+    sc: &Scenario,
+    plant: Option<&str>,
+    action: &str,
+    spread: Option<Vec<f64>>,
+    reward_weights: Option<[f64; 4]>,
+) -> PyResult<EpisodeOptions> {
+    let action = action
+        .parse::<ActionKind>()
+        .map_err(|e| ConfigError::new_err(format!("action: {e}")))?;
+    let spread = match spread {
+        None => InitialSpread::default(),
+        Some(v) if v.len() == 16 => InitialSpread {
+            q: std::array::from_fn(|i| v[i]),
+            qdot: std::array::from_fn(|i| v[8 + i]),
+        },
+        Some(v) => {
+            return Err(ConfigError::new_err(format!(
+                "initial_spread: 16 half-widths needed (q then qdot), {} given",
+                v.len()
+            )))
+        }
+    };
+    let reward = match reward_weights {
+        None => RewardWeights::default(),
+        Some(w) if w.iter().all(|x| x.is_finite()) => RewardWeights {
+            alive: w[0],
+            tracking: w[1],
+            swing: w[2],
+            effort: w[3],
+        },
+        Some(w) => {
+            return Err(ConfigError::new_err(format!(
+                "reward_weights: {w:?} are not all finite"
+            )))
+        }
+    };
+    Ok(EpisodeOptions {
+        plant: plant_kind(plant, sc)?,
+        action,
+        spread,
+        reward,
+    })
+}
+
+fn episode_error(e: uosl::episode::EpisodeError) -> PyErr {
+    match e {
+        uosl::episode::EpisodeError::Action(_) | uosl::episode::EpisodeError::Ended => {
+            PyValueError::new_err(e.to_string())
+        }
+        uosl::episode::EpisodeError::Run(_) => SimulationError::new_err(e.to_string()),
+    }
+}
+
+/// An action from Python: a float64 array (no copy) or any sequence of numbers.
+fn action_of(a: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    if let Ok(arr) = a.extract::<PyReadonlyArray1<'_, f64>>() {
+        if let Ok(s) = arr.as_slice() {
+            return Ok(s.to_vec());
+        }
+    }
+    a.extract::<Vec<f64>>()
+        .map_err(|_| PyValueError::new_err("action: a sequence of 4 numbers"))
+}
+
+/// The `.rrd` of one episode being written.
+struct EpisodeRecording {
+    file: RrdFile,
+    recorder: RrdRecorder,
+}
+
+/// One learning episode of a scenario (the Rust core of `uosl.envs.SlungLoadEnv`).
+#[pyclass(name = "EpisodeCore", module = "uosl", unsendable)]
+struct PyEpisode {
+    inner: Episode,
+    scenario: Scenario,
+    plant: PlantKind,
+    recording: Option<EpisodeRecording>,
+}
+
+#[pymethods]
+impl PyEpisode {
+    #[new]
+    #[pyo3(signature = (scenario, plant=None, action="rotor_thrusts", initial_spread=None, reward_weights=None))]
+    fn new(
+        scenario: &PyScenario,
+        plant: Option<&str>,
+        action: &str,
+        initial_spread: Option<Vec<f64>>,
+        reward_weights: Option<[f64; 4]>,
+    ) -> PyResult<Self> {
+        let sc = &scenario.inner;
+        let o = episode_options(sc, plant, action, initial_spread, reward_weights)?;
+        Ok(Self {
+            inner: assemble::episode(sc, &o).map_err(assemble_error)?,
+            scenario: sc.clone(),
+            plant: o.plant,
+            recording: None,
+        })
+    }
+
+    /// Lowest and highest action (4 each).
+    fn action_bounds(&self) -> ([f64; 4], [f64; 4]) {
+        self.inner.action_bounds()
+    }
+
+    /// Agent steps before truncation.
+    #[getter]
+    fn max_steps(&self) -> u64 {
+        self.inner.settings().max_steps
+    }
+
+    /// Agent step [s] (the scenario's controller period).
+    #[getter]
+    fn step_s(&self) -> f64 {
+        self.inner.run().timing.dt * self.inner.run().driver.control_every() as f64
+    }
+
+    /// A new episode (`seed` restarts the seed stream); the first observation.
+    #[pyo3(signature = (seed=None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: Option<u64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let mut obs = [0.0; OBSERVATION_DIM];
+        self.inner.reset(seed, &mut obs).map_err(episode_error)?;
+        Ok(PyArray1::from_slice(py, &obs))
+    }
+
+    /// One agent step: `(observation, reward, terminated, truncated, failure)`.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        action: &Bound<'py, PyAny>,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, bool, bool, Option<String>)> {
+        let a = action_of(action)?;
+        let mut obs = [0.0; OBSERVATION_DIM];
+        let rec = self
+            .recording
+            .as_mut()
+            .map(|r| &mut r.recorder as &mut dyn uosl::record::Recorder);
+        let out = self.inner.step(&a, &mut obs, rec).map_err(episode_error)?;
+        Ok((
+            PyArray1::from_slice(py, &obs),
+            out.reward,
+            out.terminated,
+            out.truncated,
+            out.failure,
+        ))
+    }
+
+    /// Starts recording the episode into the `.rrd` file `path` (finishing any earlier one).
+    fn record_to(&mut self, path: PathBuf) -> PyResult<()> {
+        self.finish_recording()?;
+        let root = "episode".to_string();
+        let file = RrdFile::create(&path, "uosl-episode", std::slice::from_ref(&root))
+            .map_err(|e| PyRuntimeError::new_err(format!("{e:#}")))?;
+        let columns = for_run(assemble::run_kind(&self.scenario, self.plant));
+        let recorder = RrdRecorder::with_columns(
+            &file,
+            &root,
+            &self.scenario.params,
+            assemble::rrd_settings(&self.scenario),
+            columns,
+        );
+        self.recording = Some(EpisodeRecording { file, recorder });
+        Ok(())
+    }
+
+    /// Finishes the `.rrd` being written (with the episode's last state); returns its path.
+    fn finish_recording(&mut self) -> PyResult<Option<PathBuf>> {
+        let Some(mut r) = self.recording.take() else {
+            return Ok(None);
+        };
+        self.inner
+            .record_now(&mut r.recorder)
+            .map_err(episode_error)?;
+        r.recorder
+            .finish()
+            .map_err(|e| PyRuntimeError::new_err(format!("{e:#}")))?;
+        r.file
+            .finish()
+            .map(Some)
+            .map_err(|e| PyRuntimeError::new_err(format!("{e:#}")))
+    }
+
+    /// The true state now.
+    #[getter]
+    fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        state_dict(py, self.inner.run().plant.as_ref())
+    }
+
+    /// The sensors' estimate now.
+    #[getter]
+    fn estimate<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        estimate_dict(py, &self.inner.estimate())
+    }
+
+    /// The reference now.
+    #[getter]
+    fn reference<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        reference_dict(py, &self.inner.reference())
+    }
+
+    /// Simulated time [s].
+    #[getter]
+    fn time(&self) -> f64 {
+        self.inner.run().time()
+    }
+
+    /// The seed of the current episode's run.
+    #[getter]
+    fn run_seed(&self) -> u64 {
+        self.inner.seed()
+    }
+}
+
+/// Many episodes stepped together in Rust, in parallel, the GIL released (the core of
+/// `uosl.envs.SlungLoadVecEnv`).
+#[pyclass(name = "BatchCore", module = "uosl")]
+struct PyBatch {
+    /// The episodes and their observations, behind a lock so any Python thread may step them.
+    state: Mutex<BatchState>,
+    num_envs: usize,
+}
+
+struct BatchState {
+    inner: EpisodeBatch,
+    obs: Vec<f64>,
+}
+
+#[pymethods]
+impl PyBatch {
+    #[new]
+    #[pyo3(signature = (scenario, num_envs, plant=None, action="rotor_thrusts", initial_spread=None, reward_weights=None))]
+    fn new(
+        py: Python<'_>,
+        scenario: &PyScenario,
+        num_envs: usize,
+        plant: Option<&str>,
+        action: &str,
+        initial_spread: Option<Vec<f64>>,
+        reward_weights: Option<[f64; 4]>,
+    ) -> PyResult<Self> {
+        if num_envs == 0 || num_envs > 65_536 {
+            return Err(ConfigError::new_err(format!(
+                "num_envs: {num_envs} is outside 1..=65536"
+            )));
+        }
+        let sc = &scenario.inner;
+        let o = episode_options(sc, plant, action, initial_spread, reward_weights)?;
+        let first = assemble::episode(sc, &o).map_err(assemble_error)?;
+        let rest: Vec<Result<Episode, String>> = py.detach(|| {
+            use rayon::prelude::*;
+            (1..num_envs)
+                .into_par_iter()
+                .map(|_| assemble::episode(sc, &o).map_err(|e| e.to_string()))
+                .collect()
+        });
+        let mut episodes = vec![first];
+        for e in rest {
+            episodes.push(e.map_err(SimulationError::new_err)?);
+        }
+        Ok(Self {
+            state: Mutex::new(BatchState {
+                inner: EpisodeBatch::new(episodes),
+                obs: vec![0.0; num_envs * OBSERVATION_DIM],
+            }),
+            num_envs,
+        })
+    }
+
+    /// Number of environments.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.num_envs
+    }
+
+    /// Lowest and highest action (4 each).
+    fn action_bounds(&self) -> PyResult<([f64; 4], [f64; 4])> {
+        Ok(self.lock()?.inner.episodes[0].action_bounds())
+    }
+
+    /// Resets every environment (environment `i` from `seed + i`); the observations
+    /// `(num_envs, 23)`.
+    #[pyo3(signature = (seed=None))]
+    fn reset<'py>(
+        &self,
+        py: Python<'py>,
+        seed: Option<u64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let obs = py.detach(|| -> PyResult<Vec<f64>> {
+            let mut guard = self.lock()?;
+            let st = &mut *guard;
+            st.inner.reset(seed, &mut st.obs).map_err(episode_error)?;
+            Ok(st.obs.clone())
+        })?;
+        self.observations(py, obs)
+    }
+
+    /// One step of every environment with `actions` `(num_envs, 4)` float64:
+    /// `(observations, rewards, terminated, truncated, failures)`, `failures` a list of
+    /// `(index, reason)` of the environments that failed this step.
+    #[allow(clippy::type_complexity)] // the vector API's tuple
+    fn step<'py>(
+        &self,
+        py: Python<'py>,
+        actions: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<(
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray1<bool>>,
+        Vec<(usize, String)>,
+    )> {
+        let n = self.num_envs;
+        if actions.shape() != [n, ACTION_DIM] {
+            return Err(PyValueError::new_err(format!(
+                "actions: shape {:?}, expected ({n}, {ACTION_DIM})",
+                actions.shape()
+            )));
+        }
+        let a: Vec<f64> = match actions.as_slice() {
+            Ok(s) => s.to_vec(),
+            Err(_) => actions.as_array().iter().copied().collect(),
+        };
+        let (obs, out) = py.detach(|| -> PyResult<_> {
+            let mut guard = self.lock()?;
+            let st = &mut *guard;
+            let out = st.inner.step(&a, &mut st.obs).map_err(episode_error)?;
+            Ok((st.obs.clone(), out))
+        })?;
+        let rewards: Vec<f64> = out.iter().map(|o| o.reward).collect();
+        let terminated: Vec<bool> = out.iter().map(|o| o.terminated).collect();
+        let truncated: Vec<bool> = out.iter().map(|o| o.truncated).collect();
+        let failures = out
+            .into_iter()
+            .enumerate()
+            .filter_map(|(i, o)| o.failure.map(|f| (i, f)))
+            .collect();
+        Ok((
+            self.observations(py, obs)?,
+            PyArray1::from_vec(py, rewards),
+            PyArray1::from_vec(py, terminated),
+            PyArray1::from_vec(py, truncated),
+            failures,
+        ))
+    }
+
+    /// Environments that reset at the next step (they ended on this one).
+    fn pending_resets(&self) -> PyResult<Vec<bool>> {
+        Ok(self.lock()?.inner.pending_resets().to_vec())
+    }
+}
+
+impl PyBatch {
+    fn lock(&self) -> PyResult<std::sync::MutexGuard<'_, BatchState>> {
+        self.state
+            .lock()
+            .map_err(|_| PyRuntimeError::new_err("an earlier step of this batch panicked"))
+    }
+
+    fn observations<'py>(
+        &self,
+        py: Python<'py>,
+        obs: Vec<f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        PyArray1::from_vec(py, obs)
+            .reshape([self.num_envs, OBSERVATION_DIM])
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))
+    }
+}
+
+/// The observation's layout: `(names, low, high)` (docs/learning.md 3).
+#[pyfunction]
+fn observation_layout() -> (Vec<&'static str>, Vec<f64>, Vec<f64>) {
+    let (lo, hi) = observation_bounds();
+    (OBSERVATION_NAMES.to_vec(), lo.to_vec(), hi.to_vec())
+}
+
+/// Steps per second of the scenario's whole Rust closed loop (controller, sensors, motors,
+/// disturbances, plant; nothing recorded) on one thread, timed over at least `seconds` of wall
+/// time: the reference the Python benchmark compares against.
+#[pyfunction]
+#[pyo3(signature = (scenario, plant=None, seconds=0.5))]
+fn rust_closed_loop_rate(
+    py: Python<'_>,
+    scenario: &PyScenario,
+    plant: Option<&str>,
+    seconds: f64,
+) -> PyResult<f64> {
+    let sc = &scenario.inner;
+    let o = RunOptions {
+        plant: plant_kind(plant, sc)?,
+        ..RunOptions::of(sc)
+    };
+    py.detach(|| -> Result<f64, String> {
+        let mut run = assemble::run(sc, &o).map_err(|e| e.to_string())?;
+        let t0 = std::time::Instant::now();
+        let mut steps = 0u64;
+        while t0.elapsed().as_secs_f64() < seconds {
+            for _ in 0..1000 {
+                if run.step_index() >= run.timing.steps {
+                    run = assemble::run(sc, &o).map_err(|e| e.to_string())?;
+                }
+                run.step().map_err(|e| e.to_string())?;
+                steps += 1;
+            }
+        }
+        Ok(steps as f64 / t0.elapsed().as_secs_f64())
+    })
+    .map_err(SimulationError::new_err)
+}
+
+/// Number of jobs of a sweep file (its runs × controllers), checked as `uosl sweep` checks it.
+#[pyfunction]
+fn sweep_jobs(path: PathBuf) -> PyResult<u64> {
+    let sweep = uosl::config::Sweep::load(&path).map_err(config_error)?;
+    Scenario::load(&sweep.scenario).map_err(config_error)?;
+    let runs = uosl::sweep::points(&sweep)
+        .map_err(|e| ConfigError::new_err(format!("{}: {e}", path.display())))?;
+    Ok(runs * sweep.controllers.len().max(1) as u64)
+}
+
+/// Runs job `index` of a sweep file; its row as JSON (what an executor's worker returns).
+#[pyfunction]
+fn sweep_run_job(py: Python<'_>, path: PathBuf, index: u64) -> PyResult<String> {
+    let sweep = uosl::config::Sweep::load(&path).map_err(config_error)?;
+    let row = py.detach(|| uosl::sweep::run_one(&sweep, index));
+    serde_json::to_string(&row).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+}
+
+/// Writes a sweep's `results.csv` and `summary.md` from its rows (JSON, any order) into `out`
+/// (default: the CLI's `out/sweep-NAME`), as `uosl sweep` does; returns the directory.
+#[pyfunction]
+#[pyo3(signature = (path, rows, out=None))]
+fn sweep_write(path: PathBuf, rows: Vec<String>, out: Option<PathBuf>) -> PyResult<PathBuf> {
+    let sweep = uosl::config::Sweep::load(&path).map_err(config_error)?;
+    let rows: Vec<uosl::sweep::Row> = rows
+        .iter()
+        .map(|r| serde_json::from_str(r))
+        .collect::<Result<_, _>>()
+        .map_err(|e| PyValueError::new_err(format!("rows: {e}")))?;
+    let expected = sweep_jobs(path.clone())?;
+    if rows.len() as u64 != expected {
+        return Err(PyValueError::new_err(format!(
+            "rows: {} given, the sweep has {expected} jobs",
+            rows.len()
+        )));
+    }
+    let dest = out.unwrap_or_else(|| {
+        PathBuf::from("out").join(format!("sweep-{}", uosl::record::output::slug(&sweep.name)))
+    });
+    let write = || -> anyhow::Result<PathBuf> {
+        let dir = uosl::record::output::OutputDir::create(&dest)?;
+        uosl::sweep::write_outputs(&sweep.name, &rows, dir.path())?;
+        dir.finish("sweep", &path)
+    };
+    write().map_err(|e| PyRuntimeError::new_err(format!("{e:#}")))
+}
+
+/// The bundled asset files: `(path under assets/, text)`.
+#[pyfunction]
+fn bundled_files() -> Vec<(&'static str, &'static str)> {
+    bundled::BUNDLED.to_vec()
+}
+
+mod bundled {
+    include!(concat!(env!("OUT_DIR"), "/bundled.rs"));
 }
 
 /// The extension module.
@@ -538,6 +1029,16 @@ fn _uosl(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyScenario>()?;
     m.add_class::<PySimulator>()?;
     m.add_class::<PyBuiltin>()?;
+    m.add_class::<PyEpisode>()?;
+    m.add_class::<PyBatch>()?;
+    m.add_function(wrap_pyfunction!(observation_layout, m)?)?;
+    m.add_function(wrap_pyfunction!(rust_closed_loop_rate, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_jobs, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_run_job, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_write, m)?)?;
+    m.add_function(wrap_pyfunction!(bundled_files, m)?)?;
+    m.add("OBSERVATION_DIM", OBSERVATION_DIM)?;
+    m.add("ACTION_DIM", ACTION_DIM)?;
     m.add("ConfigError", m.py().get_type::<ConfigError>())?;
     m.add("SimulationError", m.py().get_type::<SimulationError>())?;
     Ok(())

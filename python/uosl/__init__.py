@@ -23,8 +23,14 @@ import numpy as np
 from ._uosl import BuiltinController, ConfigError, Scenario, SimulationError, Simulator
 from ._uosl import load_scenario as _load_scenario
 from ._uosl import simulate as _simulate
+from ._assets import assets_dir, bundled_scenario, bundled_sweep
 
 __all__ = [
+    "assets_dir",
+    "bundled_scenario",
+    "bundled_sweep",
+    "controllers",
+    "sweep",
     "BuiltinController",
     "ConfigError",
     "Scenario",
@@ -102,3 +108,7 @@ def simulate(
         scenario, plant, controller, None if out is None else os.fspath(out)
     )
     return SimulationResult(trajectory=dict(columns), metrics=json.loads(metrics))
+
+
+from . import controllers  # noqa: E402  (needs load_scenario above)
+from ._sweep import sweep  # noqa: E402

@@ -281,9 +281,14 @@ impl Episode {
 
     /// The observation now (docs/learning.md 3) into `obs` ([`OBSERVATION_DIM`] numbers).
     pub fn observe(&mut self, obs: &mut [f64]) {
-        let e = self.estimate();
         let r = self.reference();
-        observation::write(&e, &r, &self.facts.believed, obs);
+        self.observe_with(&r, obs);
+    }
+
+    /// [`Episode::observe`] with the reference now.
+    fn observe_with(&mut self, r: &Reference, obs: &mut [f64]) {
+        let e = self.estimate();
+        observation::write(&e, r, &self.facts.believed, obs);
     }
 
     /// One agent step: the action held for one controller period, then the observation into
@@ -311,12 +316,12 @@ impl Episode {
             }
         }
         self.steps += 1;
-        let state = self.run.plant.state();
         if failure.is_none() {
-            failure = self.past_bounds(&state);
+            failure = self.past_bounds(&self.run.plant.state());
         }
-        self.observe(obs);
-        let reward = reward::default_reward(&self.settings.reward, &self.run, &self.facts);
+        let r = self.reference();
+        self.observe_with(&r, obs);
+        let reward = reward::default_reward(&self.settings.reward, &self.run, &r, &self.facts);
         let terminated = failure.is_some();
         let truncated = !terminated && self.steps >= self.settings.max_steps;
         self.ended = terminated || truncated;
@@ -423,15 +428,15 @@ impl EpisodeBatch {
                 actions.len()
             )));
         }
-        for (i, (e, a)) in self
-            .episodes
-            .iter()
-            .zip(actions.chunks(ACTION_DIM))
-            .enumerate()
-        {
+        // Finite actions everywhere, checked before any episode moves (an episode clips the
+        // rest to its bounds).
+        if let Some(j) = actions.iter().position(|a| !a.is_finite()) {
+            let (i, c) = (j / ACTION_DIM, j % ACTION_DIM);
             if !self.autoreset[i] {
-                e.physical_action(a)
-                    .map_err(|err| EpisodeError::Action(format!("environment {i}: {err}")))?;
+                return Err(EpisodeError::Action(format!(
+                    "environment {i}: component {c} is {} (actions must be finite)",
+                    actions[j]
+                )));
             }
         }
         let results: Vec<Result<StepOutcome, EpisodeError>> = self

@@ -42,19 +42,23 @@ pub const OBSERVATION_NAMES: [&str; OBSERVATION_DIM] = [
 /// distance, speed and rates; roll, pitch and swing short of ±90°), yaw wrapped to ±π. An
 /// episode ends before its true state leaves them; a noisy estimate is clipped to them.
 pub fn observation_bounds() -> ([f64; OBSERVATION_DIM], [f64; OBSERVATION_DIM]) {
-    let mut hi = [0.0; OBSERVATION_DIM];
-    hi[0..3].fill(MAX_SPEED_M_S);
-    hi[3..6].fill(MAX_DISTANCE_M);
-    hi[6..8].fill(FRAC_PI_2);
-    hi[8] = PI;
-    hi[9..12].fill(MAX_RATE_RAD_S);
-    hi[12..14].fill(FRAC_PI_2);
-    hi[14..16].fill(MAX_RATE_RAD_S);
-    hi[16..19].fill(MAX_SPEED_M_S);
-    hi[19..22].fill(2.0 * MAX_DISTANCE_M);
-    hi[22] = PI;
-    (hi.map(|h| -h), hi)
+    (HIGH.map(|h| -h), HIGH)
 }
+
+/// The upper bounds (the lower ones are their negatives).
+const HIGH: [f64; OBSERVATION_DIM] = {
+    let (v, p, a, y, r, e) = (
+        MAX_SPEED_M_S,
+        MAX_DISTANCE_M,
+        FRAC_PI_2,
+        PI,
+        MAX_RATE_RAD_S,
+        2.0 * MAX_DISTANCE_M,
+    );
+    [
+        v, v, v, p, p, p, a, a, y, r, r, r, a, a, r, r, v, v, v, e, e, e, y,
+    ]
+};
 
 /// Writes the observation of estimate `e` and reference `r` into `obs`. The load position
 /// error `ξ_pd − ξ̂_p` uses the believed vehicle `v` (as the position loop does); it is zero for

@@ -3,6 +3,7 @@
 
 use crate::drive::AgentDriver;
 use crate::sim::Run;
+use uosl_controllers::Reference;
 
 use super::VehicleFacts;
 
@@ -35,10 +36,14 @@ impl Default for RewardWeights {
 }
 
 /// The default reward of the run as it is now.
-pub fn default_reward(w: &RewardWeights, run: &Run<AgentDriver>, facts: &VehicleFacts) -> f64 {
+pub fn default_reward(
+    w: &RewardWeights,
+    run: &Run<AgentDriver>,
+    reference: &Reference,
+    facts: &VehicleFacts,
+) -> f64 {
     let plant = run.plant.as_ref();
     let state = plant.state();
-    let reference = run.driver.reference.at(run.time());
     let error = match reference.load_position {
         Some(p) => (plant.load_position() - p).norm_squared(),
         None => (plant.load_velocity() - reference.load_velocity).norm_squared(),
