@@ -14,6 +14,7 @@ const LAYERS: &[&[&str]] = &[
     &["record"],
     &["metrics", "drive"],
     &["sim"],
+    &["episode"],
     &["config"],
     &["assemble"],
     &["experiment", "validate", "bench", "variants"],

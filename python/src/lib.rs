@@ -127,6 +127,29 @@ impl PyScenario {
         self.inner.seed
     }
 
+    /// The vehicle it flies (after `[vehicle_overrides]`), SI units: `gravity`, `uav_mass`,
+    /// `uav_inertia`, `arm_length`, `torque_ratio`, `max_rotor_thrust`, `load_mass`,
+    /// `cable_length`, `suspension_point`, and `hover_rotor_thrust` = (m_q + m_p) g / 4.
+    #[getter]
+    fn vehicle<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let p = &self.inner.params;
+        let d = PyDict::new(py);
+        d.set_item("gravity", p.gravity)?;
+        d.set_item("uav_mass", p.uav_mass)?;
+        d.set_item("uav_inertia", p.uav_inertia.as_slice().to_vec())?;
+        d.set_item("arm_length", p.arm_length)?;
+        d.set_item("torque_ratio", p.torque_ratio)?;
+        d.set_item("max_rotor_thrust", p.max_rotor_thrust)?;
+        d.set_item("load_mass", p.load_mass)?;
+        d.set_item("cable_length", p.cable_length)?;
+        d.set_item("suspension_point", p.suspension_point.as_slice().to_vec())?;
+        d.set_item(
+            "hover_rotor_thrust",
+            (p.uav_mass + p.load_mass) * p.gravity / 4.0,
+        )?;
+        Ok(d)
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "Scenario(name={:?}, file={:?}, duration={} s, dt={} s)",
@@ -680,6 +703,7 @@ impl PyEpisode {
     }
 
     /// One agent step: `(observation, reward, terminated, truncated, failure)`.
+    #[allow(clippy::type_complexity)] // gymnasium's step tuple
     fn step<'py>(
         &mut self,
         py: Python<'py>,
@@ -964,6 +988,43 @@ fn rust_closed_loop_rate(
     .map_err(SimulationError::new_err)
 }
 
+/// Environment steps per second of a batch of `num_envs` episodes stepped from Rust alone
+/// (rayon, no Python per step), each with the constant `action`, timed over at least `seconds`:
+/// what the vector environment would reach with no Python overhead.
+#[pyfunction]
+#[pyo3(signature = (scenario, num_envs, action_kind, action, plant=None, seconds=0.5))]
+fn rust_batch_rate(
+    py: Python<'_>,
+    scenario: &PyScenario,
+    num_envs: usize,
+    action_kind: &str,
+    action: [f64; 4],
+    plant: Option<&str>,
+    seconds: f64,
+) -> PyResult<f64> {
+    let sc = &scenario.inner;
+    let o = episode_options(sc, plant, action_kind, None, None)?;
+    py.detach(|| -> Result<f64, String> {
+        let episodes = (0..num_envs.max(1))
+            .map(|_| assemble::episode(sc, &o).map_err(|e| e.to_string()))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut batch = EpisodeBatch::new(episodes);
+        let mut obs = vec![0.0; batch.len() * OBSERVATION_DIM];
+        let actions: Vec<f64> = (0..batch.len()).flat_map(|_| action).collect();
+        batch.reset(Some(0), &mut obs).map_err(|e| e.to_string())?;
+        let t0 = std::time::Instant::now();
+        let mut steps = 0u64;
+        while t0.elapsed().as_secs_f64() < seconds {
+            for _ in 0..10 {
+                batch.step(&actions, &mut obs).map_err(|e| e.to_string())?;
+                steps += batch.len() as u64;
+            }
+        }
+        Ok(steps as f64 / t0.elapsed().as_secs_f64())
+    })
+    .map_err(SimulationError::new_err)
+}
+
 /// Number of jobs of a sweep file (its runs × controllers), checked as `uosl sweep` checks it.
 #[pyfunction]
 fn sweep_jobs(path: PathBuf) -> PyResult<u64> {
@@ -1033,6 +1094,7 @@ fn _uosl(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyBatch>()?;
     m.add_function(wrap_pyfunction!(observation_layout, m)?)?;
     m.add_function(wrap_pyfunction!(rust_closed_loop_rate, m)?)?;
+    m.add_function(wrap_pyfunction!(rust_batch_rate, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_jobs, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_run_job, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_write, m)?)?;

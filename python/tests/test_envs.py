@@ -311,3 +311,15 @@ def test_bench_runs():
     rows = json.loads(out.stdout)
     assert {r["what"] for r in rows} >= {"Rust closed loop (1 thread)", "SlungLoadEnv.step"}
     assert all(r["steps_per_s"] > 0 for r in rows)
+
+
+def test_examples_run():
+    """The README's examples: a Python PD controller against the proposed one, and a random
+    rollout of the vector environment (shortened)."""
+    ex = ROOT / "python" / "examples"
+    out = subprocess.run([sys.executable, str(ex / "pd_controller.py"), "--duration", "5"],
+                         check=True, capture_output=True, text=True).stdout
+    assert "Python PD" in out and "proposed" in out
+    out = subprocess.run([sys.executable, str(ex / "random_rollout.py"), "--envs", "8", "--steps", "200"],
+                         check=True, capture_output=True, text=True).stdout
+    assert "env-steps/s" in out

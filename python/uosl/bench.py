@@ -1,11 +1,19 @@
 """``python -m uosl.bench``: steps per second of the Python API beside the Rust closed loop
 measured in the same run (docs/learning.md 7).
 
-Rows, on each plant: ``Simulator.step`` (one plant step with rotor thrusts), ``SlungLoadEnv.step``
-(one agent step, attitude action), the vector environment at 16/64/256 environments (environment steps per
-second, summed over the batch), and the Rust closed loop of the same scenario on one thread
-(controller, sensors, motors, disturbances, plant). The ratio column is each row over the Rust
-closed loop.
+Rows, on each plant, all on the bundled hover_swing scenario (1 kHz agent over 1 ms plant steps,
+so one agent step is one plant step):
+
+- ``Rust closed loop (1 thread)``: the scenario's whole loop in Rust (the proposed controller,
+  sensors, motors, plant), the reference of the ratio column;
+- ``Simulator.step``: one plant step from Python with rotor thrusts;
+- ``SlungLoadEnv.step``: one agent step of one environment (default action, rotor thrusts at
+  hover; an episode that ends is reset, as in training);
+- ``SlungLoadVecEnv.step (N envs)``: environment steps per second, summed over the batch;
+- ``Rust batch (N envs, no Python)``: the same batch stepped from Rust alone, so the vector
+  environment's Python overhead is the ratio of the two;
+- ``... attitude action``: the vector environment with the scenario's attitude loop under the
+  agent (level, hover collective).
 """
 
 from __future__ import annotations
@@ -28,9 +36,9 @@ def _rate(step, min_s: float, batch: int = 1) -> float:
     for _ in range(5):
         n, t0 = 0, time.perf_counter()
         while True:
-            for _ in range(50):
+            for _ in range(20):
                 step()
-            n += 50
+            n += 20
             dt = time.perf_counter() - t0
             if dt >= min_s / 5:
                 break
@@ -39,49 +47,55 @@ def _rate(step, min_s: float, batch: int = 1) -> float:
 
 
 def run(plants=("analytic", "rapier"), sizes=(16, 64, 256), min_s: float = 1.0, scenario=None):
-    """The benchmark's rows: ``(plant, what, steps_per_s, ratio_to_rust)``."""
+    """The benchmark's rows: dicts of ``plant``, ``what``, ``steps_per_s``, ``vs_rust``."""
     from .envs import SlungLoadEnv, SlungLoadVecEnv
 
     path = scenario or bundled_scenario("hover_swing")
     rows = []
     for plant in plants:
-        # Episodes long enough that no timed pass crosses an episode end.
+        # Episodes long enough that few timed passes cross an episode's end.
         sc = load_scenario(path, set={"duration": 600.0, "plant.kind": plant})
+        v = sc.vehicle
+        hover_thrust = v["hover_rotor_thrust"]
+        hover_up = 4 * hover_thrust
+        hover_action = 2.0 * hover_thrust / v["max_rotor_thrust"] - 1.0
         rust = _uosl.rust_closed_loop_rate(sc, plant, min_s)
-        rows.append((plant, "Rust closed loop (1 thread)", rust, 1.0))
+        here = [("Rust closed loop (1 thread)", rust)]
 
         sim = Simulator(sc, plant=plant)
-        hover = [(1.32 + 0.066) * 9.81 / 4] * 4
 
         def plant_step():
             # Open loop, the swinging load tips the vehicle over within seconds: start again.
             if sim.time >= 1.0:
                 sim.reset()
-            sim.step(hover)
+            sim.step([hover_thrust] * 4)
 
-        rows.append((plant, "Simulator.step", _rate(plant_step, min_s), None))
+        here.append(("Simulator.step", _rate(plant_step, min_s)))
 
-        # The attitude action (level, hover collective): the attitude loop runs under the
-        # agent, and the vehicle stays up for the whole timed pass.
-        env = SlungLoadEnv(sc, plant=plant, action="attitude")
+        env = SlungLoadEnv(sc, plant=plant)
         env.reset(seed=0)
-        a = np.array([0.0, 0.0, 0.0, (1.32 + 0.066) * 9.81])
+        a = np.full(4, hover_action)
 
         def one():
             _, _, term, trunc, _ = env.step(a)
             if term or trunc:
                 env.reset()
 
-        rows.append((plant, "SlungLoadEnv.step", _rate(one, min_s), None))
+        here.append(("SlungLoadEnv.step", _rate(one, min_s)))
         for n in sizes:
-            venv = SlungLoadVecEnv(n, sc, plant=plant, action="attitude")
+            venv = SlungLoadVecEnv(n, sc, plant=plant)
             venv.reset(seed=0)
             batch = np.tile(a, (n, 1))
-            rows.append(
-                (plant, f"SlungLoadVecEnv.step ({n} envs)",
-                 _rate(lambda: venv.step(batch), min_s, batch=n), None)
-            )
-        rows = [(p, w, r, r / rust if p == plant else x) for p, w, r, x in rows]
+            here.append((f"SlungLoadVecEnv.step ({n} envs)", _rate(lambda: venv.step(batch), min_s, n)))
+        n = max(sizes)
+        here.append((f"Rust batch ({n} envs, no Python)",
+                     _uosl.rust_batch_rate(sc, n, "rotor_thrusts", [hover_action] * 4, plant, min_s)))
+        venv = SlungLoadVecEnv(n, sc, plant=plant, action="attitude")
+        venv.reset(seed=0)
+        batch = np.tile([0.0, 0.0, 0.0, hover_up], (n, 1))
+        here.append((f"SlungLoadVecEnv.step ({n} envs), attitude action",
+                     _rate(lambda: venv.step(batch), min_s, n)))
+        rows += [dict(plant=plant, what=w, steps_per_s=r, vs_rust=r / rust) for w, r in here]
     return rows
 
 
@@ -100,11 +114,11 @@ def main(argv=None) -> int:
         scenario=a.scenario,
     )
     if a.json:
-        print(json.dumps([dict(plant=p, what=w, steps_per_s=r, vs_rust=x) for p, w, r, x in rows]))
+        print(json.dumps(rows))
         return 0
-    print(f"{'plant':9} {'what':34} {'steps/s':>12} {'vs Rust':>8}")
-    for p, w, r, x in rows:
-        print(f"{p:9} {w:34} {r:12,.0f} {x:8.2f}")
+    print(f"{'plant':9} {'what':50} {'steps/s':>12} {'vs Rust':>8}")
+    for r in rows:
+        print(f"{r['plant']:9} {r['what']:50} {r['steps_per_s']:12,.0f} {r['vs_rust']:8.2f}")
     return 0
 
 

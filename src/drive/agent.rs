@@ -63,6 +63,11 @@ impl FromStr for ActionKind {
 
 /// Wraps an angle into (−π, π].
 pub fn wrap_angle(a: f64) -> f64 {
+    use std::f64::consts::PI;
+    // Most angles already are (and need no division).
+    if a > -PI && a <= PI {
+        return a;
+    }
     let w = a.rem_euclid(std::f64::consts::TAU);
     if w > std::f64::consts::PI {
         w - std::f64::consts::TAU
