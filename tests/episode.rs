@@ -349,3 +349,21 @@ fn the_default_reward_is_the_documented_sum() {
         out2.reward
     );
 }
+
+/// A batch's first reset without a seed seeds episode `i` from the scenario's seed + i: the
+/// episodes differ (their spread and noise) and the batch is the one seeded explicitly.
+#[test]
+fn an_unseeded_batch_differs_per_episode_and_is_reproducible() {
+    let sc = load("gust_step", &[]);
+    let mut a = batch(&sc, PlantKind::Analytic, 3);
+    let mut b = batch(&sc, PlantKind::Analytic, 3);
+    let mut oa = vec![0.0; 3 * OBSERVATION_DIM];
+    let mut ob = oa.clone();
+    a.reset(None, &mut oa).unwrap();
+    b.reset(Some(sc.seed), &mut ob).unwrap();
+    assert_eq!(oa, ob);
+    assert_ne!(
+        oa[..OBSERVATION_DIM],
+        oa[OBSERVATION_DIM..2 * OBSERVATION_DIM]
+    );
+}

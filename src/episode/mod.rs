@@ -140,6 +140,7 @@ pub struct Episode {
     steps: u64,
     ended: bool,
     seed: u64,
+    base_seed: u64,
 }
 
 impl Episode {
@@ -167,6 +168,7 @@ impl Episode {
             steps: 0,
             ended: false,
             seed,
+            base_seed: seed,
         })
     }
 
@@ -188,6 +190,11 @@ impl Episode {
     /// The seed of the current episode's run.
     pub fn seed(&self) -> u64 {
         self.seed
+    }
+
+    /// The seed the episode was created with (the scenario's).
+    pub fn base_seed(&self) -> u64 {
+        self.base_seed
     }
 
     /// Agent steps taken in this episode.
@@ -377,6 +384,7 @@ pub struct EpisodeBatch {
     /// The episodes.
     pub episodes: Vec<Episode>,
     autoreset: Vec<bool>,
+    started: bool,
 }
 
 impl EpisodeBatch {
@@ -386,6 +394,7 @@ impl EpisodeBatch {
         Self {
             episodes,
             autoreset: vec![false; n],
+            started: false,
         }
     }
 
@@ -400,8 +409,15 @@ impl EpisodeBatch {
     }
 
     /// Resets every episode; with `seed`, episode `i` restarts its stream from `seed + i`
-    /// (gymnasium's convention for vector environments). `obs` holds `len × OBSERVATION_DIM`.
+    /// (gymnasium's convention for vector environments). The first reset without a seed uses
+    /// the scenario's seed the same way, so that episodes differ from each other and a batch is still
+    /// reproducible. `obs` holds `len × OBSERVATION_DIM`.
     pub fn reset(&mut self, seed: Option<u64>, obs: &mut [f64]) -> Result<(), EpisodeError> {
+        let seed = match (seed, self.started, self.episodes.first()) {
+            (None, false, Some(e)) => Some(e.base_seed()),
+            _ => seed,
+        };
+        self.started = true;
         let results: Vec<Result<(), EpisodeError>> = self
             .episodes
             .par_iter_mut()
