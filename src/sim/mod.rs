@@ -87,18 +87,22 @@ impl<D: Driver + ?Sized> Run<D> {
 
     /// One step of the whole loop, nothing recorded (what the benchmarks time).
     pub fn step(&mut self) -> Result<(), PlantError> {
-        let dt = self.timing.dt;
+        self.prepare_at(self.k);
+        self.plant.step(&self.input, self.timing.dt)?;
+        self.k += 1;
+        Ok(())
+    }
+
+    /// [`prepare`] for step `k` of this run: the state and the driver's command.
+    fn prepare_at(&mut self, k: u64) -> (State, Option<Command>) {
         prepare(
             self.plant.as_ref(),
             self.driver.as_mut(),
             &mut self.environment,
             &mut self.input,
-            self.k,
-            dt,
-        );
-        self.plant.step(&self.input, dt)?;
-        self.k += 1;
-        Ok(())
+            k,
+            self.timing.dt,
+        )
     }
 
     /// The step the run is at (the next to be taken).
@@ -163,14 +167,7 @@ impl<D: Driver + ?Sized> Run<D> {
     pub fn step_recorded(&mut self, recorder: &mut dyn Recorder) -> Result<(), SimError> {
         let dt = self.timing.dt;
         let k = self.k;
-        let (state, command) = prepare(
-            self.plant.as_ref(),
-            self.driver.as_mut(),
-            &mut self.environment,
-            &mut self.input,
-            k,
-            dt,
-        );
+        let (state, command) = self.prepare_at(k);
         let on_grid = k.is_multiple_of(self.timing.sample_every);
         let pushing = self.pushing(k as f64 * dt, dt);
         if on_grid || pushing || recorder.wants(k, k as f64 * dt) {
@@ -195,14 +192,7 @@ impl<D: Driver + ?Sized> Run<D> {
         let dt = timing.dt;
         for k in self.k..=timing.steps {
             let t = k as f64 * dt;
-            let (state, command) = prepare(
-                self.plant.as_ref(),
-                self.driver.as_mut(),
-                &mut self.environment,
-                &mut self.input,
-                k,
-                dt,
-            );
+            let (state, command) = self.prepare_at(k);
             let on_grid = k % timing.sample_every == 0;
             // A push may be shorter than any grid: offer its steps to the recorders.
             let pushing = self.pushing(t, dt);
