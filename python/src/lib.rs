@@ -171,30 +171,20 @@ fn load_scenario(path: PathBuf, sets: Vec<(String, String)>) -> PyResult<PyScena
         .map_err(config_error)
 }
 
+/// Sets `key` of `d` to a float64 array of `v`.
+fn set_array(d: &Bound<'_, PyDict>, key: &str, v: &[f64]) -> PyResult<()> {
+    d.set_item(key, PyArray1::from_slice(d.py(), v))
+}
+
 /// The estimate as Python sees it: a dict of float64 arrays.
 fn estimate_dict<'py>(py: Python<'py>, e: &Estimate) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item(
-        "uav_velocity",
-        PyArray1::from_slice(py, e.uav_velocity.as_slice()),
-    )?;
-    d.set_item(
-        "uav_position",
-        PyArray1::from_slice(py, e.uav_position.as_slice()),
-    )?;
-    d.set_item("attitude", PyArray1::from_slice(py, e.attitude.as_slice()))?;
-    d.set_item(
-        "attitude_rates",
-        PyArray1::from_slice(py, e.attitude_rates.as_slice()),
-    )?;
-    d.set_item(
-        "swing_angles",
-        PyArray1::from_slice(py, e.swing_angles.as_slice()),
-    )?;
-    d.set_item(
-        "swing_rates",
-        PyArray1::from_slice(py, e.swing_rates.as_slice()),
-    )?;
+    set_array(&d, "uav_velocity", e.uav_velocity.as_slice())?;
+    set_array(&d, "uav_position", e.uav_position.as_slice())?;
+    set_array(&d, "attitude", e.attitude.as_slice())?;
+    set_array(&d, "attitude_rates", e.attitude_rates.as_slice())?;
+    set_array(&d, "swing_angles", e.swing_angles.as_slice())?;
+    set_array(&d, "swing_rates", e.swing_rates.as_slice())?;
     d.set_item("cable_distance", e.cable_distance)?;
     Ok(d)
 }
@@ -202,21 +192,15 @@ fn estimate_dict<'py>(py: Python<'py>, e: &Estimate) -> PyResult<Bound<'py, PyDi
 /// The reference as Python sees it: a dict of float64 arrays and numbers.
 fn reference_dict<'py>(py: Python<'py>, r: &Reference) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item(
-        "load_velocity",
-        PyArray1::from_slice(py, r.load_velocity.as_slice()),
-    )?;
-    d.set_item(
-        "load_acceleration",
-        PyArray1::from_slice(py, r.load_acceleration.as_slice()),
-    )?;
+    set_array(&d, "load_velocity", r.load_velocity.as_slice())?;
+    set_array(&d, "load_acceleration", r.load_acceleration.as_slice())?;
     d.set_item(
         "load_position",
         r.load_position
             .map(|p| PyArray1::from_slice(py, p.as_slice())),
     )?;
     d.set_item("yaw", r.yaw)?;
-    d.set_item("attitude", PyArray1::from_slice(py, r.attitude.as_slice()))?;
+    set_array(&d, "attitude", r.attitude.as_slice())?;
     d.set_item("collective", r.collective)?;
     Ok(d)
 }
@@ -443,30 +427,12 @@ impl PyBuiltin {
 fn state_dict<'py>(py: Python<'py>, p: &dyn uosl::plant::Plant) -> PyResult<Bound<'py, PyDict>> {
     let s = p.state();
     let d = PyDict::new(py);
-    d.set_item("q", PyArray1::from_slice(py, s.q.as_slice()))?;
-    d.set_item("qdot", PyArray1::from_slice(py, s.qdot.as_slice()))?;
-    d.set_item(
-        "load_position",
-        PyArray1::from_slice(py, p.load_position().as_slice()),
-    )?;
-    d.set_item(
-        "load_velocity",
-        PyArray1::from_slice(py, p.load_velocity().as_slice()),
-    )?;
-    d.set_item(
-        "cable_force",
-        PyArray1::from_slice(py, p.cable_tension().as_slice()),
-    )?;
+    set_array(&d, "q", s.q.as_slice())?;
+    set_array(&d, "qdot", s.qdot.as_slice())?;
+    set_array(&d, "load_position", p.load_position().as_slice())?;
+    set_array(&d, "load_velocity", p.load_velocity().as_slice())?;
+    set_array(&d, "cable_force", p.cable_tension().as_slice())?;
     Ok(d)
-}
-
-/// The estimate of a run driven by an agent, measured once per step (as its controller tick
-/// would see it).
-fn run_estimate(run: &mut Run<AgentDriver>) -> Estimate {
-    let (k, t) = (run.step_index(), run.time());
-    let state = run.plant.state();
-    let cable = run.plant.cable();
-    run.driver.observe(k, t, &state, cable)
 }
 
 /// One plant of a scenario with its environment (wind, drag, downwash, pushes, motors) and
@@ -561,7 +527,7 @@ impl PySimulator {
     /// rates and delays of `[sensors]`), as a dict of float64 arrays.
     #[getter]
     fn estimate<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        estimate_dict(py, &run_estimate(&mut self.run))
+        estimate_dict(py, &uosl::episode::estimate_now(&mut self.run))
     }
 
     /// The scenario's reference now (a dict, as a Python controller gets it).

@@ -274,11 +274,7 @@ impl Episode {
 
     /// The sensors' estimate now (what the observation is made of).
     pub fn estimate(&mut self) -> Estimate {
-        let run = &mut self.run;
-        let (k, t) = (run.step_index(), run.time());
-        let state = run.plant.state();
-        let cable = run.plant.cable();
-        run.driver.observe(k, t, &state, cable)
+        estimate_now(&mut self.run)
     }
 
     /// The reference now.
@@ -374,6 +370,15 @@ impl Episode {
             None
         }
     }
+}
+
+/// The sensors' estimate of an agent-driven run at its current step (measured once per step:
+/// the next tick reuses it).
+pub fn estimate_now(run: &mut Run<AgentDriver>) -> Estimate {
+    let (k, t) = (run.step_index(), run.time());
+    let state = run.plant.state();
+    let cable = run.plant.cable();
+    run.driver.observe(k, t, &state, cable)
 }
 
 /// Many independent episodes stepped together, in parallel, with gymnasium's next-step
