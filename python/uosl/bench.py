@@ -14,6 +14,10 @@ so one agent step is one plant step):
   environment's Python overhead is the ratio of the two;
 - ``... attitude action``: the vector environment with the scenario's attitude loop under the
   agent (level, hover collective).
+
+Every row is timed in passes that alternate with passes of the Rust closed loop, and its ratio
+is the median of the per-pair ratios (see ``_paired``); the closed loop's figure is the median
+of all its passes.
 """
 
 from __future__ import annotations
@@ -28,22 +32,40 @@ import numpy as np
 from . import Simulator, _uosl, bundled_scenario, load_scenario
 
 
-def _rate(step, min_s: float, batch: int = 1) -> float:
-    """Steps per second of ``step()`` (each worth ``batch`` steps): the median of 5 passes of at
-    least ``min_s / 5`` seconds each."""
-    step()  # warm up
+def _passes(step, seconds: float, passes: int, batch: int = 1) -> list[float]:
+    """Steps per second of ``step()`` (each worth ``batch`` steps) in ``passes`` passes of at
+    least ``seconds`` each."""
     rates = []
-    for _ in range(5):
+    for _ in range(passes):
         n, t0 = 0, time.perf_counter()
         while True:
             for _ in range(20):
                 step()
             n += 20
             dt = time.perf_counter() - t0
-            if dt >= min_s / 5:
+            if dt >= seconds:
                 break
         rates.append(n * batch / dt)
-    return float(np.median(rates))
+    return rates
+
+
+PASSES = 7
+
+
+def _paired(step, reference, min_s: float, batch: int = 1) -> tuple[float, float, list[float]]:
+    """``step``'s steps per second and its ratio to ``reference`` (a callable giving the Rust
+    closed loop's steps per second over a pass), timed in alternating passes: reference, row,
+    reference, row, ... The ratio is the median of the per-pair ratios, so a drift in the
+    machine's speed over the benchmark (seen here: 370 000 to 570 000 closed-loop steps/s in
+    one day) moves both sides of a pair alike. Also returns the reference's passes."""
+    step()  # warm up
+    pass_s = min_s / PASSES
+    refs, rates = [], []
+    for _ in range(PASSES):
+        refs.append(reference(pass_s))
+        rates += _passes(step, pass_s, 1, batch)
+    ratios = [r / f for r, f in zip(rates, refs)]
+    return float(np.median(rates)), float(np.median(ratios)), refs
 
 
 def run(plants=("analytic", "rapier"), sizes=(16, 64, 256), min_s: float = 1.0, scenario=None):
@@ -59,8 +81,17 @@ def run(plants=("analytic", "rapier"), sizes=(16, 64, 256), min_s: float = 1.0, 
         hover_thrust = v["hover_rotor_thrust"]
         hover_up = 4 * hover_thrust
         hover_action = 2.0 * hover_thrust / v["max_rotor_thrust"] - 1.0
-        rust = _uosl.rust_closed_loop_rate(sc, plant, min_s)
-        here = [("Rust closed loop (1 thread)", rust)]
+
+        def reference(seconds, sc=sc, plant=plant):
+            return _uosl.rust_closed_loop_rate(sc, plant, seconds)
+
+        here = []  # (what, steps/s, ratio)
+        all_refs: list[float] = []
+
+        def timed(what, step, batch=1):
+            rate, ratio, refs = _paired(step, reference, min_s, batch)
+            all_refs.extend(refs)
+            here.append((what, rate, ratio))
 
         sim = Simulator(sc, plant=plant)
 
@@ -70,7 +101,7 @@ def run(plants=("analytic", "rapier"), sizes=(16, 64, 256), min_s: float = 1.0, 
                 sim.reset()
             sim.step([hover_thrust] * 4)
 
-        here.append(("Simulator.step", _rate(plant_step, min_s)))
+        timed("Simulator.step", plant_step)
 
         env = SlungLoadEnv(sc, plant=plant)
         env.reset(seed=0)
@@ -81,21 +112,36 @@ def run(plants=("analytic", "rapier"), sizes=(16, 64, 256), min_s: float = 1.0, 
             if term or trunc:
                 env.reset()
 
-        here.append(("SlungLoadEnv.step", _rate(one, min_s)))
+        timed("SlungLoadEnv.step", one)
         for n in sizes:
             venv = SlungLoadVecEnv(n, sc, plant=plant)
             venv.reset(seed=0)
             batch = np.tile(a, (n, 1))
-            here.append((f"SlungLoadVecEnv.step ({n} envs)", _rate(lambda: venv.step(batch), min_s, n)))
+            timed(f"SlungLoadVecEnv.step ({n} envs)", lambda: venv.step(batch), n)
+            del venv
         n = max(sizes)
-        here.append((f"Rust batch ({n} envs, no Python)",
-                     _uosl.rust_batch_rate(sc, n, "rotor_thrusts", [hover_action] * 4, plant, min_s)))
+        # The Rust-only batch times itself: one pass per call, paired like the rest.
+        rust_batch = [0.0]
+
+        def batch_pass(seconds, n=n):
+            rust_batch[0] = _uosl.rust_batch_rate(
+                sc, n, "rotor_thrusts", [hover_action] * 4, plant, seconds)
+
+        refs, rates = [], []
+        for _ in range(PASSES):
+            refs.append(reference(min_s / PASSES))
+            batch_pass(min_s / PASSES)
+            rates.append(rust_batch[0])
+        all_refs.extend(refs)
+        here.append((f"Rust batch ({n} envs, no Python)", float(np.median(rates)),
+                     float(np.median([r / f for r, f in zip(rates, refs)]))))
         venv = SlungLoadVecEnv(n, sc, plant=plant, action="attitude")
         venv.reset(seed=0)
         batch = np.tile([0.0, 0.0, 0.0, hover_up], (n, 1))
-        here.append((f"SlungLoadVecEnv.step ({n} envs), attitude action",
-                     _rate(lambda: venv.step(batch), min_s, n)))
-        rows += [dict(plant=plant, what=w, steps_per_s=r, vs_rust=r / rust) for w, r in here]
+        timed(f"SlungLoadVecEnv.step ({n} envs), attitude action", lambda: venv.step(batch), n)
+        del venv
+        here.insert(0, ("Rust closed loop (1 thread)", float(np.median(all_refs)), 1.0))
+        rows += [dict(plant=plant, what=w, steps_per_s=r, vs_rust=q) for w, r, q in here]
     return rows
 
 
