@@ -137,7 +137,21 @@ fn killed_runs_never_leave_a_finished_looking_directory() {
         ),
     ];
     for (ci, (name, args, max_ms)) in commands.iter().enumerate() {
-        for (i, d) in delays(8, *max_ms, ci as u64 + 1).into_iter().enumerate() {
+        // Kills land within the time this command takes uninterrupted on this machine (at
+        // most `max_ms`), so that most land mid-run however fast the machine is.
+        let whole = dir.join(format!("{name}-whole"));
+        let a = args(whole.to_str().unwrap(), sweep);
+        let t0 = Instant::now();
+        let status = Command::new(env!("CARGO_BIN_EXE_uosl"))
+            .args(&a)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .unwrap();
+        assert!(status.success(), "{name} runs uninterrupted");
+        let span_ms = (t0.elapsed().as_millis() as u64).clamp(20, *max_ms);
+        for (i, d) in delays(8, span_ms, ci as u64 + 1).into_iter().enumerate() {
             let out = dir.join(format!("{name}-{i}"));
             let a = args(out.to_str().unwrap(), sweep);
             let a: Vec<&str> = a.iter().map(String::as_str).collect();
@@ -160,20 +174,26 @@ fn a_killed_sweep_resumes_to_the_same_bytes() {
     let sweep = sweep_file(&dir);
     let sweep = sweep.to_str().unwrap();
     let whole = dir.join("whole");
+    let t0 = Instant::now();
     let o = Command::new(env!("CARGO_BIN_EXE_uosl"))
         .args(["sweep", sweep, "--out", whole.to_str().unwrap(), "-q"])
         .output()
         .unwrap();
+    let span = t0.elapsed();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let out = dir.join("interrupted");
     let o = out.to_str().unwrap();
     let mut kills = 0;
-    for (i, d) in delays(40, 900, 99).into_iter().enumerate() {
+    // Each kill lands 15-35 % of the uninterrupted sweep's time into a run, whatever this
+    // machine's speed: every run gets some jobs done, and at least two kills land before the
+    // remaining work gets shorter than a delay.
+    let span_ms = (span.as_millis() as u64).max(20);
+    for (i, d) in delays(40, span_ms / 5, 99).into_iter().enumerate() {
         let mut args = vec!["sweep", sweep, "--out", o, "-q"];
         if i > 0 {
             args.push("--resume");
         }
-        if !kill_after(start(&args), d + Duration::from_millis(150)) {
+        if !kill_after(start(&args), d + Duration::from_millis(span_ms * 3 / 20)) {
             break;
         }
         kills += 1;

@@ -32,9 +32,15 @@ impl EulerTrig {
     /// The sines and cosines of `η = [φ, θ, ψ]`.
     #[inline]
     pub fn new(eta: &Vector3<f64>) -> Self {
-        let (sf, cf) = eta.x.sin_cos();
-        let (st, ct) = eta.y.sin_cos();
-        let (sp, cp) = eta.z.sin_cos();
+        Self::with(eta, f64::sin_cos)
+    }
+
+    /// [`EulerTrig::new`] with another implementation of `x ↦ (sin x, cos x)`.
+    #[inline]
+    pub fn with(eta: &Vector3<f64>, sin_cos: impl Fn(f64) -> (f64, f64)) -> Self {
+        let (sf, cf) = sin_cos(eta.x);
+        let (st, ct) = sin_cos(eta.y);
+        let (sp, cp) = sin_cos(eta.z);
         Self {
             sf,
             cf,
@@ -63,8 +69,14 @@ impl SwingTrig {
     /// The sines and cosines of `σ = [α, β]`.
     #[inline]
     pub fn new(sigma: &Vector2<f64>) -> Self {
-        let (sa, ca) = sigma.x.sin_cos();
-        let (sb, cb) = sigma.y.sin_cos();
+        Self::with(sigma, f64::sin_cos)
+    }
+
+    /// [`SwingTrig::new`] with another implementation of `x ↦ (sin x, cos x)`.
+    #[inline]
+    pub fn with(sigma: &Vector2<f64>, sin_cos: impl Fn(f64) -> (f64, f64)) -> Self {
+        let (sa, ca) = sin_cos(sigma.x);
+        let (sb, cb) = sin_cos(sigma.y);
         Self { sa, ca, sb, cb }
     }
 }

@@ -114,9 +114,15 @@ impl Wind {
         };
         let v_dir = Vector3::z().cross(&u_dir);
         let mut out = [0.0; 3];
+        // u and v share their scale length, so their AR(1) coefficient: one exponential less.
+        let mut last: Option<(f64, f64)> = None;
         for i in 0..3 {
             let tau = l[i] / speed;
-            let a = (-dt / tau).exp();
+            let a = match last {
+                Some((t, a)) if t == tau => a,
+                _ => (-dt / tau).exp(),
+            };
+            last = Some((tau, a));
             let n: f64 = self.rng.sample(StandardNormal);
             if !self.started {
                 // Start in the stationary distribution.

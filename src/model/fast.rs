@@ -27,8 +27,8 @@ use nalgebra::{Matrix3, Matrix3x2, Vector2, Vector3};
 use super::{ExternalWrench, ModelError, Params, State, Vector8};
 use uosl_controllers::kinematics::{
     cable_accel_bias_of, cable_direction_of, euler_rate_matrix_dot_of, euler_rate_matrix_of,
-    hook_acceleration, load_position, load_velocity, rotation_of, skew, swing_jacobian_of,
-    EulerTrig, SwingTrig,
+    hook_acceleration, load_position, load_velocity, rotation_of, swing_jacobian_of, EulerTrig,
+    SwingTrig,
 };
 use uosl_controllers::Wrench;
 
@@ -36,7 +36,9 @@ use uosl_controllers::Wrench;
 #[derive(Clone, Debug)]
 pub struct ModelAt {
     r: Matrix3<f64>,
-    rv: Matrix3<f64>,
+    /// `R_v`'s second and third columns (its first is `e1`): `c1 = (0, cφ, −sφ)`,
+    /// `c2 = (−sθ, sφ cθ, cφ cθ)`.
+    rv_cols: (Vector3<f64>, Vector3<f64>),
     ns: Matrix3x2<f64>,
     /// The offset `L` [m], body axes.
     offset: Vector3<f64>,
@@ -60,6 +62,8 @@ pub struct ModelAt {
     load_velocity: Vector3<f64>,
     sigma_dot: Vector2<f64>,
     uav_velocity: Vector3<f64>,
+    /// `(cos θ, cos α)`.
+    cos_pitch_and_swing: (f64, f64),
 }
 
 impl ModelAt {
@@ -75,15 +79,19 @@ impl ModelAt {
     }
 
     fn build(p: &Params, state: &State, with_load: bool) -> Self {
-        // The trigonometry of the state, once (docs/conventions.md 1.2).
-        let et = EulerTrig::new(&state.attitude());
-        let sw = SwingTrig::new(&state.swing_angles());
+        // The trigonometry of the state, once (docs/conventions.md 1.2), by the libm crate's
+        // sincos (module doc: speed).
+        let et = EulerTrig::with(&state.attitude(), libm::sincos);
+        let sw = SwingTrig::with(&state.swing_angles(), libm::sincos);
         let eta_dot = state.attitude_rates();
         let sigma_dot = state.swing_rates();
         let r = rotation_of(&et);
         let rv = euler_rate_matrix_of(&et);
+        // R_v = [e1 | c1 | c2], so R_v v = v₁ e1 + v₂ c1 + v₃ c2 and R_vᵀ v = (v₁, c1·v, c2·v):
+        // no products with its zeros.
+        let (c1, c2) = (rv.column(1).into_owned(), rv.column(2).into_owned());
         let rv_dot_eta = euler_rate_matrix_dot_of(&et, &eta_dot) * eta_dot;
-        let w = rv * eta_dot;
+        let w = rv_apply(&c1, &c2, &eta_dot);
 
         // Kinematics of hook and load (docs/model.md 2.1).
         let offset = p.suspension_point;
@@ -115,19 +123,44 @@ impl ModelAt {
         let mu = mq * mp / (mq + mp);
         let k = Matrix3::from_diagonal(&inertia)
             + (Matrix3::identity() * offset.norm_squared() - offset * offset.transpose()) * mu;
-        let s_eta = rv.transpose() * k * rv;
-        // μ l J_Lᵀ N_σ with J_Lᵀ = R_vᵀ [L]× R_i^b (module doc).
-        let s_eta_sigma = rv.transpose() * (skew(&offset) * (r.transpose() * ns)) * (mu * l);
+        // S_ηη = R_vᵀ K R_v is K₁₁ and five dot products (its lower triangle: all the
+        // factorisation reads).
+        let (k_c1, k_c2) = (k * c1, k * c2);
+        let s_eta_lower = [
+            k[(0, 0)],
+            k_c1.x,
+            c1.dot(&k_c1),
+            k_c2.x,
+            c1.dot(&k_c2),
+            c2.dot(&k_c2),
+        ];
+        // μ l J_Lᵀ N_σ with J_Lᵀ = R_vᵀ [L]× R_i^b (module doc), column by column: R_vᵀ v is
+        // (v₀, c1·v, c2·v).
+        let body_ns = r.transpose() * ns;
+        let rv_t = |v: Vector3<f64>| rv_transpose_apply(&c1, &c2, &v) * (mu * l);
+        let s_eta_sigma = Matrix3x2::from_columns(&[
+            rv_t(offset.cross(&body_ns.column(0).into_owned())),
+            rv_t(offset.cross(&body_ns.column(1).into_owned())),
+        ]);
         let s_sigma = Vector2::new(mu * l * l, mu * l * l * sw.ca * sw.ca);
         let s_sigma_inv = s_sigma.map(|x| 1.0 / x);
-        let scaled = Matrix3x2::from_columns(&[
-            s_eta_sigma.column(0) * s_sigma_inv.x,
-            s_eta_sigma.column(1) * s_sigma_inv.y,
+        // S_ηη − S_ησ S_σσ⁻¹ S_σηᵀ, lower triangle.
+        let reduced_at = |lower: f64, i: usize, j: usize| {
+            lower
+                - s_eta_sigma[(i, 0)] * s_sigma_inv.x * s_eta_sigma[(j, 0)]
+                - s_eta_sigma[(i, 1)] * s_sigma_inv.y * s_eta_sigma[(j, 1)]
+        };
+        let reduced = Cholesky3::new([
+            reduced_at(s_eta_lower[0], 0, 0),
+            reduced_at(s_eta_lower[1], 1, 0),
+            reduced_at(s_eta_lower[2], 1, 1),
+            reduced_at(s_eta_lower[3], 2, 0),
+            reduced_at(s_eta_lower[4], 2, 1),
+            reduced_at(s_eta_lower[5], 2, 2),
         ]);
-        let reduced = Cholesky3::new(&(s_eta - scaled * s_eta_sigma.transpose()));
         Self {
             r,
-            rv,
+            rv_cols: (c1, c2),
             ns,
             offset,
             w,
@@ -142,7 +175,13 @@ impl ModelAt {
             load_velocity,
             sigma_dot,
             uav_velocity,
+            cos_pitch_and_swing: (et.ct, sw.ca),
         }
+    }
+
+    /// `(cos θ, cos α)` at this state (for the plants' domain check).
+    pub fn cos_pitch_and_swing(&self) -> (f64, f64) {
+        self.cos_pitch_and_swing
     }
 
     /// Load position [m] at this state.
@@ -181,15 +220,19 @@ impl ModelAt {
         let share = mp / m;
         let through_hook = load_side - r_xi * share;
         // J_Lᵀ v = R_vᵀ (L × R_i^b v).
-        let r_eta = self.rv.transpose()
-            * (torque - self.gyro + self.offset.cross(&(self.r.transpose() * through_hook)));
+        let (c1, c2) = &self.rv_cols;
+        let r_eta = rv_transpose_apply(
+            c1,
+            c2,
+            &(torque - self.gyro + self.offset.cross(&(self.r.transpose() * through_hook))),
+        );
         let r_sigma = self.ns.transpose() * through_hook * l;
         let r_sigma_scaled = r_sigma.component_mul(&self.s_sigma_inv);
         let eta_dd = reduced.solve(&(r_eta - self.s_eta_sigma * r_sigma_scaled));
         let sigma_dd = r_sigma_scaled
             - (self.s_eta_sigma.transpose() * eta_dd).component_mul(&self.s_sigma_inv);
         // J_L η̈ = R_b^i ((R_v η̈) × L).
-        let hook_part = self.r * (self.rv * eta_dd).cross(&self.offset);
+        let hook_part = self.r * rv_apply(c1, c2, &eta_dd).cross(&self.offset);
         let xi_dd = (r_xi - (hook_part + self.ns * sigma_dd * l) * mp) / m;
         let mut qdd = Vector8::zeros();
         qdd.fixed_rows_mut::<3>(0).copy_from(&xi_dd);
@@ -207,48 +250,57 @@ impl ModelAt {
     }
 }
 
+/// `R_v v` from `R_v`'s last two columns (its first is `e1`).
+#[inline]
+fn rv_apply(c1: &Vector3<f64>, c2: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    c1 * v.y + c2 * v.z + Vector3::new(v.x, 0.0, 0.0)
+}
+
+/// `R_vᵀ v` from `R_v`'s last two columns (its first is `e1`).
+#[inline]
+fn rv_transpose_apply(c1: &Vector3<f64>, c2: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(v.x, c1.dot(v), c2.dot(v))
+}
+
 /// The Cholesky factor `L` (lower triangular, `A = L Lᵀ`) of a symmetric positive definite
-/// 3×3 matrix, written out: the reduced mass matrix is solved four times a step.
+/// 3×3 matrix, written out with the reciprocals of its diagonal: each factor is solved once per
+/// RK4 stage, so a division saved in the solve is one saved per stage.
 #[derive(Clone, Copy, Debug)]
 struct Cholesky3 {
-    l: [f64; 6],
+    /// `L₂₁, L₃₁, L₃₂`.
+    off: [f64; 3],
+    /// `1 / L₁₁, 1 / L₂₂, 1 / L₃₃`.
+    inv_diag: [f64; 3],
 }
 
 impl Cholesky3 {
-    /// The factor of `a` (its lower triangle is read), or `None` if `a` is not positive
-    /// definite.
-    fn new(a: &Matrix3<f64>) -> Option<Self> {
-        let d1 = a[(0, 0)];
-        if !d1.is_finite() || d1 <= 0.0 {
-            return None;
-        }
-        let l11 = d1.sqrt();
-        let l21 = a[(1, 0)] / l11;
-        let l31 = a[(2, 0)] / l11;
-        let d2 = a[(1, 1)] - l21 * l21;
-        if !d2.is_finite() || d2 <= 0.0 {
-            return None;
-        }
-        let l22 = d2.sqrt();
-        let l32 = (a[(2, 1)] - l31 * l21) / l22;
-        let d3 = a[(2, 2)] - l31 * l31 - l32 * l32;
-        if !d3.is_finite() || d3 <= 0.0 {
-            return None;
-        }
+    /// The factor of the matrix whose lower triangle is `[a₁₁, a₂₁, a₂₂, a₃₁, a₃₂, a₃₃]`, or
+    /// `None` if it is not positive definite.
+    fn new(lower: [f64; 6]) -> Option<Self> {
+        let [a11, a21, a22, a31, a32, a33] = lower;
+        let pivot = |d: f64| (d.is_finite() && d > 0.0).then(|| 1.0 / d.sqrt());
+        let i1 = pivot(a11)?;
+        let l21 = a21 * i1;
+        let l31 = a31 * i1;
+        let i2 = pivot(a22 - l21 * l21)?;
+        let l32 = (a32 - l31 * l21) * i2;
+        let i3 = pivot(a33 - l31 * l31 - l32 * l32)?;
         Some(Self {
-            l: [l11, l21, l22, l31, l32, d3.sqrt()],
+            off: [l21, l31, l32],
+            inv_diag: [i1, i2, i3],
         })
     }
 
     /// `x` with `L Lᵀ x = b`.
     fn solve(&self, b: &Vector3<f64>) -> Vector3<f64> {
-        let [l11, l21, l22, l31, l32, l33] = self.l;
-        let y1 = b.x / l11;
-        let y2 = (b.y - l21 * y1) / l22;
-        let y3 = (b.z - l31 * y1 - l32 * y2) / l33;
-        let x3 = y3 / l33;
-        let x2 = (y2 - l32 * x3) / l22;
-        let x1 = (y1 - l21 * x2 - l31 * x3) / l11;
+        let [l21, l31, l32] = self.off;
+        let [i1, i2, i3] = self.inv_diag;
+        let y1 = b.x * i1;
+        let y2 = (b.y - l21 * y1) * i2;
+        let y3 = (b.z - l31 * y1 - l32 * y2) * i3;
+        let x3 = y3 * i3;
+        let x2 = (y2 - l32 * x3) * i2;
+        let x1 = (y1 - l21 * x2 - l31 * x3) * i1;
         Vector3::new(x1, x2, x3)
     }
 }

@@ -52,6 +52,13 @@ impl State {
 
     /// True when every component is finite.
     pub fn is_finite(&self) -> bool {
-        self.q.iter().chain(self.qdot.iter()).all(|v| v.is_finite())
+        // `v · 0` is ±0 for a finite `v` and NaN for an infinite or NaN one, so the sum is
+        // finite exactly when every component is: one pass without a branch per component
+        // (checked at every plant step).
+        let mut zero = 0.0;
+        for i in 0..8 {
+            zero += self.q[i] * 0.0 + self.qdot[i] * 0.0;
+        }
+        zero.is_finite()
     }
 }

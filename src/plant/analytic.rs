@@ -94,6 +94,7 @@ impl AnalyticPlant {
             dt,
             &self.here.load_velocity(),
             self.input_work,
+            Some(self.here.cos_pitch_and_swing()),
         )
     }
 }

@@ -440,6 +440,7 @@ impl Plant for HybridPlant {
             dt,
             &v_load1,
             self.input_work,
+            None,
         )
     }
 

@@ -90,6 +90,10 @@ pub const MAX_RATE_RAD_S: f64 = 1e4;
 /// (θ = asin(−R₃₁)) and a direction (α = −asin(n_y), β = atan2(n_x, n_z)), which never reach
 /// ±90° but flip φ and ψ, or β, by π as the body or the cable passes through it. A change of φ,
 /// ψ or β that the rates do not explain by more than π/2 is that flip.
+///
+/// `cosines` are `(cos θ, cos α)` of `state` when the caller has them already (the analytic
+/// plant's end-of-step terms do); `None` computes them.
+#[allow(clippy::too_many_arguments)] // one check, every fact it reads
 pub fn check_domain(
     plant: &'static str,
     time: f64,
@@ -98,6 +102,7 @@ pub fn check_domain(
     dt: f64,
     load_velocity: &Vector3<f64>,
     input_work: f64,
+    cosines: Option<(f64, f64)>,
 ) -> Result<(), PlantError> {
     if !state.is_finite() || !load_velocity.iter().all(|v| v.is_finite()) || !input_work.is_finite()
     {
@@ -109,7 +114,8 @@ pub fn check_domain(
         reason,
     };
     let (theta, alpha) = (state.q[4], state.q[6]);
-    if theta.cos() < MIN_COS || alpha.cos() < MIN_COS {
+    let (cos_theta, cos_alpha) = cosines.unwrap_or_else(|| (theta.cos(), alpha.cos()));
+    if cos_theta < MIN_COS || cos_alpha < MIN_COS {
         return Err(out(format!(
             "θ = {:.2}°, α = {:.2}° (the ZYX Euler and swing coordinates are singular at ±90°)",
             theta.to_degrees(),

@@ -595,6 +595,7 @@ impl Plant for RapierPlant {
             dt,
             &self.load_velocity(),
             self.input_work,
+            None,
         )
     }
 
