@@ -36,8 +36,10 @@ fn paper_params() -> Params {
 
 /// `sc`'s whole loop on `plant`, from the composition root.
 fn run_of(sc: &Scenario, plant: PlantKind) -> uosl::sim::Run {
+    // Stepped only, never sampled: nothing reads the input work (as in `uosl bench`).
     let o = RunOptions {
         plant,
+        input_work: false,
         ..RunOptions::of(sc)
     };
     assemble::run(sc, &o).unwrap()
@@ -76,9 +78,14 @@ fn plant_steps(c: &mut Criterion) {
     let p = paper_params();
     // Trimmed hover with the offset load: an equilibrium, so the plant can step for ever.
     let (s0, input) = trimmed_hover(&p, 10.0);
-    let mut a = AnalyticPlant::new(p.clone(), s0);
+    // Nothing reads the input work here; the second figure is the step that integrates it.
+    let mut a = AnalyticPlant::new(p.clone(), s0).without_input_work();
     c.bench_function("plant/analytic_rk4_step", |b| {
         b.iter(|| a.step(black_box(&input), 1e-3).unwrap())
+    });
+    let mut w = AnalyticPlant::new(p.clone(), s0);
+    c.bench_function("plant/analytic_rk4_step_with_input_work", |b| {
+        b.iter(|| w.step(black_box(&input), 1e-3).unwrap())
     });
     let mut r = RapierPlant::new(p.clone(), s0, RapierOptions::default());
     c.bench_function("plant/rapier_step", |b| {

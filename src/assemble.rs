@@ -36,6 +36,10 @@ pub struct RunOptions {
     pub dt: f64,
     /// Sample period [s].
     pub sample: f64,
+    /// Integrate the input work `∫ Q·q̇ dt`, which the energy columns, the `.rrd` energy plot
+    /// and `validate`'s energy balance read. Off (for a run that only steps, as `uosl bench`
+    /// and the benchmarks do), the analytic plant skips it and reports it as NaN.
+    pub input_work: bool,
 }
 
 impl RunOptions {
@@ -46,6 +50,7 @@ impl RunOptions {
             controller: None,
             dt: sc.dt(),
             sample: sc.sample,
+            input_work: true,
         }
     }
 }
@@ -110,6 +115,16 @@ pub fn label(sc: &Scenario, controller: Option<ControllerKind>) -> String {
 /// analytic model has neither (its q has all 8 degrees of freedom and a load from t = 0): it
 /// refuses such a scenario rather than run it with part of it dropped.
 pub fn plant(sc: &Scenario, kind: PlantKind) -> Result<Box<dyn Plant>, ConfigError> {
+    plant_with(sc, kind, true)
+}
+
+/// [`plant`], with the input work integrated or not ([`RunOptions::input_work`]; the rigid
+/// analytic plant is the one that can skip it).
+fn plant_with(
+    sc: &Scenario,
+    kind: PlantKind,
+    input_work: bool,
+) -> Result<Box<dyn Plant>, ConfigError> {
     let p = &sc.plant;
     let fail = |field: &str, reason: &str| ConfigError::Invalid {
         file: sc.file.clone(),
@@ -126,7 +141,14 @@ pub fn plant(sc: &Scenario, kind: PlantKind) -> Result<Box<dyn Plant>, ConfigErr
             "the analytic model carries its load from t = 0: run it with --plant rapier",
         )),
         PlantKind::Analytic => Ok(match p.analytic.cable {
-            AnalyticCable::Rigid => Box::new(AnalyticPlant::new(sc.params.clone(), sc.initial)),
+            AnalyticCable::Rigid => {
+                let a = AnalyticPlant::new(sc.params.clone(), sc.initial);
+                Box::new(if input_work {
+                    a
+                } else {
+                    a.without_input_work()
+                })
+            }
             AnalyticCable::Hybrid => Box::new(HybridPlant::new(sc.params.clone(), sc.initial)),
         }),
         PlantKind::Rapier => {
@@ -378,7 +400,7 @@ pub fn run(sc: &Scenario, o: &RunOptions) -> Result<Run, AssembleError> {
         .map_err(|e| AssembleError::Options(format!("{}: {e}", sc.file.display())))?;
     let driver = driver(sc, o.controller, o.dt)?;
     Ok(Run::new(
-        plant(sc, o.plant)?,
+        plant_with(sc, o.plant, o.input_work)?,
         driver,
         environment(sc),
         timing,
@@ -404,7 +426,7 @@ pub fn run_with_controller(
     }
     let driver = driver_with(sc, Some(Chosen::Custom(controller)), o.dt)?;
     Ok(Run::new(
-        plant(sc, o.plant)?,
+        plant_with(sc, o.plant, o.input_work)?,
         driver,
         environment(sc),
         timing,

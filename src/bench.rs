@@ -84,8 +84,10 @@ impl BenchRow {
 /// Times `sc`'s whole loop (nothing recorded) on `plant` over its duration: the median of at
 /// least 5 passes and 0.5 s of timed wall, each pass from a fresh start.
 pub fn bench(sc: &Scenario, plant: PlantKind) -> BenchRow {
+    // Nothing reads the input work of a timed run.
     let o = RunOptions {
         plant,
+        input_work: false,
         ..RunOptions::of(sc)
     };
     let steps = (sc.duration / sc.dt()).round() as u64;

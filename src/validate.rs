@@ -219,6 +219,7 @@ pub fn run_plant(scenario: &Scenario, kind: PlantKind, dt: f64, sample: f64) -> 
         controller: None,
         dt,
         sample,
+        input_work: true,
     };
     let mut run = assemble::run(scenario, &o)?;
     let mut traj = Trajectory::default();

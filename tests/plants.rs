@@ -247,3 +247,32 @@ fn non_finite_inputs_are_refused() {
         }
     }
 }
+
+/// The input work is bookkeeping: a run that skips it (`RunOptions::input_work = false`, what
+/// `uosl bench` and the benchmarks assemble) flies bit-for-bit the same trajectory, and says
+/// it has no input work (NaN) instead of reporting zero.
+#[test]
+fn skipping_the_input_work_changes_no_state_and_reports_nan() {
+    use uosl::assemble::{self, RunOptions};
+    // gust_step: rotors, wind, drag and downwash all do work.
+    let sc = scenario("gust_step");
+    let run = |input_work: bool| {
+        let o = RunOptions {
+            plant: PlantKind::Analytic,
+            input_work,
+            ..RunOptions::of(&sc)
+        };
+        let mut r = assemble::run(&sc, &o).unwrap();
+        for _ in 0..3000 {
+            r.step().unwrap();
+        }
+        r
+    };
+    let (with, without) = (run(true), run(false));
+    let (a, b) = (with.plant.state(), without.plant.state());
+    assert_eq!(a.q, b.q);
+    assert_eq!(a.qdot, b.qdot);
+    let w = with.plant.energy_balance().input_work;
+    assert!(w.is_finite() && w.abs() > 1e-3, "tracked input work {w}");
+    assert!(without.plant.energy_balance().input_work.is_nan());
+}

@@ -194,15 +194,15 @@ impl ModelAt {
         self.load_velocity
     }
 
-    /// `q̈` and the input power `Q·q̇` under the rotor wrench and the external wrench; `state`
-    /// is the one this was built at (for the error message).
+    /// `q̈` under the rotor wrench and the external wrench; `state` is the one this was built
+    /// at (for the error message).
     pub fn accelerations(
         &self,
         p: &Params,
         state: &State,
         rotors: &Wrench,
         external: &ExternalWrench,
-    ) -> Result<(Vector8, f64), ModelError> {
+    ) -> Result<Vector8, ModelError> {
         let Some(reduced) = &self.reduced else {
             let mut q = [0.0; 8];
             q.copy_from_slice(state.q.as_slice());
@@ -239,14 +239,21 @@ impl ModelAt {
         qdd.fixed_rows_mut::<3>(3).copy_from(&eta_dd);
         qdd.fixed_rows_mut::<2>(6).copy_from(&sigma_dd);
 
-        // Input power Q·q̇ of the rotor and external forces (not gravity or inertia): each
-        // force times the velocity of the point it acts on, `τ·ω` for the torques.
+        Ok(qdd)
+    }
+
+    /// The input power `Q·q̇` of the rotor and external forces at this state (what the input
+    /// work integrates; docs/model.md 2.10).
+    pub fn input_power(&self, p: &Params, rotors: &Wrench, external: &ExternalWrench) -> f64 {
+        // Each force times the velocity of the point it acts on, `τ·ω` for the torques (not
+        // gravity or inertia).
+        let thrust = self.r.column(2) * rotors.collective;
+        let torque = rotors.torque + external.uav_torque;
         let f_load = external.load_force;
-        let power = (thrust + external.uav_force + f_load).dot(&self.uav_velocity)
+        (thrust + external.uav_force + f_load).dot(&self.uav_velocity)
             + torque.dot(&self.w)
             + f_load.dot(&self.hook_rate)
-            + (self.ns.transpose() * f_load * l).dot(&self.sigma_dot);
-        Ok((qdd, power))
+            + (self.ns.transpose() * f_load * p.cable_length).dot(&self.sigma_dot)
     }
 }
 
@@ -313,5 +320,7 @@ pub fn accelerations(
     rotors: &Wrench,
     external: &ExternalWrench,
 ) -> Result<(Vector8, f64), ModelError> {
-    ModelAt::new(p, state).accelerations(p, state, rotors, external)
+    let at = ModelAt::new(p, state);
+    let qdd = at.accelerations(p, state, rotors, external)?;
+    Ok((qdd, at.input_power(p, rotors, external)))
 }

@@ -229,7 +229,7 @@ fn free_rk4(p: &Params, f0: &Free, input: &PlantInput, h: f64) -> (Free, f64) {
 /// The taut model's scalar tension `n·F_t` [N] at `s` under `input` (negative when taut).
 fn tension_at(p: &Params, s: &State, input: &PlantInput) -> Result<f64, model::ModelError> {
     let wrench = p.mixer().wrench(&input.rotor_thrusts);
-    let (qdd, _) = ModelAt::new(p, s).accelerations(p, s, &wrench, &input.external)?;
+    let qdd = ModelAt::new(p, s).accelerations(p, s, &wrench, &input.external)?;
     let k = Kinematics::new(p, s);
     let ft = model::tension(p, &k, &qdd, &input.external);
     Ok(cable_direction(&s.swing_angles()).dot(&ft))
@@ -370,7 +370,7 @@ impl Plant for HybridPlant {
                         events += 1;
                         continue;
                     }
-                    let (s1, at1, w) = rk4(&p, &s0, &here, input, left).map_err(diverged)?;
+                    let (s1, at1, w) = rk4(&p, &s0, &here, input, left, true).map_err(diverged)?;
                     let t1 = tension_at(&p, &s1, input).map_err(diverged)?;
                     if t1 < 0.0 || events >= MAX_EVENTS_PER_STEP {
                         self.input_work += w;
@@ -379,12 +379,12 @@ impl Plant for HybridPlant {
                         continue;
                     }
                     let tau = locate(left, |h| {
-                        rk4(&p, &s0, &here, input, h)
+                        rk4(&p, &s0, &here, input, h, true)
                             .ok()
                             .and_then(|(s, _, _)| tension_at(&p, &s, input).ok())
                             .unwrap_or(f64::INFINITY)
                     });
-                    let (s, at, w) = rk4(&p, &s0, &here, input, tau).map_err(diverged)?;
+                    let (s, at, w) = rk4(&p, &s0, &here, input, tau, true).map_err(diverged)?;
                     self.input_work += w;
                     self.mode = Mode::Slack(free_of(&s, &at));
                     self.slack_since.push((now + tau, None));
