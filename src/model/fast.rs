@@ -80,7 +80,7 @@ impl ModelAt {
 
     fn build(p: &Params, state: &State, with_load: bool) -> Self {
         // The trigonometry of the state, once (docs/conventions.md 1.2), by the libm crate's
-        // sincos (module doc: speed).
+        // sincos (docs/model.md 2.10: speed).
         let et = EulerTrig::with(&state.attitude(), libm::sincos);
         let sw = SwingTrig::with(&state.swing_angles(), libm::sincos);
         let eta_dot = state.attitude_rates();
@@ -135,7 +135,7 @@ impl ModelAt {
             c2.dot(&k_c2),
         ];
         // μ l J_Lᵀ N_σ with J_Lᵀ = R_vᵀ [L]× R_i^b (module doc), column by column: R_vᵀ v is
-        // (v₀, c1·v, c2·v).
+        // (v₁, c1·v, c2·v).
         let body_ns = r.transpose() * ns;
         let rv_t = |v: Vector3<f64>| rv_transpose_apply(&c1, &c2, &v) * (mu * l);
         let s_eta_sigma = Matrix3x2::from_columns(&[
