@@ -153,6 +153,7 @@ fn episode_steps(c: &mut Criterion) {
             action: ActionKind::Attitude,
             spread: InitialSpread::default(),
             reward: RewardWeights::default(),
+            engine_per_thread: false,
         };
         let mut ep = uosl::assemble::episode(&sc, &o).unwrap();
         let mut obs = [0.0; OBSERVATION_DIM];
@@ -165,10 +166,15 @@ fn episode_steps(c: &mut Criterion) {
                 }
             })
         });
+        // Batches as the vector environment builds them: rapier on one engine world per thread.
+        let ob = EpisodeOptions {
+            engine_per_thread: true,
+            ..o
+        };
         for n in [16, 256] {
             let mut batch = EpisodeBatch::new(
                 (0..n)
-                    .map(|_| uosl::assemble::episode(&sc, &o).unwrap())
+                    .map(|_| uosl::assemble::episode(&sc, &ob).unwrap())
                     .collect(),
             );
             let mut obs = vec![0.0; n * OBSERVATION_DIM];

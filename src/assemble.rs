@@ -115,16 +115,36 @@ pub fn label(sc: &Scenario, controller: Option<ControllerKind>) -> String {
 /// analytic model has neither (its q has all 8 degrees of freedom and a load from t = 0): it
 /// refuses such a scenario rather than run it with part of it dropped.
 pub fn plant(sc: &Scenario, kind: PlantKind) -> Result<Box<dyn Plant>, ConfigError> {
-    plant_with(sc, kind, true)
+    plant_with(sc, kind, PlantUse::default())
 }
 
-/// [`plant`], with the input work integrated or not ([`RunOptions::input_work`]; the rigid
-/// analytic plant is the one that can skip it).
+/// How a run uses its plant, beyond the scenario: what changes its cost, never its numbers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PlantUse {
+    /// Integrate the input work ([`RunOptions::input_work`]; the rigid analytic plant is the
+    /// one that can skip it).
+    pub input_work: bool,
+    /// A rapier plant steps through one engine world per thread (for many runs stepped in
+    /// turn, as a vector environment's: `RapierPlant::with_engine_per_thread`).
+    pub engine_per_thread: bool,
+}
+
+impl Default for PlantUse {
+    fn default() -> Self {
+        Self {
+            input_work: true,
+            engine_per_thread: false,
+        }
+    }
+}
+
+/// [`plant`], used as `used` says.
 fn plant_with(
     sc: &Scenario,
     kind: PlantKind,
-    input_work: bool,
+    used: PlantUse,
 ) -> Result<Box<dyn Plant>, ConfigError> {
+    let input_work = used.input_work;
     let p = &sc.plant;
     let fail = |field: &str, reason: &str| ConfigError::Invalid {
         file: sc.file.clone(),
@@ -156,6 +176,9 @@ fn plant_with(
                 .with_load_attached_at(p.load_attached_at);
             if p.roll_bench {
                 r = r.with_roll_bench();
+            }
+            if used.engine_per_thread {
+                r = r.with_engine_per_thread();
             }
             Ok(Box::new(r))
         }
@@ -400,7 +423,14 @@ pub fn run(sc: &Scenario, o: &RunOptions) -> Result<Run, AssembleError> {
         .map_err(|e| AssembleError::Options(format!("{}: {e}", sc.file.display())))?;
     let driver = driver(sc, o.controller, o.dt)?;
     Ok(Run::new(
-        plant_with(sc, o.plant, o.input_work)?,
+        plant_with(
+            sc,
+            o.plant,
+            PlantUse {
+                input_work: o.input_work,
+                engine_per_thread: false,
+            },
+        )?,
         driver,
         environment(sc),
         timing,
@@ -426,7 +456,14 @@ pub fn run_with_controller(
     }
     let driver = driver_with(sc, Some(Chosen::Custom(controller)), o.dt)?;
     Ok(Run::new(
-        plant_with(sc, o.plant, o.input_work)?,
+        plant_with(
+            sc,
+            o.plant,
+            PlantUse {
+                input_work: o.input_work,
+                engine_per_thread: false,
+            },
+        )?,
         driver,
         environment(sc),
         timing,
@@ -442,13 +479,14 @@ pub fn rrd_settings(sc: &Scenario) -> RrdSettings {
 }
 
 /// A run of `sc` on `kind` driven by an agent's actions of `action`, held `every` plant steps,
-/// behind the scenario's sensors and reference (empty for an open-loop scenario): what an
-/// episode and the Python `Simulator` step.
+/// behind the scenario's sensors and reference (empty for an open-loop scenario), its plant
+/// used as `used` says: what an episode and the Python `Simulator` step.
 pub fn agent_run(
     sc: &Scenario,
     kind: PlantKind,
     action: ActionKind,
     every: u64,
+    used: PlantUse,
 ) -> Result<Run<AgentDriver>, AssembleError> {
     let timing = RunTiming::new(sc.duration, sc.dt(), sc.sample)
         .map_err(|e| AssembleError::Options(format!("sample period: {e}")))?;
@@ -467,7 +505,7 @@ pub fn agent_run(
         sc.dt(),
     );
     Ok(Run::new(
-        plant(sc, kind)?,
+        plant_with(sc, kind, used)?,
         Box::new(driver),
         environment(sc),
         timing,
@@ -516,6 +554,9 @@ pub struct EpisodeOptions {
     pub spread: InitialSpread,
     /// The default reward's weights.
     pub reward: RewardWeights,
+    /// Rapier plants step through one engine world per thread ([`PlantUse`]): for batches
+    /// of episodes; the numbers are the same either way.
+    pub engine_per_thread: bool,
 }
 
 /// Episodes of `sc` for a learning agent: each reset builds the scenario's run (plant,
@@ -572,14 +613,18 @@ pub fn episode(sc: &Scenario, o: &EpisodeOptions) -> Result<Episode, AssembleErr
         )));
     }
     // Build once here, so a scenario that cannot run fails now with its field.
-    agent_run(sc, o.plant, o.action, every)?;
+    let used = PlantUse {
+        input_work: true,
+        engine_per_thread: o.engine_per_thread,
+    };
+    agent_run(sc, o.plant, o.action, every, used)?;
     let template = sc.clone();
     let (plant_kind, action) = (o.plant, o.action);
     let factory = move |start: &EpisodeStart| -> Result<Run<AgentDriver>, String> {
         let mut s = template.clone();
         s.seed = start.seed;
         s.initial = start.initial;
-        agent_run(&s, plant_kind, action, every).map_err(|e| e.to_string())
+        agent_run(&s, plant_kind, action, every, used).map_err(|e| e.to_string())
     };
     let p = &sc.params;
     let mixer = p.mixer();

@@ -31,6 +31,7 @@ fn options(plant: PlantKind, action: ActionKind) -> EpisodeOptions {
         action,
         spread: InitialSpread::default(),
         reward: RewardWeights::default(),
+        engine_per_thread: false,
     }
 }
 
@@ -89,14 +90,25 @@ fn random_actions(n: usize, step: u64) -> Vec<f64> {
 }
 
 fn batch(sc: &Scenario, plant: PlantKind, n: usize) -> EpisodeBatch {
+    batch_with(sc, plant, n, false)
+}
+
+fn batch_with(sc: &Scenario, plant: PlantKind, n: usize, engine_per_thread: bool) -> EpisodeBatch {
     let mut o = options(plant, ActionKind::RotorThrusts);
+    o.engine_per_thread = engine_per_thread;
     o.spread.q[6] = 5f64.to_radians();
     o.spread.qdot[0] = 0.2;
     EpisodeBatch::new((0..n).map(|_| assemble::episode(sc, &o).unwrap()).collect())
 }
 
-fn roll_out(sc: &Scenario, plant: PlantKind, n: usize, steps: u64) -> (Vec<f64>, Vec<f64>) {
-    let mut b = batch(sc, plant, n);
+fn roll_out(
+    sc: &Scenario,
+    plant: PlantKind,
+    n: usize,
+    steps: u64,
+    engine_per_thread: bool,
+) -> (Vec<f64>, Vec<f64>) {
+    let mut b = batch_with(sc, plant, n, engine_per_thread);
     let mut obs = vec![0.0; n * OBSERVATION_DIM];
     b.reset(Some(42), &mut obs).unwrap();
     let mut all_obs = obs.clone();
@@ -109,9 +121,12 @@ fn roll_out(sc: &Scenario, plant: PlantKind, n: usize, steps: u64) -> (Vec<f64>,
     (all_obs, rewards)
 }
 
-/// Same seed, same batch, bit for bit, on one thread or two; episode `i` of a batch seeded `s`
-/// is the single episode seeded `s + i`. gust_step has turbulence and sensor noise, and the
-/// spread randomises the initial state, so every random process is exercised.
+/// Same seed, same batch, bit for bit, on one thread or two, and with the rapier plants on
+/// their own worlds or on one engine world per thread (`EpisodeOptions::engine_per_thread`);
+/// episode `i` of a batch seeded `s` is the single episode seeded `s + i`. gust_step has
+/// turbulence and sensor noise, and the spread randomises the initial state (so the rapier
+/// plants differ in structure too: the cable's anchor follows the initial swing), so every
+/// random process is exercised.
 #[test]
 fn batches_are_deterministic_whatever_the_thread_count() {
     let sc = load("gust_step", &[("duration", "0.1")]);
@@ -124,18 +139,21 @@ fn batches_are_deterministic_whatever_the_thread_count() {
             .num_threads(2)
             .build()
             .unwrap();
-        let a = one.install(|| roll_out(&sc, plant, 6, 150));
-        let b = two.install(|| roll_out(&sc, plant, 6, 150));
-        assert!(a
-            .0
-            .iter()
-            .zip(&b.0)
-            .all(|(x, y)| x.to_bits() == y.to_bits()));
-        assert!(a
-            .1
-            .iter()
-            .zip(&b.1)
-            .all(|(x, y)| x.to_bits() == y.to_bits()));
+        let a = one.install(|| roll_out(&sc, plant, 6, 150, false));
+        for (pool, shared) in [(&two, false), (&one, true), (&two, true)] {
+            let b = pool.install(|| roll_out(&sc, plant, 6, 150, shared));
+            assert_eq!(a.0.len(), b.0.len());
+            assert!(a
+                .0
+                .iter()
+                .zip(&b.0)
+                .all(|(x, y)| x.to_bits() == y.to_bits()));
+            assert!(a
+                .1
+                .iter()
+                .zip(&b.1)
+                .all(|(x, y)| x.to_bits() == y.to_bits()));
+        }
         // Envs differ from each other (their seeds and spread differ).
         assert_ne!(
             a.0[0..OBSERVATION_DIM],

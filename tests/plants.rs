@@ -276,3 +276,94 @@ fn skipping_the_input_work_changes_no_state_and_reports_nan() {
     assert!(w.is_finite() && w.abs() > 1e-3, "tracked input work {w}");
     assert!(without.plant.energy_balance().input_work.is_nan());
 }
+
+/// Every number a rapier plant reports after a step, as bits.
+fn reported_bits(p: &RapierPlant) -> Vec<u64> {
+    let s = p.state();
+    let e = p.energy_balance();
+    let cable = p.cable().map(|c| (c.distance, c.taut));
+    s.q.iter()
+        .chain(s.qdot.iter())
+        .chain(p.cable_tension().iter())
+        .chain(p.load_position().iter())
+        .chain(p.load_velocity().iter())
+        .chain([e.energy.kinetic, e.energy.potential, e.input_work].iter())
+        .map(|v| v.to_bits())
+        .chain(
+            cable
+                .map(|(d, t)| [d.to_bits(), t as u64])
+                .into_iter()
+                .flatten(),
+        )
+        .collect()
+}
+
+/// Rapier plants stepped in turn through one engine world per thread
+/// (`RapierPlant::with_engine_per_thread`, what a vector environment does) report bit for bit
+/// what the same plants report on their own worlds: the shared world carries nothing of one
+/// plant into the next. Eight plants on one thread, interleaved: rigid links of two structures
+/// (the cable's anchor on the load follows the initial swing), two of each in different
+/// motion, so the shared world is both reused and rebuilt, and ropes of one structure in
+/// different motion, tossed slack and jerked taut again by pulses on the load, so the rope's
+/// limit impulse matters; inputs differ per plant.
+#[test]
+fn plants_sharing_an_engine_world_step_as_on_their_own() {
+    use uosl::plant::CableKind;
+    let p = paper_params();
+    let hover = (p.uav_mass + p.load_mass) * p.gravity / 4.0;
+    let mut pairs: Vec<(RapierPlant, RapierPlant)> = (0..8)
+        .map(|i| {
+            let mut q = Vector8::zeros();
+            q[2] = -10.0;
+            q[6] = [0.17, -0.1][(i / 2) % 2];
+            q[7] = [-0.17, 0.05][(i / 2) % 2];
+            let mut qd = Vector8::zeros();
+            qd[0] = 0.1 * i as f64;
+            qd[6] = -0.2 * i as f64;
+            let s = State::new(q, qd);
+            let o = RapierOptions {
+                cable: if i < 4 {
+                    CableKind::Spherical
+                } else {
+                    CableKind::Rope
+                },
+                ..RapierOptions::default()
+            };
+            (
+                RapierPlant::new(p.clone(), s, o),
+                RapierPlant::new(p.clone(), s, o).with_engine_per_thread(),
+            )
+        })
+        .collect();
+    let dt = 1e-3;
+    let mut slack_steps = 0;
+    for k in 0..1500 {
+        let t = k as f64 * dt;
+        for (i, (own, shared)) in pairs.iter_mut().enumerate() {
+            let mut input = PlantInput {
+                rotor_thrusts: std::array::from_fn(|r| {
+                    hover * (1.0 + 0.05 * (3.0 * t + (i + r) as f64).sin())
+                }),
+                ..PlantInput::default()
+            };
+            if k % 500 < 60 {
+                input.external.load_force.z = -25.0 - i as f64;
+            }
+            let a = own.step(&input, dt).map_err(|e| e.to_string());
+            let b = shared.step(&input, dt).map_err(|e| e.to_string());
+            assert_eq!(a, b, "plant {i}, step {k}");
+            assert_eq!(
+                reported_bits(own),
+                reported_bits(shared),
+                "plant {i}, step {k}"
+            );
+            if own.cable().is_some_and(|c| !c.taut) {
+                slack_steps += 1;
+            }
+        }
+    }
+    assert!(
+        slack_steps > 100,
+        "the ropes went slack for {slack_steps} steps"
+    );
+}

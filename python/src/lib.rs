@@ -15,7 +15,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use uosl::assemble::EpisodeOptions;
-use uosl::assemble::{self, AssembleError, RunOptions};
+use uosl::assemble::{self, AssembleError, PlantUse, RunOptions};
 use uosl::config::{ConfigError as RustConfigError, Scenario};
 use uosl::drive::{ActionKind, AgentDriver, ControllerKind};
 use uosl::episode::{
@@ -446,7 +446,8 @@ struct PySimulator {
 
 impl PySimulator {
     fn build(sc: &Scenario, plant: PlantKind) -> PyResult<Run<AgentDriver>> {
-        assemble::agent_run(sc, plant, ActionKind::RotorThrusts, 1).map_err(assemble_error)
+        assemble::agent_run(sc, plant, ActionKind::RotorThrusts, 1, PlantUse::default())
+            .map_err(assemble_error)
     }
 }
 
@@ -580,6 +581,7 @@ fn episode_options(
         action,
         spread,
         reward,
+        engine_per_thread: false,
     })
 }
 
@@ -790,7 +792,12 @@ impl PyBatch {
             )));
         }
         let sc = &scenario.inner;
-        let o = episode_options(sc, plant, action, initial_spread, reward_weights)?;
+        // The batch's rapier plants share one engine world per thread (the same numbers; the
+        // worlds of a few hundred environments would not stay in the caches).
+        let o = EpisodeOptions {
+            engine_per_thread: true,
+            ..episode_options(sc, plant, action, initial_spread, reward_weights)?
+        };
         let first = assemble::episode(sc, &o).map_err(assemble_error)?;
         let rest: Vec<Result<Episode, String>> = py.detach(|| {
             use rayon::prelude::*;
@@ -969,7 +976,10 @@ fn rust_batch_rate(
     seconds: f64,
 ) -> PyResult<f64> {
     let sc = &scenario.inner;
-    let o = episode_options(sc, plant, action_kind, None, None)?;
+    let o = EpisodeOptions {
+        engine_per_thread: true,
+        ..episode_options(sc, plant, action_kind, None, None)?
+    };
     py.detach(|| -> Result<f64, String> {
         let episodes = (0..num_envs.max(1))
             .map(|_| assemble::episode(sc, &o).map_err(|e| e.to_string()))

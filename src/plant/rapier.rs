@@ -100,6 +100,159 @@ pub struct RapierPlant {
     previous: Option<(BodyVelocities, f64)>,
     /// While the load is not yet hung: the time it will be [s].
     attach_at: Option<f64>,
+    /// How the world was built, and whether its steps may go through the thread's shared
+    /// world (see [`RapierPlant::with_engine_per_thread`]).
+    engine: EngineUse,
+}
+
+/// What builds a rapier world of this plant, and whether it may step in a shared world.
+#[derive(Clone, Debug)]
+struct EngineUse {
+    /// Step through the thread's shared world.
+    per_thread: bool,
+    /// Built as [`RapierPlant::new`] builds it and never changed in structure since (no roll
+    /// bench, no load hung later): only such a world has a twin built from its recipe.
+    plain: bool,
+    /// The own world has stepped (see `RapierPlant::engine_step`).
+    primed: bool,
+    /// The state the world was built at (with the plant's parameters and options).
+    initial: State,
+    /// Identifies worlds of the same structure: the bits of every number the construction
+    /// reads that is not motion (see [`engine_key`]).
+    key: EngineKey,
+}
+
+/// The bits of the numbers that make a world's structure (see [`engine_key`]).
+type EngineKey = [u64; 18];
+
+/// The structure of the world [`build_world`] makes of `params`, `options` and the cable's
+/// anchor on the load: masses, inertias, gravity, hook, cable, solver counts. Two worlds with
+/// equal keys differ only in motion.
+fn engine_key(params: &Params, options: &RapierOptions, load_anchor: &Vector3<f64>) -> EngineKey {
+    let p = params;
+    let f = [
+        p.gravity,
+        p.uav_mass,
+        p.uav_inertia.x,
+        p.uav_inertia.y,
+        p.uav_inertia.z,
+        p.load_mass,
+        p.load_inertia,
+        p.suspension_point.x,
+        p.suspension_point.y,
+        p.suspension_point.z,
+        p.cable_length,
+        load_anchor.x,
+        load_anchor.y,
+        load_anchor.z,
+    ];
+    let mut key = [0u64; 18];
+    for (k, v) in key.iter_mut().zip(f) {
+        *k = v.to_bits();
+    }
+    key[14] = options.cable as u64;
+    key[15] = options.substeps.max(1) as u64;
+    key[16] = options.stabilization_iterations as u64;
+    key[17] = options.pgs_iterations.max(1) as u64;
+    key
+}
+
+/// The world a thread's plants step through (see [`RapierPlant::with_engine_per_thread`]) and
+/// the structure it has.
+struct SharedEngine {
+    key: EngineKey,
+    world: PhysicsWorld,
+}
+
+thread_local! {
+    static SHARED_ENGINE: std::cell::RefCell<Option<SharedEngine>> =
+        const { std::cell::RefCell::new(None) };
+}
+
+/// A rapier world of the plant at `initial` and its handles.
+struct BuiltWorld {
+    world: PhysicsWorld,
+    uav: RigidBodyHandle,
+    load: RigidBodyHandle,
+    cable: ImpulseJointHandle,
+    /// The cable's anchor on the load, in the load's frame [m].
+    load_anchor: Vector3<f64>,
+}
+
+/// Builds the world at `initial` (NED gravity, no colliders, nothing can sleep).
+fn build_world(params: &Params, initial: &State, options: &RapierOptions) -> BuiltWorld {
+    let k = Kinematics::new(params, initial);
+    let mut world = PhysicsWorld::new();
+    world.gravity = DVec3::new(0.0, 0.0, params.gravity);
+    let ip = &mut world.integration_parameters;
+    ip.num_solver_iterations = options.substeps.max(1);
+    ip.num_internal_stabilization_iterations = options.stabilization_iterations;
+    ip.num_internal_pgs_iterations = options.pgs_iterations.max(1);
+
+    let uav_body = RigidBodyBuilder::dynamic()
+        .translation(to_glam(&initial.uav_position()))
+        .linvel(to_glam(&initial.uav_velocity()))
+        .angvel(to_glam(&(k.rotation * k.body_rate)))
+        .additional_mass_properties(MassProperties::new(
+            DVec3::ZERO,
+            params.uav_mass,
+            to_glam(&params.uav_inertia),
+        ))
+        .can_sleep(false)
+        .linear_damping(0.0)
+        .angular_damping(0.0)
+        .build();
+    let mut uav_body = uav_body;
+    uav_body.set_rotation(rotation_to_quat(&k.rotation), true);
+
+    // The load swings about the hook: its angular velocity is the cable's, n × ṅ.
+    let n = k.cable_direction;
+    let n_dot = k.swing_jacobian * initial.swing_rates();
+    let load_body = RigidBodyBuilder::dynamic()
+        .translation(to_glam(&k.load_position))
+        .linvel(to_glam(&k.load_velocity))
+        .angvel(to_glam(&n.cross(&n_dot)))
+        .additional_mass_properties(MassProperties::new(
+            DVec3::ZERO,
+            params.load_mass,
+            DVec3::splat(params.load_inertia),
+        ))
+        .can_sleep(false)
+        .linear_damping(0.0)
+        .angular_damping(0.0)
+        .build();
+
+    let uav = world.bodies.insert(uav_body);
+    let load = world.bodies.insert(load_body);
+    let hook_local = to_glam(&params.suspension_point);
+    let (cable, load_anchor) = match options.cable {
+        CableKind::Spherical => {
+            // Anchor on the load at −l n (load frame = world frame at t = 0).
+            let anchor = -n * params.cable_length;
+            let joint = SphericalJointBuilder::new()
+                .local_anchor1(hook_local)
+                .local_anchor2(to_glam(&anchor))
+                .contacts_enabled(false);
+            (world.impulse_joints.insert(uav, load, joint, true), anchor)
+        }
+        CableKind::Rope => {
+            let joint = RopeJointBuilder::new(params.cable_length)
+                .local_anchor1(hook_local)
+                .local_anchor2(DVec3::ZERO)
+                .contacts_enabled(false);
+            (
+                world.impulse_joints.insert(uav, load, joint, true),
+                Vector3::zeros(),
+            )
+        }
+    };
+    BuiltWorld {
+        world,
+        uav,
+        load,
+        cable,
+        load_anchor,
+    }
 }
 
 /// Linear and angular (world) velocities of both bodies as rapier holds them.
@@ -148,66 +301,13 @@ impl RapierPlant {
     /// Builds the world at `initial` (NED gravity, no colliders, nothing can sleep).
     pub fn new(params: Params, initial: State, options: RapierOptions) -> Self {
         let k = Kinematics::new(&params, &initial);
-        let mut world = PhysicsWorld::new();
-        world.gravity = DVec3::new(0.0, 0.0, params.gravity);
-        let ip = &mut world.integration_parameters;
-        ip.num_solver_iterations = options.substeps.max(1);
-        ip.num_internal_stabilization_iterations = options.stabilization_iterations;
-        ip.num_internal_pgs_iterations = options.pgs_iterations.max(1);
-
-        let uav_body = RigidBodyBuilder::dynamic()
-            .translation(to_glam(&initial.uav_position()))
-            .linvel(to_glam(&initial.uav_velocity()))
-            .angvel(to_glam(&(k.rotation * k.body_rate)))
-            .additional_mass_properties(MassProperties::new(
-                DVec3::ZERO,
-                params.uav_mass,
-                to_glam(&params.uav_inertia),
-            ))
-            .can_sleep(false)
-            .linear_damping(0.0)
-            .angular_damping(0.0)
-            .build();
-        let mut uav_body = uav_body;
-        uav_body.set_rotation(rotation_to_quat(&k.rotation), true);
-
-        // The load swings about the hook: its angular velocity is the cable's, n × ṅ.
-        let n = k.cable_direction;
-        let n_dot = k.swing_jacobian * initial.swing_rates();
-        let load_body = RigidBodyBuilder::dynamic()
-            .translation(to_glam(&k.load_position))
-            .linvel(to_glam(&k.load_velocity))
-            .angvel(to_glam(&n.cross(&n_dot)))
-            .additional_mass_properties(MassProperties::new(
-                DVec3::ZERO,
-                params.load_mass,
-                DVec3::splat(params.load_inertia),
-            ))
-            .can_sleep(false)
-            .linear_damping(0.0)
-            .angular_damping(0.0)
-            .build();
-
-        let uav = world.bodies.insert(uav_body);
-        let load = world.bodies.insert(load_body);
-        let hook_local = to_glam(&params.suspension_point);
-        let cable = match options.cable {
-            CableKind::Spherical => {
-                // Anchor on the load at −l n (load frame = world frame at t = 0).
-                let joint = SphericalJointBuilder::new()
-                    .local_anchor1(hook_local)
-                    .local_anchor2(to_glam(&(-n * params.cable_length)))
-                    .contacts_enabled(false);
-                world.impulse_joints.insert(uav, load, joint, true)
-            }
-            CableKind::Rope => {
-                let joint = RopeJointBuilder::new(params.cable_length)
-                    .local_anchor1(hook_local)
-                    .local_anchor2(DVec3::ZERO)
-                    .contacts_enabled(false);
-                world.impulse_joints.insert(uav, load, joint, true)
-            }
-        };
+        let BuiltWorld {
+            world,
+            uav,
+            load,
+            cable,
+            load_anchor,
+        } = build_world(&params, &initial, &options);
 
         // No step has happened yet: take the tension at t = 0 from the model at zero input.
         let zero = PlantInput::default();
@@ -217,6 +317,13 @@ impl RapierPlant {
             .map(|qdd| model::tension(&params, &k, &qdd, &zero.external))
             .unwrap_or_else(|_| Vector3::repeat(f64::NAN));
 
+        let engine = EngineUse {
+            per_thread: false,
+            plain: true,
+            primed: false,
+            key: engine_key(&params, &options, &load_anchor),
+            initial,
+        };
         let mut plant = Self {
             last_yaw: initial.q[5],
             reported: initial,
@@ -232,6 +339,7 @@ impl RapierPlant {
             time: 0.0,
             previous: None,
             attach_at: None,
+            engine,
         };
         plant.reported = plant.read_state();
         plant
@@ -252,6 +360,7 @@ impl RapierPlant {
         self.world
             .impulse_joints
             .insert(ground, self.uav, joint, true);
+        self.engine.plain = false;
         self.reported = self.read_state();
         self
     }
@@ -262,6 +371,7 @@ impl RapierPlant {
     pub fn with_load_attached_at(mut self, t: f64) -> Self {
         if t > 0.0 {
             self.attach_at = Some(t);
+            self.engine.plain = false;
             self.world.bodies[self.load].set_enabled(false);
             if let Some(j) = self.world.impulse_joints.get_mut(self.cable, false) {
                 j.data.set_enabled(false);
@@ -269,6 +379,97 @@ impl RapierPlant {
         }
         self.reported = self.read_state();
         self
+    }
+
+    /// Steps through one rapier world per thread instead of the plant's own, when the plant's
+    /// world is as [`Self::new`] builds it (no roll bench, no load hung later; otherwise it
+    /// keeps stepping its own). For many plants stepped in turn on a thread, as a vector
+    /// environment's are: each own world holds ~46 kB that a step walks through, so a few
+    /// hundred of them overflow the caches and every step waits on memory, where one world
+    /// per thread stays in cache and each plant's step only copies its bodies' motion in and
+    /// out (docs/rapier.md 5). A step reads nothing else of a world of the same construction,
+    /// so the trajectory is bit for bit the own world's (`tests/plants.rs`).
+    pub fn with_engine_per_thread(mut self) -> Self {
+        self.engine.per_thread = true;
+        self
+    }
+
+    /// One step of the engine: the plant's own world, or (see
+    /// [`Self::with_engine_per_thread`]) the thread's shared world with this world's motion
+    /// copied in and back.
+    fn engine_step(&mut self) {
+        // The first step is always the own world's: rapier derives a body's mass properties
+        // from its builder at its world's first step, and a copy carries only derived values.
+        if !(self.engine.per_thread && self.engine.plain && self.engine.primed) {
+            self.world.step();
+            self.engine.primed = true;
+            return;
+        }
+        let stepped = SHARED_ENGINE.with(|cell| {
+            let mut slot = cell.borrow_mut();
+            if slot.as_ref().is_none_or(|e| e.key != self.engine.key) {
+                let mut b = build_world(&self.params, &self.engine.initial, &self.options);
+                // Its first step derives the mass properties; the copy below replaces its motion.
+                b.world.integration_parameters = self.world.integration_parameters;
+                b.world.step();
+                *slot = Some(SharedEngine {
+                    key: self.engine.key,
+                    world: b.world,
+                });
+            }
+            let shared = &mut slot.as_mut().expect("just filled").world;
+            // The key fixes every number of the world but the bodies' motion, the step length
+            // and the joints' impulses; the impulses are read only as a warm start, which is
+            // off unless asked for (`IntegrationParameters::warmstart_joints`).
+            let warm_joints = self.world.integration_parameters.warmstart_joints;
+            let (uav, load, cable) = (self.uav, self.load, self.cable);
+            let copied =
+                shared
+                    .bodies
+                    .copy_motion_untracked(uav, &self.world.bodies[uav])
+                    && shared
+                        .bodies
+                        .copy_motion_untracked(load, &self.world.bodies[load])
+                    && (!warm_joints
+                        || self.world.impulse_joints.get(cable).is_some_and(|j| {
+                            shared.impulse_joints.copy_impulses_untracked(cable, j)
+                        }));
+            if !copied {
+                // Not the structure the key promised: never step a mismatched world.
+                *slot = None;
+                return false;
+            }
+            shared.integration_parameters.dt = self.world.integration_parameters.dt;
+            shared.integration_parameters.warmstart_joints = warm_joints;
+            shared.step();
+            if !shared.quarantine().is_empty() {
+                // The step diverged and rapier set a body aside. The own world still holds the
+                // motion from before the step: step it there instead, as an own-world plant
+                // would (quarantine included), and start the next plant on a fresh world.
+                *slot = None;
+                return false;
+            }
+            // Cannot decline: the copy in checked that the bodies agree in type, enabled state
+            // and mass properties (a symmetric relation), and a step without quarantine
+            // changes none of them.
+            let back = self
+                .world
+                .bodies
+                .copy_motion_untracked(uav, &shared.bodies[uav])
+                && self
+                    .world
+                    .bodies
+                    .copy_motion_untracked(load, &shared.bodies[load])
+                && (!warm_joints
+                    || shared.impulse_joints.get(cable).is_some_and(|j| {
+                        self.world.impulse_joints.copy_impulses_untracked(cable, j)
+                    }));
+            debug_assert!(back, "a rapier world declined its twin's motion");
+            true
+        });
+        if !stepped {
+            self.world.step();
+        }
     }
 
     /// Hook position and velocity (world) from the raw body state.
@@ -414,7 +615,7 @@ impl RapierPlant {
             *self.world.bodies[self.load].position(),
         );
         self.apply_forces(input, dt, v0.uav_ang);
-        self.world.step();
+        self.engine_step();
         let v1 = self.raw_velocities();
         self.world.bodies[self.uav].set_position(poses.0, true);
         self.world.bodies[self.load].set_position(poses.1, true);
@@ -544,7 +745,7 @@ impl Plant for RapierPlant {
             let v0 = v1;
             let raw0 = self.raw_velocities();
             let (f_uav, t_uav) = self.apply_forces(input, h, v0.uav_ang);
-            self.world.step();
+            self.engine_step();
             self.previous = Some((raw0, h));
             v1 = self.velocities();
             // Work of the held forces over the engine step: trapezoidal rule on their power.
