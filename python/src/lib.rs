@@ -943,22 +943,70 @@ fn rust_closed_loop_rate(
         plant: plant_kind(plant, sc)?,
         ..RunOptions::of(sc)
     };
+    py.detach(|| closed_loop_steps(sc, &o, seconds).map(|(n, t)| n as f64 / t))
+        .map_err(SimulationError::new_err)
+}
+
+/// Summed steps per second of `threads` independent copies of the closed loop of
+/// [`rust_closed_loop_rate`], each on its own thread, timed together: what the machine's cores
+/// give for work that shares nothing, the ceiling of any batch.
+#[pyfunction]
+#[pyo3(signature = (scenario, threads=2, plant=None, seconds=0.5))]
+fn rust_closed_loop_threads_rate(
+    py: Python<'_>,
+    scenario: &PyScenario,
+    threads: usize,
+    plant: Option<&str>,
+    seconds: f64,
+) -> PyResult<f64> {
+    if threads == 0 || threads > 1024 {
+        return Err(PyValueError::new_err(format!(
+            "threads: {threads} is outside 1..=1024"
+        )));
+    }
+    let sc = &scenario.inner;
+    let o = RunOptions {
+        plant: plant_kind(plant, sc)?,
+        ..RunOptions::of(sc)
+    };
     py.detach(|| -> Result<f64, String> {
-        let mut run = assemble::run(sc, &o).map_err(|e| e.to_string())?;
-        let t0 = std::time::Instant::now();
-        let mut steps = 0u64;
-        while t0.elapsed().as_secs_f64() < seconds {
-            for _ in 0..1000 {
-                if run.step_index() >= run.timing.steps {
-                    run = assemble::run(sc, &o).map_err(|e| e.to_string())?;
-                }
-                run.step().map_err(|e| e.to_string())?;
-                steps += 1;
-            }
+        let each: Vec<Result<(u64, f64), String>> = std::thread::scope(|s| {
+            let handles: Vec<_> = (0..threads)
+                .map(|_| s.spawn(|| closed_loop_steps(sc, &o, seconds)))
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| {
+                    h.join()
+                        .unwrap_or_else(|_| Err("a timing thread panicked".into()))
+                })
+                .collect()
+        });
+        let mut rate = 0.0;
+        for r in each {
+            let (n, t) = r?;
+            rate += n as f64 / t;
         }
-        Ok(steps as f64 / t0.elapsed().as_secs_f64())
+        Ok(rate)
     })
     .map_err(SimulationError::new_err)
+}
+
+/// Steps of the closed loop of `sc` taken in at least `seconds`, and the seconds they took.
+fn closed_loop_steps(sc: &Scenario, o: &RunOptions, seconds: f64) -> Result<(u64, f64), String> {
+    let mut run = assemble::run(sc, o).map_err(|e| e.to_string())?;
+    let t0 = std::time::Instant::now();
+    let mut steps = 0u64;
+    while t0.elapsed().as_secs_f64() < seconds {
+        for _ in 0..1000 {
+            if run.step_index() >= run.timing.steps {
+                run = assemble::run(sc, o).map_err(|e| e.to_string())?;
+            }
+            run.step().map_err(|e| e.to_string())?;
+            steps += 1;
+        }
+    }
+    Ok((steps, t0.elapsed().as_secs_f64()))
 }
 
 /// Environment steps per second of a batch of `num_envs` episodes stepped from Rust alone
@@ -1070,6 +1118,7 @@ fn _uosl(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyBatch>()?;
     m.add_function(wrap_pyfunction!(observation_layout, m)?)?;
     m.add_function(wrap_pyfunction!(rust_closed_loop_rate, m)?)?;
+    m.add_function(wrap_pyfunction!(rust_closed_loop_threads_rate, m)?)?;
     m.add_function(wrap_pyfunction!(rust_batch_rate, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_jobs, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_run_job, m)?)?;

@@ -310,7 +310,15 @@ def test_bench_runs():
     import json
     rows = json.loads(out.stdout)
     assert {r["what"] for r in rows} >= {"Rust closed loop (1 thread)", "SlungLoadEnv.step"}
+    assert any(r["what"].startswith("Rust closed loop x") for r in rows)
     assert all(r["steps_per_s"] > 0 for r in rows)
+
+
+def test_the_cores_ceiling_checks_its_thread_count():
+    sc = uosl.load_scenario(uosl.bundled_scenario("hover_swing"), set={"plant.kind": "analytic"})
+    assert uosl._uosl.rust_closed_loop_threads_rate(sc, 2, "analytic", 0.02) > 0
+    with pytest.raises(ValueError, match="threads"):
+        uosl._uosl.rust_closed_loop_threads_rate(sc, 0, "analytic", 0.02)
 
 
 def test_examples_run():

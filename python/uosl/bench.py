@@ -6,6 +6,9 @@ so one agent step is one plant step):
 
 - ``Rust closed loop (1 thread)``: the scenario's whole loop in Rust (the proposed controller,
   sensors, motors, plant), the reference of the ratio column;
+- ``Rust closed loop xN (N threads, nothing shared)``: N independent copies of that loop, one per
+  core (N = the machine's CPU count), summed: what the cores give for work that shares nothing,
+  the ceiling of any batch on this machine at the time of the run;
 - ``Simulator.step``: one plant step from Python with rotor thrusts;
 - ``SlungLoadEnv.step``: one agent step of one environment (default action, rotor thrusts at
   hover; an episode that ends is reset, as in training);
@@ -24,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 
@@ -92,6 +96,17 @@ def run(plants=("analytic", "rapier"), sizes=(16, 64, 256), min_s: float = 1.0, 
             rate, ratio, refs = _paired(step, reference, min_s, batch)
             all_refs.extend(refs)
             here.append((what, rate, ratio))
+
+        # The machine's ceiling for the batches: independent closed loops, one per core.
+        threads = os.cpu_count() or 1
+        refs, rates = [], []
+        for _ in range(PASSES):
+            refs.append(reference(min_s / PASSES))
+            rates.append(_uosl.rust_closed_loop_threads_rate(sc, threads, plant, min_s / PASSES))
+        all_refs.extend(refs)
+        here.append((f"Rust closed loop x{threads} ({threads} threads, nothing shared)",
+                     float(np.median(rates)),
+                     float(np.median([r / f for r, f in zip(rates, refs)]))))
 
         sim = Simulator(sc, plant=plant)
 
