@@ -43,6 +43,14 @@ pub struct RunOptions {
 }
 
 impl RunOptions {
+    /// How the run uses its plant: a single run steps its own rapier world.
+    fn plant_use(&self) -> PlantUse {
+        PlantUse {
+            input_work: self.input_work,
+            engine_per_thread: false,
+        }
+    }
+
     /// The scenario's own settings.
     pub fn of(sc: &Scenario) -> Self {
         Self {
@@ -423,14 +431,7 @@ pub fn run(sc: &Scenario, o: &RunOptions) -> Result<Run, AssembleError> {
         .map_err(|e| AssembleError::Options(format!("{}: {e}", sc.file.display())))?;
     let driver = driver(sc, o.controller, o.dt)?;
     Ok(Run::new(
-        plant_with(
-            sc,
-            o.plant,
-            PlantUse {
-                input_work: o.input_work,
-                engine_per_thread: false,
-            },
-        )?,
+        plant_with(sc, o.plant, o.plant_use())?,
         driver,
         environment(sc),
         timing,
@@ -456,14 +457,7 @@ pub fn run_with_controller(
     }
     let driver = driver_with(sc, Some(Chosen::Custom(controller)), o.dt)?;
     Ok(Run::new(
-        plant_with(
-            sc,
-            o.plant,
-            PlantUse {
-                input_work: o.input_work,
-                engine_per_thread: false,
-            },
-        )?,
+        plant_with(sc, o.plant, o.plant_use())?,
         driver,
         environment(sc),
         timing,
