@@ -13,7 +13,7 @@ pub use reward::RewardWeights;
 
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
-use rayon::prelude::*;
+use std::sync::Mutex;
 
 use crate::drive::{ActionKind, AgentDriver};
 use crate::model::State;
@@ -423,13 +423,25 @@ impl EpisodeBatch {
             _ => seed,
         };
         self.started = true;
-        let results: Vec<Result<(), EpisodeError>> = self
+        let mut results: Vec<Result<(), EpisodeError>> = Vec::new();
+        results.resize_with(self.episodes.len(), || Ok(()));
+        let chunks = self
             .episodes
-            .par_iter_mut()
-            .zip(obs.par_chunks_mut(OBSERVATION_DIM))
-            .enumerate()
-            .map(|(i, (e, o))| e.reset(seed.map(|s| s.wrapping_add(i as u64)), o))
-            .collect();
+            .chunks_mut(CHUNK)
+            .zip(obs.chunks_mut(CHUNK * OBSERVATION_DIM))
+            .zip(results.chunks_mut(CHUNK))
+            .enumerate();
+        in_place_chunks(chunks, |(c, ((eps, obs), res))| {
+            for (j, ((e, o), r)) in eps
+                .iter_mut()
+                .zip(obs.chunks_mut(OBSERVATION_DIM))
+                .zip(res)
+                .enumerate()
+            {
+                let i = c * CHUNK + j;
+                *r = e.reset(seed.map(|s| s.wrapping_add(i as u64)), o);
+            }
+        });
         self.autoreset.iter_mut().for_each(|a| *a = false);
         results.into_iter().collect()
     }
@@ -460,20 +472,30 @@ impl EpisodeBatch {
                 )));
             }
         }
-        let results: Vec<Result<StepOutcome, EpisodeError>> = self
+        let mut results: Vec<Result<StepOutcome, EpisodeError>> = Vec::new();
+        results.resize_with(n, || Ok(StepOutcome::default()));
+        let chunks = self
             .episodes
-            .par_iter_mut()
-            .zip(self.autoreset.par_iter())
-            .zip(actions.par_chunks(ACTION_DIM))
-            .zip(obs.par_chunks_mut(OBSERVATION_DIM))
-            .map(|(((e, &reset), a), o)| {
-                if reset {
+            .chunks_mut(CHUNK)
+            .zip(self.autoreset.chunks(CHUNK))
+            .zip(actions.chunks(CHUNK * ACTION_DIM))
+            .zip(obs.chunks_mut(CHUNK * OBSERVATION_DIM))
+            .zip(results.chunks_mut(CHUNK));
+        in_place_chunks(chunks, |((((eps, resets), acts), obs), res)| {
+            for ((((e, &reset), a), o), r) in eps
+                .iter_mut()
+                .zip(resets)
+                .zip(acts.chunks(ACTION_DIM))
+                .zip(obs.chunks_mut(OBSERVATION_DIM))
+                .zip(res)
+            {
+                *r = if reset {
                     e.reset(None, o).map(|_| StepOutcome::default())
                 } else {
                     e.step(a, o, None)
-                }
-            })
-            .collect();
+                };
+            }
+        });
         let mut out = Vec::with_capacity(n);
         for (i, r) in results.into_iter().enumerate() {
             let r = r?;
@@ -487,4 +509,38 @@ impl EpisodeBatch {
     pub fn pending_resets(&self) -> &[bool] {
         &self.autoreset
     }
+}
+
+/// Episodes per chunk that a thread takes at a time in [`in_place_chunks`]: small enough to
+/// balance two cores of unequal speed, large enough that taking one is rare.
+const CHUNK: usize = 4;
+
+/// Calls `f` on every item of `items`, on the calling thread and on `n - 1` tasks of the
+/// current rayon pool (`n` its thread count), each taking the next item in turn. The calling
+/// thread works instead of waiting: called from outside the pool (Python's thread), a step
+/// wakes one worker, not two in a row, and never waits for the first to start. Which thread
+/// takes an item changes nothing of its result (each episode is stepped alone).
+fn in_place_chunks<I, F>(items: I, f: F)
+where
+    I: Iterator + Send,
+    I::Item: Send,
+    F: Fn(I::Item) + Sync,
+{
+    let items = Mutex::new(items);
+    let work = || loop {
+        // A panic in `f` happens outside the lock, so the lock is never poisoned by one;
+        // if it were, the items are still a valid iterator.
+        let next = items.lock().unwrap_or_else(|p| p.into_inner()).next();
+        match next {
+            Some(item) => f(item),
+            None => break,
+        }
+    };
+    let helpers = rayon::current_num_threads().saturating_sub(1);
+    rayon::in_place_scope(|s| {
+        for _ in 0..helpers {
+            s.spawn(|_| work());
+        }
+        work();
+    });
 }
