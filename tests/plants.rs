@@ -367,3 +367,49 @@ fn plants_sharing_an_engine_world_step_as_on_their_own() {
         "the ropes went slack for {slack_steps} steps"
     );
 }
+
+/// A plant on one engine world per thread whose forces overflow (thrusts summed past f64's
+/// range, so the untracked setter declines and rapier quarantines the bodies) falls back to
+/// its own world and reports what a plant on its own world reports, step for step; the plants
+/// stepped after it on the same thread are unaffected.
+#[test]
+fn a_shared_plant_that_overflows_falls_back_to_its_own_world() {
+    let p = paper_params();
+    let (s0, trim) = uosl::plant::trimmed_hover(&p, 10.0);
+    let mut pairs: Vec<(RapierPlant, RapierPlant)> = (0..3)
+        .map(|_| {
+            let o = RapierOptions::default();
+            (
+                RapierPlant::new(p.clone(), s0, o),
+                RapierPlant::new(p.clone(), s0, o).with_engine_per_thread(),
+            )
+        })
+        .collect();
+    let mut overflow = trim;
+    overflow.rotor_thrusts = [f64::MAX; 4];
+    let mut stopped = [false; 3];
+    let mut outcomes = Vec::new();
+    for k in 0..60 {
+        for (i, (own, shared)) in pairs.iter_mut().enumerate() {
+            if stopped[i] {
+                continue;
+            }
+            let input = if i == 1 && k == 30 { &overflow } else { &trim };
+            let a = own.step(input, 1e-3).map_err(|e| e.to_string());
+            let b = shared.step(input, 1e-3).map_err(|e| e.to_string());
+            assert_eq!(a, b, "plant {i}, step {k}");
+            assert_eq!(
+                reported_bits(own),
+                reported_bits(shared),
+                "plant {i}, step {k}"
+            );
+            if i == 1 && k == 30 {
+                outcomes.push(a.clone());
+            }
+            stopped[i] = a.is_err();
+        }
+    }
+    // The overflowing step did not pass unnoticed, and the others flew on.
+    assert!(outcomes[0].is_err(), "{outcomes:?}");
+    assert_eq!(stopped, [false, true, false]);
+}

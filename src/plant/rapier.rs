@@ -7,8 +7,8 @@
 use nalgebra::{Matrix3, Vector2, Vector3};
 use rapier3d_f64::math::{Matrix as DMat3, Pose, Rotation as DQuat, Vector as DVec3};
 use rapier3d_f64::prelude::{
-    ImpulseJointHandle, MassProperties, PhysicsWorld, RevoluteJointBuilder, RigidBodyBuilder,
-    RigidBodyHandle, RigidBodySet, RopeJointBuilder, SphericalJointBuilder,
+    ImpulseJointHandle, MassProperties, PhysicsWorld, RevoluteJointBuilder, RigidBody,
+    RigidBodyBuilder, RigidBodyHandle, RigidBodySet, RopeJointBuilder, SphericalJointBuilder,
 };
 use serde::{Deserialize, Serialize};
 
@@ -103,6 +103,11 @@ pub struct RapierPlant {
     /// How the world was built, and whether its steps may go through the thread's shared
     /// world (see [`RapierPlant::with_engine_per_thread`]).
     engine: EngineUse,
+    /// The two bodies (UAV, load) while the plant steps through the thread's world: their
+    /// state is kept here, next to the plant's other numbers, and the own world's bodies are
+    /// left as they were until the own world is needed again ([`RapierPlant::own_world`]).
+    /// `None`: the own world's bodies are the plant's.
+    held: Option<[RigidBody; 2]>,
 }
 
 /// What builds a rapier world of this plant, and whether it may step in a shared world.
@@ -340,6 +345,7 @@ impl RapierPlant {
             previous: None,
             attach_at: None,
             engine,
+            held: None,
         };
         plant.reported = plant.read_state();
         plant
@@ -348,18 +354,17 @@ impl RapierPlant {
     /// Mounts the UAV on a revolute joint to the ground about its body x axis through the CoM
     /// (the paper's roll test bench, E2). The UAV's initial pose is the bench's frame.
     pub fn with_roll_bench(mut self) -> Self {
-        let pose = *self.world.bodies[self.uav].position();
-        let ground = self
-            .world
+        let uav = self.uav;
+        let world = self.own_world();
+        let pose = *world.bodies[uav].position();
+        let ground = world
             .bodies
             .insert(RigidBodyBuilder::fixed().pose(pose).build());
         let joint = RevoluteJointBuilder::new(DVec3::X)
             .local_anchor1(DVec3::ZERO)
             .local_anchor2(DVec3::ZERO)
             .contacts_enabled(false);
-        self.world
-            .impulse_joints
-            .insert(ground, self.uav, joint, true);
+        world.impulse_joints.insert(ground, uav, joint, true);
         self.engine.plain = false;
         self.reported = self.read_state();
         self
@@ -372,8 +377,10 @@ impl RapierPlant {
         if t > 0.0 {
             self.attach_at = Some(t);
             self.engine.plain = false;
-            self.world.bodies[self.load].set_enabled(false);
-            if let Some(j) = self.world.impulse_joints.get_mut(self.cable, false) {
+            let (load, cable) = (self.load, self.cable);
+            let world = self.own_world();
+            world.bodies[load].set_enabled(false);
+            if let Some(j) = world.impulse_joints.get_mut(cable, false) {
                 j.data.set_enabled(false);
             }
         }
@@ -401,80 +408,109 @@ impl RapierPlant {
         // The first step is always the own world's: rapier derives a body's mass properties
         // from its builder at its world's first step, and a copy carries only derived values.
         if !(self.engine.per_thread && self.engine.plain && self.engine.primed) {
-            self.world.step();
+            self.own_world().step();
             self.engine.primed = true;
             return;
         }
-        let stepped = SHARED_ENGINE.with(|cell| {
-            let mut slot = cell.borrow_mut();
-            if slot.as_ref().is_none_or(|e| e.key != self.engine.key) {
-                let mut b = build_world(&self.params, &self.engine.initial, &self.options);
-                // Its first step derives the mass properties; the copy below replaces its motion.
-                b.world.integration_parameters = self.world.integration_parameters;
-                b.world.step();
-                *slot = Some(SharedEngine {
-                    key: self.engine.key,
-                    world: b.world,
-                });
-            }
-            let shared = &mut slot.as_mut().expect("just filled").world;
-            // The key fixes every number of the world but the bodies' motion, the step length
-            // and the joints' impulses; the impulses are read only as a warm start, which is
-            // off unless asked for (`IntegrationParameters::warmstart_joints`).
-            let warm_joints = self.world.integration_parameters.warmstart_joints;
-            let (uav, load, cable) = (self.uav, self.load, self.cable);
-            let copied =
-                shared
-                    .bodies
-                    .copy_motion_untracked(uav, &self.world.bodies[uav])
-                    && shared
-                        .bodies
-                        .copy_motion_untracked(load, &self.world.bodies[load])
+        let (uav, load, cable) = (self.uav, self.load, self.cable);
+        let [uav_body, load_body] = self.held.get_or_insert_with(|| {
+            [
+                self.world.bodies[uav].clone(),
+                self.world.bodies[load].clone(),
+            ]
+        });
+        let world = &mut self.world;
+        let (params, options, engine) = (&self.params, &self.options, &self.engine);
+        let stepped =
+            SHARED_ENGINE.with(|cell| {
+                let mut slot = cell.borrow_mut();
+                if slot.as_ref().is_none_or(|e| e.key != engine.key) {
+                    let mut b = build_world(params, &engine.initial, options);
+                    // Its first step derives the mass properties; the copy below replaces its motion.
+                    b.world.integration_parameters = world.integration_parameters;
+                    b.world.step();
+                    *slot = Some(SharedEngine {
+                        key: engine.key,
+                        world: b.world,
+                    });
+                }
+                let shared = &mut slot.as_mut().expect("just filled").world;
+                // The key fixes every number of the world but the bodies' motion, the step length
+                // and the joints' impulses; the impulses are read only as a warm start, which is
+                // off unless asked for (`IntegrationParameters::warmstart_joints`).
+                let warm_joints = world.integration_parameters.warmstart_joints;
+                let copied = shared.bodies.copy_motion_untracked(uav, uav_body)
+                    && shared.bodies.copy_motion_untracked(load, load_body)
                     && (!warm_joints
-                        || self.world.impulse_joints.get(cable).is_some_and(|j| {
+                        || world.impulse_joints.get(cable).is_some_and(|j| {
                             shared.impulse_joints.copy_impulses_untracked(cable, j)
                         }));
-            if !copied {
-                // Not the structure the key promised: never step a mismatched world.
-                *slot = None;
-                return false;
-            }
-            shared.integration_parameters.dt = self.world.integration_parameters.dt;
-            shared.integration_parameters.warmstart_joints = warm_joints;
-            shared.step();
-            if !shared.quarantine().is_empty() {
-                // The step diverged and rapier set a body aside. The own world still holds the
-                // motion from before the step: step it there instead, as an own-world plant
-                // would (quarantine included), and start the next plant on a fresh world.
-                *slot = None;
-                return false;
-            }
-            // Cannot decline: the copy in checked that the bodies agree in type, enabled state
-            // and mass properties (a symmetric relation), and a step without quarantine
-            // changes none of them.
-            let back = self
-                .world
-                .bodies
-                .copy_motion_untracked(uav, &shared.bodies[uav])
-                && self
-                    .world
-                    .bodies
-                    .copy_motion_untracked(load, &shared.bodies[load])
-                && (!warm_joints
-                    || shared.impulse_joints.get(cable).is_some_and(|j| {
-                        self.world.impulse_joints.copy_impulses_untracked(cable, j)
-                    }));
-            debug_assert!(back, "a rapier world declined its twin's motion");
-            true
-        });
+                if !copied {
+                    // Not the structure the key promised: never step a mismatched world.
+                    *slot = None;
+                    return false;
+                }
+                shared.integration_parameters.dt = world.integration_parameters.dt;
+                shared.integration_parameters.warmstart_joints = warm_joints;
+                shared.step();
+                if !shared.quarantine().is_empty() {
+                    // The step diverged and rapier set a body aside. The held bodies still have
+                    // the motion from before the step: step the own world from it instead, as an
+                    // own-world plant would (quarantine included), and start the next plant on a
+                    // fresh world.
+                    *slot = None;
+                    return false;
+                }
+                // Cannot decline: the copy in checked that the bodies agree in type, enabled state
+                // and mass properties (a symmetric relation), and a step without quarantine
+                // changes none of them.
+                let back = uav_body.copy_motion_from(&shared.bodies[uav])
+                    && load_body.copy_motion_from(&shared.bodies[load])
+                    && (!warm_joints
+                        || shared.impulse_joints.get(cable).is_some_and(|j| {
+                            world.impulse_joints.copy_impulses_untracked(cable, j)
+                        }));
+                debug_assert!(back, "a rapier body declined its twin's motion");
+                true
+            });
         if !stepped {
-            self.world.step();
+            self.own_world().step();
+        }
+    }
+
+    /// The plant's own world, holding the plant's bodies again: the held bodies' motion (see
+    /// `held`) is copied back into it first. For what the thread's world is not for: a change
+    /// of structure, a user change of the bodies, a step that cannot go through it.
+    fn own_world(&mut self) -> &mut PhysicsWorld {
+        if let Some([uav, load]) = self.held.take() {
+            // Cannot decline: the held bodies are clones of these, and only motion has been
+            // copied into them since (from bodies that agree in structure, checked).
+            let synced = self.world.bodies.copy_motion_untracked(self.uav, &uav)
+                && self.world.bodies.copy_motion_untracked(self.load, &load);
+            debug_assert!(synced, "a rapier body declined its own held motion");
+        }
+        &mut self.world
+    }
+
+    /// The UAV's body, wherever the plant keeps it (see `held`).
+    fn uav_body(&self) -> &RigidBody {
+        match &self.held {
+            Some([uav, _]) => uav,
+            None => &self.world.bodies[self.uav],
+        }
+    }
+
+    /// The load's body, wherever the plant keeps it (see `held`).
+    fn load_body(&self) -> &RigidBody {
+        match &self.held {
+            Some([_, load]) => load,
+            None => &self.world.bodies[self.load],
         }
     }
 
     /// Hook position and velocity (world) from the raw body state.
     fn hook(&self) -> (Vector3<f64>, Vector3<f64>) {
-        let uav = &self.world.bodies[self.uav];
+        let uav = self.uav_body();
         let arm = quat_to_rotation(uav.rotation()) * self.params.suspension_point;
         let w = to_na(self.velocities().uav_ang);
         (
@@ -487,7 +523,10 @@ impl RapierPlant {
     fn attach_load(&mut self) {
         let (hook, hook_vel) = self.hook();
         let l = self.params.cable_length;
-        let load = &mut self.world.bodies[self.load];
+        let (load_handle, cable) = (self.load, self.cable);
+        let cable_kind = self.options.cable;
+        let world = self.own_world();
+        let load = &mut world.bodies[load_handle];
         load.set_enabled(true);
         load.set_position(
             Pose::from_parts(to_glam(&(hook + Vector3::z() * l)), DQuat::IDENTITY),
@@ -495,9 +534,9 @@ impl RapierPlant {
         );
         load.set_linvel(to_glam(&hook_vel), true);
         load.set_angvel(DVec3::ZERO, true);
-        if let Some(j) = self.world.impulse_joints.get_mut(self.cable, true) {
+        if let Some(j) = world.impulse_joints.get_mut(cable, true) {
             j.data.set_enabled(true);
-            if self.options.cable == CableKind::Spherical {
+            if cable_kind == CableKind::Spherical {
                 j.data.set_local_anchor2(DVec3::new(0.0, 0.0, -l));
             }
         }
@@ -507,8 +546,7 @@ impl RapierPlant {
     }
 
     fn raw_velocities(&self) -> BodyVelocities {
-        let uav = &self.world.bodies[self.uav];
-        let load = &self.world.bodies[self.load];
+        let (uav, load) = (self.uav_body(), self.load_body());
         BodyVelocities {
             uav_lin: uav.linvel(),
             uav_ang: uav.angvel(),
@@ -518,10 +556,12 @@ impl RapierPlant {
     }
 
     fn set_raw_velocities(&mut self, v: &BodyVelocities) {
-        let uav = &mut self.world.bodies[self.uav];
+        let (uav_handle, load_handle) = (self.uav, self.load);
+        let world = self.own_world();
+        let uav = &mut world.bodies[uav_handle];
         uav.set_linvel(v.uav_lin, true);
         uav.set_angvel(v.uav_ang, true);
-        let load = &mut self.world.bodies[self.load];
+        let load = &mut world.bodies[load_handle];
         load.set_linvel(v.load_lin, true);
         load.set_angvel(v.load_ang, true);
     }
@@ -555,7 +595,7 @@ impl RapierPlant {
         let p = &self.params;
         let mixer = p.mixer();
         let ext = &input.external;
-        let q_now = *self.world.bodies[self.uav].rotation();
+        let q_now = *self.uav_body().rotation();
         // Attitude at mid-step (see `RapierOptions::midpoint_forces`).
         let q_force = if self.options.midpoint_forces {
             (DQuat::from_scaled_axis(w_world * (0.5 * dt)) * q_now).normalize()
@@ -584,8 +624,16 @@ impl RapierPlant {
             torque = q_now * ((q_now.inverse() * in_mid) * inertia);
         }
         let f_load = to_glam(&ext.load_force);
-        Self::set_user_wrench(&mut self.world.bodies, self.uav, force, torque);
-        Self::set_user_wrench(&mut self.world.bodies, self.load, f_load, DVec3::ZERO);
+        let held = self.held.as_mut().is_some_and(|[uav, load]| {
+            uav.set_user_force_and_torque_untracked(force, torque)
+                && load.set_user_force_and_torque_untracked(f_load, DVec3::ZERO)
+        });
+        if !held {
+            let (uav, load) = (self.uav, self.load);
+            let world = self.own_world();
+            Self::set_user_wrench(&mut world.bodies, uav, force, torque);
+            Self::set_user_wrench(&mut world.bodies, load, f_load, DVec3::ZERO);
+        }
         (force, torque)
     }
 
@@ -610,15 +658,14 @@ impl RapierPlant {
     /// a trial step of the engine itself (then undone).
     fn stagger_initial_velocities(&mut self, input: &PlantInput, dt: f64) {
         let v0 = self.raw_velocities();
-        let poses = (
-            *self.world.bodies[self.uav].position(),
-            *self.world.bodies[self.load].position(),
-        );
+        let poses = (*self.uav_body().position(), *self.load_body().position());
         self.apply_forces(input, dt, v0.uav_ang);
         self.engine_step();
         let v1 = self.raw_velocities();
-        self.world.bodies[self.uav].set_position(poses.0, true);
-        self.world.bodies[self.load].set_position(poses.1, true);
+        let (uav, load) = (self.uav, self.load);
+        let world = self.own_world();
+        world.bodies[uav].set_position(poses.0, true);
+        world.bodies[load].set_position(poses.1, true);
         let k = 0.5 * self.substep(dt) / dt;
         let shifted = v0.map2(&v1, |a, b| a - (b - a) * k);
         self.set_raw_velocities(&shifted);
@@ -628,8 +675,7 @@ impl RapierPlant {
     /// quaternion (ψ unwrapped against the last report), Euler rates from the body rates,
     /// swing angles and rates from the hook-to-load direction and relative velocity.
     fn read_state(&self) -> State {
-        let uav = &self.world.bodies[self.uav];
-        let load = &self.world.bodies[self.load];
+        let (uav, load) = (self.uav_body(), self.load_body());
         let r = quat_to_rotation(uav.rotation());
         let mut eta = euler_from_rotation(&r);
         eta.z = self.last_yaw + wrap_angle(eta.z - self.last_yaw);
@@ -678,14 +724,13 @@ impl RapierPlant {
 
     /// One bare engine step, nothing else (the reference cost in benchmarks).
     pub fn engine_step_only(&mut self) {
-        self.world.step();
+        self.own_world().step();
     }
 
     /// Distance between the hook on the UAV and the cable's anchor on the load [m]: the joint's
     /// constraint error (0 for an exact rigid link; for a rope it is the slack).
     pub fn joint_gap(&self) -> f64 {
-        let uav = &self.world.bodies[self.uav];
-        let load = &self.world.bodies[self.load];
+        let (uav, load) = (self.uav_body(), self.load_body());
         let joint = &self
             .world
             .impulse_joints
@@ -767,8 +812,7 @@ impl Plant for RapierPlant {
         self.steps += 1;
         self.time = self.steps as f64 * dt;
 
-        let uav = &self.world.bodies[self.uav];
-        let load = &self.world.bodies[self.load];
+        let (uav, load) = (self.uav_body(), self.load_body());
         let finite = uav.translation().is_finite()
             && uav.rotation().is_finite()
             && v1.uav_lin.is_finite()
@@ -806,7 +850,7 @@ impl Plant for RapierPlant {
 
     fn load_position(&self) -> Vector3<f64> {
         match self.attach_at {
-            None => to_na(self.world.bodies[self.load].translation()),
+            None => to_na(self.load_body().translation()),
             Some(_) => self.hook().0 + Vector3::z() * self.params.cable_length,
         }
     }
@@ -832,8 +876,7 @@ impl Plant for RapierPlant {
 
     fn energy_balance(&self) -> EnergyBalance {
         let p = &self.params;
-        let uav = &self.world.bodies[self.uav];
-        let load = &self.world.bodies[self.load];
+        let (uav, load) = (self.uav_body(), self.load_body());
         let vel = self.velocities();
         let r = quat_to_rotation(uav.rotation());
         let w = r.transpose() * to_na(vel.uav_ang);
