@@ -83,7 +83,12 @@ impl Default for RapierOptions {
 pub struct RapierPlant {
     params: Params,
     options: RapierOptions,
-    world: PhysicsWorld,
+    /// The plant's own world, boxed: 7 kB that a plant stepping through the thread's world
+    /// does not touch, kept out of the plant's own few cache lines.
+    world: Box<PhysicsWorld>,
+    /// The length of the engine steps of the current plant step [s] (what the own world's
+    /// `integration_parameters.dt` is set to before it steps).
+    engine_dt: f64,
     uav: RigidBodyHandle,
     load: RigidBodyHandle,
     cable: ImpulseJointHandle,
@@ -115,6 +120,9 @@ pub struct RapierPlant {
 struct EngineUse {
     /// Step through the thread's shared world.
     per_thread: bool,
+    /// The worlds' solver warm-starts joints (`IntegrationParameters::warmstart_joints`, as
+    /// built): then the joint's impulses are motion too.
+    warmstart_joints: bool,
     /// Built as [`RapierPlant::new`] builds it and never changed in structure since (no roll
     /// bench, no load hung later): only such a world has a twin built from its recipe.
     plain: bool,
@@ -323,18 +331,21 @@ impl RapierPlant {
             .unwrap_or_else(|_| Vector3::repeat(f64::NAN));
 
         let engine = EngineUse {
+            warmstart_joints: world.integration_parameters.warmstart_joints,
             per_thread: false,
             plain: true,
             primed: false,
             key: engine_key(&params, &options, &load_anchor),
             initial,
         };
+        let engine_dt = world.integration_parameters.dt;
         let mut plant = Self {
             last_yaw: initial.q[5],
             reported: initial,
             params,
             options,
-            world,
+            world: Box::new(world),
+            engine_dt,
             uav,
             load,
             cable,
@@ -408,7 +419,7 @@ impl RapierPlant {
         // The first step is always the own world's: rapier derives a body's mass properties
         // from its builder at its world's first step, and a copy carries only derived values.
         if !(self.engine.per_thread && self.engine.plain && self.engine.primed) {
-            self.own_world().step();
+            self.own_world_step();
             self.engine.primed = true;
             return;
         }
@@ -421,6 +432,7 @@ impl RapierPlant {
         });
         let world = &mut self.world;
         let (params, options, engine) = (&self.params, &self.options, &self.engine);
+        let engine_dt = self.engine_dt;
         let stepped =
             SHARED_ENGINE.with(|cell| {
                 let mut slot = cell.borrow_mut();
@@ -438,7 +450,7 @@ impl RapierPlant {
                 // The key fixes every number of the world but the bodies' motion, the step length
                 // and the joints' impulses; the impulses are read only as a warm start, which is
                 // off unless asked for (`IntegrationParameters::warmstart_joints`).
-                let warm_joints = world.integration_parameters.warmstart_joints;
+                let warm_joints = engine.warmstart_joints;
                 let copied = shared.bodies.copy_motion_untracked(uav, uav_body)
                     && shared.bodies.copy_motion_untracked(load, load_body)
                     && (!warm_joints
@@ -450,7 +462,7 @@ impl RapierPlant {
                     *slot = None;
                     return false;
                 }
-                shared.integration_parameters.dt = world.integration_parameters.dt;
+                shared.integration_parameters.dt = engine_dt;
                 shared.integration_parameters.warmstart_joints = warm_joints;
                 shared.step();
                 if !shared.quarantine().is_empty() {
@@ -474,8 +486,16 @@ impl RapierPlant {
                 true
             });
         if !stepped {
-            self.own_world().step();
+            self.own_world_step();
         }
+    }
+
+    /// One step of the own world (see [`Self::own_world`]) at the current engine step length.
+    fn own_world_step(&mut self) {
+        let dt = self.engine_dt;
+        let world = self.own_world();
+        world.integration_parameters.dt = dt;
+        world.step();
     }
 
     /// The plant's own world, holding the plant's bodies again: the held bodies' motion (see
@@ -568,11 +588,8 @@ impl RapierPlant {
 
     /// Substep length `h` [s].
     fn substep(&self, dt: f64) -> f64 {
-        dt / self
-            .world
-            .integration_parameters
-            .num_solver_iterations
-            .max(1) as f64
+        // The world's `num_solver_iterations` (see `build_world`), without touching the world.
+        dt / self.options.substeps.max(1) as f64
     }
 
     /// Velocities at the current time: the raw (half-substep-behind) ones moved forward by
@@ -774,7 +791,7 @@ impl Plant for RapierPlant {
         let before = self.reported;
         let n = self.options.engine_steps.max(1);
         let h = dt / n as f64;
-        self.world.integration_parameters.dt = h;
+        self.engine_dt = h;
         if self.attach_at.is_some_and(|t| self.time >= t - 1e-9) {
             self.attach_load();
         }
