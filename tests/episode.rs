@@ -175,6 +175,70 @@ fn batches_are_deterministic_whatever_the_thread_count() {
     }
 }
 
+/// A batch's rapier plants on one engine world per thread step their engines together, a
+/// chunk of episodes at a time in one world of the thread (`plant::step_engines_together`),
+/// where their structure is the same: here the spread moves only position and velocity, not the
+/// swing that sets the cable's anchor, so the plants group. Four plant steps per agent step
+/// (`controller.rate_hz` 250) go in lockstep, with autoresets; 10 episodes make chunks of 4, 4
+/// and 2. The batch is bit for bit the batch of plants on their own worlds, on one thread or
+/// two.
+#[test]
+fn rapier_plants_stepped_together_match_their_own_worlds() {
+    let sc = load(
+        "gust_step",
+        &[("duration", "0.12"), ("controller.rate_hz", "250")],
+    );
+    let n = 10;
+    let roll = |shared: bool| {
+        let mut o = options(PlantKind::Rapier, ActionKind::RotorThrusts);
+        o.engine_per_thread = shared;
+        o.spread.q[0] = 0.5;
+        o.spread.qdot[0] = 0.2;
+        o.spread.qdot[5] = 0.1;
+        let mut b = EpisodeBatch::new(
+            (0..n)
+                .map(|_| assemble::episode(&sc, &o).unwrap())
+                .collect(),
+        );
+        let mut obs = vec![0.0; n * OBSERVATION_DIM];
+        b.reset(Some(7), &mut obs).unwrap();
+        let mut all = obs.clone();
+        let mut ends = 0;
+        for k in 0..80 {
+            let out = b.step(&random_actions(n, k), &mut obs).unwrap();
+            all.extend_from_slice(&obs);
+            all.extend(out.iter().map(|o| o.reward));
+            ends += out.iter().filter(|o| o.truncated || o.terminated).count();
+        }
+        (all, ends)
+    };
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let two = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let (own, ends) = one.install(|| roll(false));
+    assert!(
+        ends >= 2 * n,
+        "{ends} episode ends: autoreset not exercised"
+    );
+    for pool in [&one, &two] {
+        let (shared, _) = pool.install(|| roll(true));
+        assert_eq!(own.len(), shared.len());
+        let same = own
+            .iter()
+            .zip(&shared)
+            .all(|(x, y)| x.to_bits() == y.to_bits());
+        assert!(
+            same,
+            "the batch stepped together differs from its plants stepped alone"
+        );
+    }
+}
+
 /// The spread draws every component within its half-width, differently per seed, the same for
 /// the same seed; a spread that reaches ±90° is refused.
 #[test]

@@ -413,3 +413,97 @@ fn a_shared_plant_that_overflows_falls_back_to_its_own_world() {
     assert!(outcomes[0].is_err(), "{outcomes:?}");
     assert_eq!(stopped, [false, true, false]);
 }
+
+/// Plants stepped together (`uosl::plant::step_together`: the engine steps of those of one
+/// structure and step length go through one world of the thread holding a vehicle for each)
+/// report bit for bit what each reports stepped alone on its own world, step for step. The
+/// plants differ in motion (position, velocities), some in structure (the initial swing sets
+/// the cable's anchor on the load; a rope) or engine step length (two engine steps per plant
+/// step), one steps its own world, and one overflows mid-run: the group it is in falls back to
+/// the own worlds for that step, and the others fly on unaffected.
+#[test]
+fn plants_stepped_together_step_as_on_their_own() {
+    use uosl::plant::{step_together, CableKind};
+    let p = paper_params();
+    let hover = (p.uav_mass + p.load_mass) * p.gravity / 4.0;
+    let n = 11;
+    let make = |i: usize| {
+        let mut q = Vector8::zeros();
+        q[0] = 0.3 * i as f64;
+        q[2] = -10.0 - i as f64;
+        let (a, b) = if (6..8).contains(&i) {
+            (0.2, -0.05)
+        } else {
+            (0.1, 0.15)
+        };
+        q[6] = a;
+        q[7] = b;
+        let mut qd = Vector8::zeros();
+        qd[0] = 0.1 * i as f64;
+        qd[5] = 0.05 * i as f64;
+        qd[6] = -0.2 * (i % 3) as f64;
+        let s = State::new(q, qd);
+        let o = RapierOptions {
+            cable: if i == 8 {
+                CableKind::Rope
+            } else {
+                CableKind::Spherical
+            },
+            engine_steps: if i == 4 || i == 10 { 2 } else { 1 },
+            ..RapierOptions::default()
+        };
+        let together = RapierPlant::new(p.clone(), s, o);
+        let together = if i == 9 {
+            together
+        } else {
+            together.with_engine_per_thread()
+        };
+        (RapierPlant::new(p.clone(), s, o), together)
+    };
+    let (mut alone, mut together): (Vec<_>, Vec<_>) = (0..n).map(make).unzip();
+    let dt = 1e-3;
+    let mut stopped = vec![false; n];
+    for k in 0..1200 {
+        let t = k as f64 * dt;
+        let inputs: Vec<PlantInput> = (0..n)
+            .map(|i| {
+                let mut input = PlantInput {
+                    rotor_thrusts: std::array::from_fn(|r| {
+                        hover * (1.0 + 0.05 * (3.0 * t + (i + r) as f64).sin())
+                    }),
+                    ..PlantInput::default()
+                };
+                if k % 400 < 50 {
+                    input.external.load_force.x = 3.0 - i as f64;
+                }
+                if i == 2 && k == 600 {
+                    input.rotor_thrusts = [f64::MAX; 4];
+                }
+                input
+            })
+            .collect();
+        let live: Vec<usize> = (0..n).filter(|&i| !stopped[i]).collect();
+        let mut group: Vec<&mut RapierPlant> = together
+            .iter_mut()
+            .enumerate()
+            .filter(|(i, _)| !stopped[*i])
+            .map(|(_, p)| p)
+            .collect();
+        let live_inputs: Vec<PlantInput> = live.iter().map(|&i| inputs[i]).collect();
+        let results = step_together(&mut group, &live_inputs, dt);
+        for (&i, r) in live.iter().zip(results) {
+            let a = alone[i].step(&inputs[i], dt).map_err(|e| e.to_string());
+            let b = r.map_err(|e| e.to_string());
+            assert_eq!(a, b, "plant {i}, step {k}");
+            assert_eq!(
+                reported_bits(&alone[i]),
+                reported_bits(&together[i]),
+                "plant {i}, step {k}"
+            );
+            stopped[i] = a.is_err();
+        }
+    }
+    // The overflow was caught, and only that plant stopped.
+    let expected: Vec<bool> = (0..n).map(|i| i == 2).collect();
+    assert_eq!(stopped, expected);
+}

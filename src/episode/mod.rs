@@ -11,12 +11,15 @@ mod reward;
 pub use observation::{observation_bounds, OBSERVATION_DIM, OBSERVATION_NAMES};
 pub use reward::RewardWeights;
 
+use arrayvec::ArrayVec;
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use std::sync::Mutex;
 
 use crate::drive::{ActionKind, AgentDriver};
 use crate::model::State;
+use crate::plant::rapier::step_engines_together;
+use crate::plant::RapierPlant;
 use crate::record::Recorder;
 use crate::sim::Run;
 use uosl_controllers::{Estimate, Reference, VehicleModel};
@@ -302,13 +305,8 @@ impl Episode {
         obs: &mut [f64],
         mut recorder: Option<&mut dyn Recorder>,
     ) -> Result<StepOutcome, EpisodeError> {
-        if self.ended {
-            return Err(EpisodeError::Ended);
-        }
-        let a = self.physical_action(action)?;
-        self.run.driver.set_action(a);
         let mut failure = None;
-        for _ in 0..self.run.driver.control_every() {
+        for _ in 0..self.begin_step(action)? {
             let r = match recorder.as_deref_mut() {
                 Some(rec) => self.run.step_recorded(rec).map_err(|e| e.to_string()),
                 None => self.run.step().map_err(|e| e.to_string()),
@@ -318,6 +316,23 @@ impl Episode {
                 break;
             }
         }
+        Ok(self.finish_step(failure, obs))
+    }
+
+    /// The start of an agent step (see [`Episode::step`]): the action set. Returns the plant
+    /// steps it holds for.
+    fn begin_step(&mut self, action: &[f64]) -> Result<u64, EpisodeError> {
+        if self.ended {
+            return Err(EpisodeError::Ended);
+        }
+        let a = self.physical_action(action)?;
+        self.run.driver.set_action(a);
+        Ok(self.run.driver.control_every())
+    }
+
+    /// The end of an agent step after its plant steps, which stopped on `failure` if one
+    /// failed: the bounds, the observation into `obs`, the reward, the end.
+    fn finish_step(&mut self, mut failure: Option<String>, obs: &mut [f64]) -> StepOutcome {
         self.steps += 1;
         if failure.is_none() {
             failure = self.past_bounds(&self.run.plant.state());
@@ -328,12 +343,12 @@ impl Episode {
         let terminated = failure.is_some();
         let truncated = !terminated && self.steps >= self.settings.max_steps;
         self.ended = terminated || truncated;
-        Ok(StepOutcome {
+        StepOutcome {
             reward,
             terminated,
             truncated,
             failure,
-        })
+        }
     }
 
     /// Hands `recorder` the sample of the current step (the end of an episode).
@@ -425,11 +440,12 @@ impl EpisodeBatch {
         self.started = true;
         let mut results: Vec<Result<(), EpisodeError>> = Vec::new();
         results.resize_with(self.episodes.len(), || Ok(()));
+        let chunk = chunk_len(self.episodes.len());
         let chunks = self
             .episodes
-            .chunks_mut(CHUNK)
-            .zip(obs.chunks_mut(CHUNK * OBSERVATION_DIM))
-            .zip(results.chunks_mut(CHUNK))
+            .chunks_mut(chunk)
+            .zip(obs.chunks_mut(chunk * OBSERVATION_DIM))
+            .zip(results.chunks_mut(chunk))
             .enumerate();
         in_place_chunks(chunks, |(c, ((eps, obs), res))| {
             for (j, ((e, o), r)) in eps
@@ -438,7 +454,7 @@ impl EpisodeBatch {
                 .zip(res)
                 .enumerate()
             {
-                let i = c * CHUNK + j;
+                let i = c * chunk + j;
                 *r = e.reset(seed.map(|s| s.wrapping_add(i as u64)), o);
             }
         });
@@ -474,27 +490,16 @@ impl EpisodeBatch {
         }
         let mut results: Vec<Result<StepOutcome, EpisodeError>> = Vec::new();
         results.resize_with(n, || Ok(StepOutcome::default()));
+        let chunk = chunk_len(n);
         let chunks = self
             .episodes
-            .chunks_mut(CHUNK)
-            .zip(self.autoreset.chunks(CHUNK))
-            .zip(actions.chunks(CHUNK * ACTION_DIM))
-            .zip(obs.chunks_mut(CHUNK * OBSERVATION_DIM))
-            .zip(results.chunks_mut(CHUNK));
+            .chunks_mut(chunk)
+            .zip(self.autoreset.chunks(chunk))
+            .zip(actions.chunks(chunk * ACTION_DIM))
+            .zip(obs.chunks_mut(chunk * OBSERVATION_DIM))
+            .zip(results.chunks_mut(chunk));
         in_place_chunks(chunks, |((((eps, resets), acts), obs), res)| {
-            for ((((e, &reset), a), o), r) in eps
-                .iter_mut()
-                .zip(resets)
-                .zip(acts.chunks(ACTION_DIM))
-                .zip(obs.chunks_mut(OBSERVATION_DIM))
-                .zip(res)
-            {
-                *r = if reset {
-                    e.reset(None, o).map(|_| StepOutcome::default())
-                } else {
-                    e.step(a, o, None)
-                };
-            }
+            step_chunk(eps, resets, acts, obs, res);
         });
         let mut out = Vec::with_capacity(n);
         for (i, r) in results.into_iter().enumerate() {
@@ -511,9 +516,103 @@ impl EpisodeBatch {
     }
 }
 
-/// Episodes per chunk that a thread takes at a time in [`in_place_chunks`]: small enough to
-/// balance two cores of unequal speed, large enough that taking one is rare.
-const CHUNK: usize = 4;
+/// The most episodes in a chunk (see [`chunk_len`]).
+const MAX_CHUNK: usize = 16;
+
+/// Episodes per chunk of a batch of `n` that a thread takes at a time in [`in_place_chunks`],
+/// and whose rapier plants' engines step together ([`step_chunk`]): one rapier step of 16
+/// vehicles costs about half of 16 steps of one, of 4 about two thirds (docs/learning.md 7),
+/// so as large as [`MAX_CHUNK`] while each thread of the pool still gets 4 chunks or more to
+/// balance cores of unequal speed, and 4 or more however small the batch. How the episodes
+/// are chunked changes none of their numbers.
+fn chunk_len(n: usize) -> usize {
+    (n / (4 * rayon::current_num_threads().max(1))).clamp(4, MAX_CHUNK)
+}
+
+/// One step of a chunk of the batch: each episode resets (where `resets` says) or takes one
+/// agent step with its action, as [`Episode::reset`] and [`Episode::step`] do, into `obs` and
+/// `res`. The stepping episodes take their plant steps in lockstep, so that at each, the
+/// pending engine steps of their rapier plants go together
+/// ([`crate::plant::rapier::step_engines_together`]); each episode's numbers are those it
+/// has stepped alone.
+fn step_chunk(
+    eps: &mut [Episode],
+    resets: &[bool],
+    acts: &[f64],
+    obs: &mut [f64],
+    res: &mut [Result<StepOutcome, EpisodeError>],
+) {
+    debug_assert!(eps.len() <= MAX_CHUNK);
+    // Plant steps left in each episode's agent step, and the failure that ended them.
+    let mut left = [0u64; MAX_CHUNK];
+    let mut failure: [Option<String>; MAX_CHUNK] = Default::default();
+    let mut stepping = [false; MAX_CHUNK];
+    for (i, (((e, &reset), a), o)) in eps
+        .iter_mut()
+        .zip(resets)
+        .zip(acts.chunks(ACTION_DIM))
+        .zip(obs.chunks_mut(OBSERVATION_DIM))
+        .enumerate()
+    {
+        res[i] = if reset {
+            e.reset(None, o).map(|_| StepOutcome::default())
+        } else {
+            e.begin_step(a).map(|n| {
+                left[i] = n;
+                stepping[i] = true;
+                StepOutcome::default()
+            })
+        };
+    }
+    // Every round takes one plant step of each episode with steps left (or ends its steps).
+    while left.iter().any(|&n| n > 0) {
+        let mut pending = [false; MAX_CHUNK];
+        for (i, e) in eps.iter_mut().enumerate() {
+            if left[i] == 0 {
+                continue;
+            }
+            match e.run.begin_step() {
+                Ok(true) => pending[i] = true,
+                Ok(false) => left[i] -= 1,
+                Err(err) => {
+                    failure[i] = Some(err.to_string());
+                    left[i] = 0;
+                }
+            }
+        }
+        if !pending.contains(&true) {
+            continue;
+        }
+        {
+            let mut engines = ArrayVec::<&mut RapierPlant, MAX_CHUNK>::new();
+            for (e, _) in eps.iter_mut().zip(pending).filter(|(_, p)| *p) {
+                engines.push(e.run.plant.rapier_mut().expect("a pending rapier step"));
+            }
+            step_engines_together(&mut engines);
+        }
+        for (i, e) in eps.iter_mut().enumerate() {
+            if !pending[i] {
+                continue;
+            }
+            match e.run.finish_step() {
+                Ok(()) => left[i] -= 1,
+                Err(err) => {
+                    failure[i] = Some(err.to_string());
+                    left[i] = 0;
+                }
+            }
+        }
+    }
+    for (i, (e, o)) in eps
+        .iter_mut()
+        .zip(obs.chunks_mut(OBSERVATION_DIM))
+        .enumerate()
+    {
+        if stepping[i] {
+            res[i] = Ok(e.finish_step(failure[i].take(), o));
+        }
+    }
+}
 
 /// Calls `f` on every item of `items`, on the calling thread and on `n - 1` tasks of the
 /// current rayon pool (`n` its thread count), each taking the next item in turn. The calling

@@ -16,7 +16,7 @@ use uosl_controllers::Wrench;
 
 pub use analytic::AnalyticPlant;
 pub use hybrid::{Free, HybridPlant, Jerk};
-pub use rapier::{CableKind, RapierOptions, RapierPlant};
+pub use rapier::{step_together, CableKind, RapierOptions, RapierPlant};
 
 /// What drives the plant for one step: rotor thrusts plus external wrenches.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -190,6 +190,11 @@ pub trait Plant: Send {
     /// The cable's mode and length as the bodies have it, for a cable that can go slack
     /// (the hybrid analytic plant, rapier's rope); `None` for a rigid link.
     fn cable(&self) -> Option<CableReport> {
+        None
+    }
+    /// The plant as a rapier plant, for a batch that steps many rapier plants' engines
+    /// together (`crate::episode`); `None` for any other plant.
+    fn rapier_mut(&mut self) -> Option<&mut RapierPlant> {
         None
     }
 }

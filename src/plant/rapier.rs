@@ -113,6 +113,8 @@ pub struct RapierPlant {
     /// left as they were until the own world is needed again ([`RapierPlant::own_world`]).
     /// `None`: the own world's bodies are the plant's.
     held: Option<[RigidBody; 2]>,
+    /// A step begun and not yet finished (see [`RapierPlant::begin_step`]).
+    in_step: Option<StepInProgress>,
 }
 
 /// What builds a rapier world of this plant, and whether it may step in a shared world.
@@ -170,16 +172,23 @@ fn engine_key(params: &Params, options: &RapierOptions, load_anchor: &Vector3<f6
     key
 }
 
-/// The world a thread's plants step through (see [`RapierPlant::with_engine_per_thread`]) and
-/// the structure it has.
-struct SharedEngine {
+/// A world of vehicles of one structure that a thread's plants step through, several at a time
+/// (see [`step_engines_together`]).
+struct GroupEngine {
+    /// The structure of every vehicle in it.
     key: EngineKey,
     world: PhysicsWorld,
+    /// Each vehicle's UAV, load and cable.
+    slots: Vec<(RigidBodyHandle, RigidBodyHandle, ImpulseJointHandle)>,
 }
 
+/// Group worlds a thread keeps: a batch steps its plants in groups of one size, and its last
+/// group may be smaller.
+const GROUP_ENGINES_KEPT: usize = 4;
+
 thread_local! {
-    static SHARED_ENGINE: std::cell::RefCell<Option<SharedEngine>> =
-        const { std::cell::RefCell::new(None) };
+    static GROUP_ENGINES: std::cell::RefCell<Vec<GroupEngine>> =
+        const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// A rapier world of the plant at `initial` and its handles.
@@ -194,14 +203,50 @@ struct BuiltWorld {
 
 /// Builds the world at `initial` (NED gravity, no colliders, nothing can sleep).
 fn build_world(params: &Params, initial: &State, options: &RapierOptions) -> BuiltWorld {
-    let k = Kinematics::new(params, initial);
+    let mut world = empty_world(params, options);
+    let Vehicle {
+        uav,
+        load,
+        cable,
+        load_anchor,
+    } = insert_vehicle(&mut world, params, initial, options);
+    BuiltWorld {
+        world,
+        uav,
+        load,
+        cable,
+        load_anchor,
+    }
+}
+
+/// A world with the plant's gravity (NED) and solver counts, and no bodies.
+fn empty_world(params: &Params, options: &RapierOptions) -> PhysicsWorld {
     let mut world = PhysicsWorld::new();
     world.gravity = DVec3::new(0.0, 0.0, params.gravity);
     let ip = &mut world.integration_parameters;
     ip.num_solver_iterations = options.substeps.max(1);
     ip.num_internal_stabilization_iterations = options.stabilization_iterations;
     ip.num_internal_pgs_iterations = options.pgs_iterations.max(1);
+    world
+}
 
+/// The handles of one UAV, its load and their cable in a world.
+struct Vehicle {
+    uav: RigidBodyHandle,
+    load: RigidBodyHandle,
+    cable: ImpulseJointHandle,
+    /// The cable's anchor on the load, in the load's frame [m].
+    load_anchor: Vector3<f64>,
+}
+
+/// Adds the UAV, the load and the cable at `initial` to `world` (nothing can sleep).
+fn insert_vehicle(
+    world: &mut PhysicsWorld,
+    params: &Params,
+    initial: &State,
+    options: &RapierOptions,
+) -> Vehicle {
+    let k = Kinematics::new(params, initial);
     let uav_body = RigidBodyBuilder::dynamic()
         .translation(to_glam(&initial.uav_position()))
         .linvel(to_glam(&initial.uav_velocity()))
@@ -259,12 +304,188 @@ fn build_world(params: &Params, initial: &State, options: &RapierOptions) -> Bui
             )
         }
     };
-    BuiltWorld {
-        world,
+    Vehicle {
         uav,
         load,
         cable,
         load_anchor,
+    }
+}
+
+/// One engine step of each of `plants`, each with its own forces set and step length. Those
+/// that step through a thread's world ([`RapierPlant::with_engine_per_thread`]) and agree in
+/// structure and step length step together, in one world of the thread that holds a vehicle
+/// for each: their motion is copied in, the world steps once, and the motion is copied back.
+/// One rapier step of `n` vehicles costs much less than `n` steps of one, as the step's fixed
+/// work is shared. The vehicles are islands that share no constraint, and a step reads nothing
+/// of a body or joint but its motion and structure, so each plant's trajectory is bit for bit
+/// its own world's however the plants are grouped (docs/rapier.md 5; `tests/plants.rs`). The
+/// rest step their own worlds.
+pub(crate) fn step_engines_together(plants: &mut [&mut RapierPlant]) {
+    let mut rest = plants;
+    while !rest.is_empty() {
+        if !rest[0].shares_engine() {
+            rest[0].own_world_step();
+            rest[0].engine.primed = true;
+            rest = &mut std::mem::take(&mut rest)[1..];
+            continue;
+        }
+        // Gather the plants that can share the first one's world at the front.
+        let (key, dt) = (rest[0].engine.key, rest[0].engine_dt.to_bits());
+        let mut n = 1;
+        // Warm-started joint impulses are copied by joint handle, which only a world of one
+        // vehicle has in common with the plant's own.
+        if !rest[0].engine.warmstart_joints {
+            for i in 1..rest.len() {
+                let p = &rest[i];
+                if p.shares_engine()
+                    && !p.engine.warmstart_joints
+                    && p.engine.key == key
+                    && p.engine_dt.to_bits() == dt
+                {
+                    rest.swap(n, i);
+                    n += 1;
+                }
+            }
+        }
+        let (group, tail) = std::mem::take(&mut rest).split_at_mut(n);
+        step_group(group);
+        rest = tail;
+    }
+}
+
+/// One plant step of each of `plants` with its input, as [`Plant::step`] takes each alone, but
+/// with their engine steps together ([`step_engines_together`]): the same numbers, and each
+/// result is that plant's. `inputs` has one input per plant.
+pub fn step_together(
+    plants: &mut [&mut RapierPlant],
+    inputs: &[PlantInput],
+    dt: f64,
+) -> Vec<Result<(), PlantError>> {
+    assert_eq!(plants.len(), inputs.len(), "one input per plant");
+    let results: Vec<_> = plants
+        .iter_mut()
+        .zip(inputs)
+        .map(|(p, input)| p.begin_step(input, dt))
+        .collect();
+    let mut pending: Vec<&mut RapierPlant> = plants
+        .iter_mut()
+        .zip(&results)
+        .filter(|(_, r)| r.is_ok())
+        .map(|(p, _)| &mut **p)
+        .collect();
+    step_engines_together(&mut pending);
+    plants
+        .iter_mut()
+        .zip(results)
+        .map(|(p, r)| r.and_then(|()| p.finish_step()))
+        .collect()
+}
+
+/// One step of `group` (plants of one structure and step length that share a thread's world)
+/// in the thread's world of that many vehicles; if the world cannot take them or the step
+/// diverges, each steps its own world instead, from the motion it had.
+fn step_group(group: &mut [&mut RapierPlant]) {
+    for p in group.iter_mut() {
+        p.hold_bodies();
+    }
+    let stepped = GROUP_ENGINES.with(|cell| {
+        let mut engines = cell.borrow_mut();
+        let lead = &*group[0];
+        let found = engines
+            .iter()
+            .position(|e| e.key == lead.engine.key && e.slots.len() == group.len());
+        let at = found.unwrap_or_else(|| {
+            if engines.len() == GROUP_ENGINES_KEPT {
+                engines.remove(0);
+            }
+            engines.push(GroupEngine::new(lead, group.len()));
+            engines.len() - 1
+        });
+        let stepped = engines[at].step(group);
+        if !stepped {
+            // Never step a world again after it declined or diverged: build it afresh.
+            engines.remove(at);
+        }
+        stepped
+    });
+    if !stepped {
+        for p in group.iter_mut() {
+            p.own_world_step();
+        }
+    }
+}
+
+impl GroupEngine {
+    /// A world of `n` vehicles built as `lead`'s own world was, stepped once.
+    fn new(lead: &RapierPlant, n: usize) -> Self {
+        let (params, options) = (&lead.params, &lead.options);
+        let mut world = empty_world(params, options);
+        let slots = (0..n)
+            .map(|_| {
+                let v = insert_vehicle(&mut world, params, &lead.engine.initial, options);
+                (v.uav, v.load, v.cable)
+            })
+            .collect();
+        // Its first step derives the mass properties; the copies replace its motion.
+        world.integration_parameters = lead.world.integration_parameters;
+        world.step();
+        Self {
+            key: lead.engine.key,
+            world,
+            slots,
+        }
+    }
+
+    /// One step of `group`'s plants (as many as the slots, of this structure, holding their
+    /// bodies): their motion in, one step, their motion back. `false` if a copy declined or a
+    /// body was quarantined: then the plants' bodies are as they were.
+    fn step(&mut self, group: &mut [&mut RapierPlant]) -> bool {
+        let world = &mut self.world;
+        let warm_joints = group[0].engine.warmstart_joints;
+        // The key fixes every number of the world but the bodies' motion, the step length and
+        // the joints' impulses; the impulses are read only as a warm start, which is off unless
+        // asked for (`IntegrationParameters::warmstart_joints`).
+        let copied = group
+            .iter()
+            .zip(&self.slots)
+            .all(|(p, &(uav, load, cable))| {
+                let [uav_body, load_body] = p.held.as_ref().expect("held bodies");
+                world.bodies.copy_motion_untracked(uav, uav_body)
+                    && world.bodies.copy_motion_untracked(load, load_body)
+                    && (!warm_joints
+                        || p.world.impulse_joints.get(p.cable).is_some_and(|j| {
+                            world.impulse_joints.copy_impulses_untracked(cable, j)
+                        }))
+            });
+        if !copied {
+            // Not the structure the key promised: never step a mismatched world.
+            return false;
+        }
+        world.integration_parameters.dt = group[0].engine_dt;
+        world.integration_parameters.warmstart_joints = warm_joints;
+        world.step();
+        if !world.quarantine().is_empty() {
+            // The step diverged and rapier set a body aside. The held bodies still have the
+            // motion from before the step: each plant steps its own world from it instead, as
+            // an own-world plant would (quarantine included).
+            return false;
+        }
+        for (p, &(uav, load, cable)) in group.iter_mut().zip(&self.slots) {
+            let p = &mut **p;
+            let [uav_body, load_body] = p.held.as_mut().expect("held bodies");
+            // Cannot decline: the copy in checked that the bodies agree in type, enabled state
+            // and mass properties (a symmetric relation), and a step without quarantine changes
+            // none of them.
+            let back = uav_body.copy_motion_from(&world.bodies[uav])
+                && load_body.copy_motion_from(&world.bodies[load])
+                && (!warm_joints
+                    || world.impulse_joints.get(cable).is_some_and(|j| {
+                        p.world.impulse_joints.copy_impulses_untracked(p.cable, j)
+                    }));
+            debug_assert!(back, "a rapier body declined its twin's motion");
+        }
+        true
     }
 }
 
@@ -357,6 +578,7 @@ impl RapierPlant {
             attach_at: None,
             engine,
             held: None,
+            in_step: None,
         };
         plant.reported = plant.read_state();
         plant
@@ -413,80 +635,27 @@ impl RapierPlant {
     }
 
     /// One step of the engine: the plant's own world, or (see
-    /// [`Self::with_engine_per_thread`]) the thread's shared world with this world's motion
-    /// copied in and back.
+    /// [`Self::with_engine_per_thread`]) a world of the thread with this world's motion copied
+    /// in and back.
     fn engine_step(&mut self) {
-        // The first step is always the own world's: rapier derives a body's mass properties
-        // from its builder at its world's first step, and a copy carries only derived values.
-        if !(self.engine.per_thread && self.engine.plain && self.engine.primed) {
-            self.own_world_step();
-            self.engine.primed = true;
-            return;
-        }
-        let (uav, load, cable) = (self.uav, self.load, self.cable);
-        let [uav_body, load_body] = self.held.get_or_insert_with(|| {
-            [
-                self.world.bodies[uav].clone(),
-                self.world.bodies[load].clone(),
-            ]
-        });
-        let world = &mut self.world;
-        let (params, options, engine) = (&self.params, &self.options, &self.engine);
-        let engine_dt = self.engine_dt;
-        let stepped =
-            SHARED_ENGINE.with(|cell| {
-                let mut slot = cell.borrow_mut();
-                if slot.as_ref().is_none_or(|e| e.key != engine.key) {
-                    let mut b = build_world(params, &engine.initial, options);
-                    // Its first step derives the mass properties; the copy below replaces its motion.
-                    b.world.integration_parameters = world.integration_parameters;
-                    b.world.step();
-                    *slot = Some(SharedEngine {
-                        key: engine.key,
-                        world: b.world,
-                    });
-                }
-                let shared = &mut slot.as_mut().expect("just filled").world;
-                // The key fixes every number of the world but the bodies' motion, the step length
-                // and the joints' impulses; the impulses are read only as a warm start, which is
-                // off unless asked for (`IntegrationParameters::warmstart_joints`).
-                let warm_joints = engine.warmstart_joints;
-                let copied = shared.bodies.copy_motion_untracked(uav, uav_body)
-                    && shared.bodies.copy_motion_untracked(load, load_body)
-                    && (!warm_joints
-                        || world.impulse_joints.get(cable).is_some_and(|j| {
-                            shared.impulse_joints.copy_impulses_untracked(cable, j)
-                        }));
-                if !copied {
-                    // Not the structure the key promised: never step a mismatched world.
-                    *slot = None;
-                    return false;
-                }
-                shared.integration_parameters.dt = engine_dt;
-                shared.integration_parameters.warmstart_joints = warm_joints;
-                shared.step();
-                if !shared.quarantine().is_empty() {
-                    // The step diverged and rapier set a body aside. The held bodies still have
-                    // the motion from before the step: step the own world from it instead, as an
-                    // own-world plant would (quarantine included), and start the next plant on a
-                    // fresh world.
-                    *slot = None;
-                    return false;
-                }
-                // Cannot decline: the copy in checked that the bodies agree in type, enabled state
-                // and mass properties (a symmetric relation), and a step without quarantine
-                // changes none of them.
-                let back = uav_body.copy_motion_from(&shared.bodies[uav])
-                    && load_body.copy_motion_from(&shared.bodies[load])
-                    && (!warm_joints
-                        || shared.impulse_joints.get(cable).is_some_and(|j| {
-                            world.impulse_joints.copy_impulses_untracked(cable, j)
-                        }));
-                debug_assert!(back, "a rapier body declined its twin's motion");
-                true
-            });
-        if !stepped {
-            self.own_world_step();
+        step_engines_together(&mut [self]);
+    }
+
+    /// The next engine step may go through a thread's world: asked for, a world of the
+    /// construction of [`Self::new`], and the own world has stepped once (rapier derives a
+    /// body's mass properties from its builder at its world's first step, and a copy carries
+    /// only derived values).
+    fn shares_engine(&self) -> bool {
+        self.engine.per_thread && self.engine.plain && self.engine.primed
+    }
+
+    /// Keeps the two bodies in the plant (see `held`), from clones of the own world's.
+    fn hold_bodies(&mut self) {
+        if self.held.is_none() {
+            self.held = Some([
+                self.world.bodies[self.uav].clone(),
+                self.world.bodies[self.load].clone(),
+            ]);
         }
     }
 
@@ -772,16 +941,40 @@ impl RapierPlant {
     }
 }
 
-impl Plant for RapierPlant {
-    fn name(&self) -> &'static str {
-        "rapier"
-    }
+/// A plant step between [`RapierPlant::begin_step`] and [`RapierPlant::finish_step`]: what the
+/// step keeps across its last engine step.
+#[derive(Clone, Copy, Debug)]
+struct StepInProgress {
+    /// The reported state before the step.
+    before: State,
+    /// The plant step's length [s].
+    dt: f64,
+    /// The load's velocity at the start of the step.
+    load_v_start: DVec3,
+    /// The external force on the load over the step (world axes) [N].
+    load_force: DVec3,
+    /// The last engine step, set up.
+    engine: EngineStepInProgress,
+}
 
-    fn state(&self) -> State {
-        self.reported
-    }
+/// An engine step whose forces are set: the velocities before it and the UAV's user wrench.
+#[derive(Clone, Copy, Debug)]
+struct EngineStepInProgress {
+    /// Velocities at the start (reported, see [`RapierPlant::velocities`]).
+    v0: BodyVelocities,
+    /// rapier's own velocities at the start.
+    raw0: BodyVelocities,
+    /// The UAV's total user force (world axes) [N].
+    force: DVec3,
+    /// The UAV's total user torque (world axes) [N m].
+    torque: DVec3,
+}
 
-    fn step(&mut self, input: &PlantInput, dt: f64) -> Result<(), PlantError> {
+impl RapierPlant {
+    /// A plant step ([`Plant::step`]) up to its last engine step, whose forces are then set:
+    /// next comes that engine step (alone, or with other plants', [`step_engines_together`]),
+    /// then [`Self::finish_step`].
+    pub(crate) fn begin_step(&mut self, input: &PlantInput, dt: f64) -> Result<(), PlantError> {
         if !input.is_finite() {
             return Err(PlantError::InputNotFinite {
                 plant: "rapier",
@@ -798,32 +991,66 @@ impl Plant for RapierPlant {
         if self.steps == 0 && self.options.staggered_velocities {
             self.stagger_initial_velocities(input, h);
         }
-        let (mass, gravity) = (self.params.load_mass, self.params.gravity);
-        let ext = &input.external;
-        let f_load = to_glam(&ext.load_force);
+        let load_force = to_glam(&input.external.load_force);
         let mut v1 = self.velocities();
         let load_v_start = v1.load_lin;
-        for _ in 0..n {
+        for i in 0..n {
             let v0 = v1;
             let raw0 = self.raw_velocities();
-            let (f_uav, t_uav) = self.apply_forces(input, h, v0.uav_ang);
+            let (force, torque) = self.apply_forces(input, h, v0.uav_ang);
+            let engine = EngineStepInProgress {
+                v0,
+                raw0,
+                force,
+                torque,
+            };
+            if i + 1 == n {
+                self.in_step = Some(StepInProgress {
+                    before,
+                    dt,
+                    load_v_start,
+                    load_force,
+                    engine,
+                });
+                break;
+            }
             self.engine_step();
-            self.previous = Some((raw0, h));
-            v1 = self.velocities();
-            // Work of the held forces over the engine step: trapezoidal rule on their power.
-            self.input_work += 0.5
-                * h
-                * (Self::uav_power(f_uav, t_uav, v0.uav_lin, v0.uav_ang)
-                    + Self::uav_power(f_uav, t_uav, v1.uav_lin, v1.uav_ang)
-                    + f_load.dot(v0.load_lin + v1.load_lin));
+            v1 = self.after_engine_step(&engine, load_force);
         }
+        Ok(())
+    }
+
+    /// After an engine step set up as `e`: the raw-velocity history, and the work of the held
+    /// forces over it (trapezoidal rule on their power). Returns the velocities now.
+    fn after_engine_step(&mut self, e: &EngineStepInProgress, load_force: DVec3) -> BodyVelocities {
+        let h = self.engine_dt;
+        self.previous = Some((e.raw0, h));
+        let (v0, v1) = (e.v0, self.velocities());
+        self.input_work += 0.5
+            * h
+            * (Self::uav_power(e.force, e.torque, v0.uav_lin, v0.uav_ang)
+                + Self::uav_power(e.force, e.torque, v1.uav_lin, v1.uav_ang)
+                + load_force.dot(v0.load_lin + v1.load_lin));
+        v1
+    }
+
+    /// The rest of a plant step after its last engine step (see [`Self::begin_step`]): the
+    /// tension, the state read back, the checks of finiteness and domain.
+    pub(crate) fn finish_step(&mut self) -> Result<(), PlantError> {
+        let s = self
+            .in_step
+            .take()
+            .expect("RapierPlant::finish_step follows begin_step");
+        let v1 = self.after_engine_step(&s.engine, s.load_force);
+        let dt = s.dt;
+        let (mass, gravity) = (self.params.load_mass, self.params.gravity);
         // Mean cable force on the load over the step, from its momentum balance.
         self.tension = match self.attach_at {
             Some(_) => Vector3::zeros(), // not hung yet
             None => {
-                to_na(v1.load_lin - load_v_start) * (mass / dt)
+                to_na(v1.load_lin - s.load_v_start) * (mass / dt)
                     - Vector3::z() * (mass * gravity)
-                    - ext.load_force
+                    - to_na(s.load_force)
             }
         };
         self.steps += 1;
@@ -853,12 +1080,32 @@ impl Plant for RapierPlant {
             "rapier",
             self.time,
             &self.reported,
-            &before,
+            &s.before,
             dt,
             &self.load_velocity(),
             self.input_work,
             None,
         )
+    }
+}
+
+impl Plant for RapierPlant {
+    fn name(&self) -> &'static str {
+        "rapier"
+    }
+
+    fn state(&self) -> State {
+        self.reported
+    }
+
+    fn step(&mut self, input: &PlantInput, dt: f64) -> Result<(), PlantError> {
+        self.begin_step(input, dt)?;
+        self.engine_step();
+        self.finish_step()
+    }
+
+    fn rapier_mut(&mut self) -> Option<&mut RapierPlant> {
+        Some(self)
     }
 
     fn cable_tension(&self) -> Vector3<f64> {

@@ -93,6 +93,33 @@ impl<D: Driver + ?Sized> Run<D> {
         Ok(())
     }
 
+    /// [`Run::step`] in two parts, for a batch that steps many rapier plants' engines together
+    /// (`crate::episode`): the data path and the plant's step up to its last engine step.
+    /// `true`: a rapier plant's engine step is pending; after it
+    /// (`crate::plant::rapier::step_engines_together`) comes [`Run::finish_step`]. `false`: the
+    /// plant is not a rapier plant and the step has been taken whole.
+    pub(crate) fn begin_step(&mut self) -> Result<bool, PlantError> {
+        self.prepare_at(self.k);
+        let dt = self.timing.dt;
+        if let Some(rapier) = self.plant.rapier_mut() {
+            rapier.begin_step(&self.input, dt)?;
+            return Ok(true);
+        }
+        self.plant.step(&self.input, dt)?;
+        self.k += 1;
+        Ok(false)
+    }
+
+    /// The rest of a step begun by [`Run::begin_step`] that left an engine step pending.
+    pub(crate) fn finish_step(&mut self) -> Result<(), PlantError> {
+        self.plant
+            .rapier_mut()
+            .expect("Run::finish_step follows a pending Run::begin_step")
+            .finish_step()?;
+        self.k += 1;
+        Ok(())
+    }
+
     /// [`prepare`] for step `k` of this run: the state and the driver's command.
     fn prepare_at(&mut self, k: u64) -> (State, Option<Command>) {
         prepare(
