@@ -68,31 +68,42 @@ pub fn write(e: &Estimate, r: &Reference, v: &VehicleModel, obs: &mut [f64]) {
         .load_position
         .map(|p| p - LoadPositionLoop::estimated_load_position(v, e))
         .unwrap_or_default();
-    let mut attitude = e.attitude;
-    attitude.z = wrap_angle(attitude.z);
-    let parts: [&[f64]; 9] = [
-        e.uav_velocity.as_slice(),
-        e.uav_position.as_slice(),
-        attitude.as_slice(),
-        e.attitude_rates.as_slice(),
-        e.swing_angles.as_slice(),
-        e.swing_rates.as_slice(),
-        r.load_velocity.as_slice(),
-        error.as_slice(),
-        &[wrap_angle(r.yaw)],
+    let (u, p, w, s, v_d) = (
+        &e.uav_velocity,
+        &e.uav_position,
+        &e.attitude_rates,
+        &e.swing_angles,
+        &r.load_velocity,
+    );
+    let (a, sr) = (&e.attitude, &e.swing_rates);
+    let values: [f64; OBSERVATION_DIM] = [
+        u.x,
+        u.y,
+        u.z,
+        p.x,
+        p.y,
+        p.z,
+        a.x,
+        a.y,
+        wrap_angle(a.z),
+        w.x,
+        w.y,
+        w.z,
+        s.x,
+        s.y,
+        sr.x,
+        sr.y,
+        v_d.x,
+        v_d.y,
+        v_d.z,
+        error.x,
+        error.y,
+        error.z,
+        wrap_angle(r.yaw),
     ];
-    let (lo, hi) = observation_bounds();
-    let mut i = 0;
-    for p in parts {
-        for &x in p {
-            // Non-finite only if the plant failed this step (the episode terminates).
-            obs[i] = if x.is_finite() {
-                x.clamp(lo[i], hi[i])
-            } else {
-                0.0
-            };
-            i += 1;
-        }
+    let obs = &mut obs[..OBSERVATION_DIM];
+    for ((o, x), h) in obs.iter_mut().zip(values).zip(HIGH) {
+        // Non-finite only if the plant failed this step (the episode terminates).
+        *o = if x.is_finite() { x.clamp(-h, h) } else { 0.0 };
     }
-    debug_assert_eq!(i, OBSERVATION_DIM);
 }
