@@ -418,7 +418,8 @@ fn a_shared_plant_that_overflows_falls_back_to_its_own_world() {
 /// structure and step length go through one world of the thread holding a vehicle for each)
 /// report bit for bit what each reports stepped alone on its own world, step for step. The
 /// plants differ in motion (position, velocities), some in structure (the initial swing sets
-/// the cable's anchor on the load; a rope) or engine step length (two engine steps per plant
+/// the cable's anchor on the load; five ropes, tossed slack, whose joint limits the solver
+/// treats four to a SIMD group in one world) or engine step length (two engine steps per plant
 /// step), one steps its own world, and one overflows mid-run: the group it is in falls back to
 /// the own worlds for that step, and the others fly on unaffected.
 #[test]
@@ -426,7 +427,7 @@ fn plants_stepped_together_step_as_on_their_own() {
     use uosl::plant::{step_together, CableKind};
     let p = paper_params();
     let hover = (p.uav_mass + p.load_mass) * p.gravity / 4.0;
-    let n = 11;
+    let n = 15;
     let make = |i: usize| {
         let mut q = Vector8::zeros();
         q[0] = 0.3 * i as f64;
@@ -444,7 +445,7 @@ fn plants_stepped_together_step_as_on_their_own() {
         qd[6] = -0.2 * (i % 3) as f64;
         let s = State::new(q, qd);
         let o = RapierOptions {
-            cable: if i == 8 {
+            cable: if i == 8 || i >= 11 {
                 CableKind::Rope
             } else {
                 CableKind::Spherical
@@ -463,6 +464,7 @@ fn plants_stepped_together_step_as_on_their_own() {
     let (mut alone, mut together): (Vec<_>, Vec<_>) = (0..n).map(make).unzip();
     let dt = 1e-3;
     let mut stopped = vec![false; n];
+    let mut slack_steps = 0;
     for k in 0..1200 {
         let t = k as f64 * dt;
         let inputs: Vec<PlantInput> = (0..n)
@@ -475,6 +477,10 @@ fn plants_stepped_together_step_as_on_their_own() {
                 };
                 if k % 400 < 50 {
                     input.external.load_force.x = 3.0 - i as f64;
+                }
+                if (i == 8 || i >= 11) && k % 500 < 60 {
+                    // Tosses the ropes' loads up: the ropes go slack.
+                    input.external.load_force.z = -25.0 - (i % 4) as f64;
                 }
                 if i == 2 && k == 600 {
                     input.rotor_thrusts = [f64::MAX; 4];
@@ -500,9 +506,16 @@ fn plants_stepped_together_step_as_on_their_own() {
                 reported_bits(&together[i]),
                 "plant {i}, step {k}"
             );
+            if alone[i].cable().is_some_and(|c| !c.taut) {
+                slack_steps += 1;
+            }
             stopped[i] = a.is_err();
         }
     }
+    assert!(
+        slack_steps > 400,
+        "the ropes went slack for {slack_steps} steps"
+    );
     // The overflow was caught, and only that plant stopped.
     let expected: Vec<bool> = (0..n).map(|i| i == 2).collect();
     assert_eq!(stopped, expected);
