@@ -179,16 +179,16 @@ fn batches_are_deterministic_whatever_the_thread_count() {
 /// chunk of episodes at a time in one world of the thread (`plant::step_engines_together`),
 /// where their structure is the same: here the spread moves only position and velocity, not the
 /// swing that sets the cable's anchor, so the plants group. Four plant steps per agent step
-/// (`controller.rate_hz` 250) go in lockstep, with autoresets; 10 episodes make chunks of 4, 4
-/// and 2. The batch is bit for bit the batch of plants on their own worlds, on one thread or
-/// two.
+/// (`controller.rate_hz` 250) go in lockstep, with autoresets; 70 episodes make chunks of 16
+/// (and one of 6) on one thread, of 8 (and one of 6) on two. The batch is bit for bit the batch
+/// of plants on their own worlds, on one thread or two.
 #[test]
 fn rapier_plants_stepped_together_match_their_own_worlds() {
     let sc = load(
         "gust_step",
         &[("duration", "0.12"), ("controller.rate_hz", "250")],
     );
-    let n = 10;
+    let n = 70;
     let roll = |shared: bool| {
         let mut o = options(PlantKind::Rapier, ActionKind::RotorThrusts);
         o.engine_per_thread = shared;
