@@ -14,7 +14,9 @@ pub use reward::RewardWeights;
 use arrayvec::ArrayVec;
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
 use crate::drive::{ActionKind, AgentDriver};
 use crate::model::State;
@@ -636,10 +638,40 @@ where
         }
     };
     let helpers = rayon::current_num_threads().saturating_sub(1);
+    let started = CALLS_STARTED.fetch_add(1, Ordering::Relaxed) + 1;
     rayon::in_place_scope(|s| {
         for _ in 0..helpers {
             s.spawn(|_| work());
         }
         work();
     });
+    for _ in 0..helpers {
+        rayon::spawn(move || linger(started));
+    }
+}
+
+/// Calls of [`in_place_chunks`] begun in this process.
+static CALLS_STARTED: AtomicU64 = AtomicU64::new(0);
+
+/// How long a helper thread waits for the next call of [`in_place_chunks`] after one ends,
+/// spinning (see [`linger`]).
+const LINGER: Duration = Duration::from_micros(200);
+
+/// Keeps a pool thread awake for up to [`LINGER`] after call `started` of [`in_place_chunks`],
+/// until the next call begins: a batch is stepped again and again with a little of the caller's
+/// work between (Python's, a policy's), and a pool thread that has gone to sleep takes tens of
+/// microseconds to wake (more on a virtual machine, whose idle core the host must wake first),
+/// which on this machine cost a 256-environment analytic step 10-25 % (docs/learning.md 7).
+/// Costs up to [`LINGER`] of one core per helper thread after each call; returns at once when the
+/// next call begins, and its thread then takes that call's task.
+fn linger(started: u64) {
+    let t0 = Instant::now();
+    while CALLS_STARTED.load(Ordering::Relaxed) == started {
+        for _ in 0..64 {
+            std::hint::spin_loop();
+        }
+        if t0.elapsed() >= LINGER {
+            break;
+        }
+    }
 }
