@@ -628,7 +628,9 @@ impl RapierPlant {
     /// hundred of them overflow the caches and every step waits on memory, where one world
     /// per thread stays in cache and each plant's step only copies its bodies' motion in and
     /// out (docs/rapier.md 5). A step reads nothing else of a world of the same construction,
-    /// so the trajectory is bit for bit the own world's (`tests/plants.rs`).
+    /// so the trajectory is bit for bit the own world's (`tests/plants.rs`). Plants stepped
+    /// together ([`step_together`], a batch's chunk) share one step of a thread's world that
+    /// holds a vehicle for each.
     pub fn with_engine_per_thread(mut self) -> Self {
         self.engine.per_thread = true;
         self
