@@ -101,6 +101,14 @@ fn batch_with(sc: &Scenario, plant: PlantKind, n: usize, engine_per_thread: bool
     EpisodeBatch::new((0..n).map(|_| assemble::episode(sc, &o).unwrap()).collect())
 }
 
+/// A rayon pool of `threads` threads.
+fn pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+}
+
 fn roll_out(
     sc: &Scenario,
     plant: PlantKind,
@@ -131,14 +139,7 @@ fn roll_out(
 fn batches_are_deterministic_whatever_the_thread_count() {
     let sc = load("gust_step", &[("duration", "0.1")]);
     for plant in PlantKind::ALL {
-        let one = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
-            .build()
-            .unwrap();
-        let two = rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .unwrap();
+        let (one, two) = (pool(1), pool(2));
         let a = one.install(|| roll_out(&sc, plant, 6, 150, false));
         for (pool, shared) in [(&two, false), (&one, true), (&two, true)] {
             let b = pool.install(|| roll_out(&sc, plant, 6, 150, shared));
@@ -212,14 +213,7 @@ fn rapier_plants_stepped_together_match_their_own_worlds() {
         }
         (all, ends)
     };
-    let one = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
-    let two = rayon::ThreadPoolBuilder::new()
-        .num_threads(2)
-        .build()
-        .unwrap();
+    let (one, two) = (pool(1), pool(2));
     let (own, ends) = one.install(|| roll(false));
     assert!(
         ends >= 2 * n,
