@@ -129,7 +129,8 @@ fn roll_out(
     (all_obs, rewards)
 }
 
-/// Same seed, same batch, bit for bit, on one thread or two, and with the rapier plants on
+/// Same seed, same batch, bit for bit, on one to three threads and from outside any rayon
+/// pool (the caller and helper threads, as from Python), and with the rapier plants on
 /// their own worlds or on one engine world per thread (`EpisodeOptions::engine_per_thread`);
 /// episode `i` of a batch seeded `s` is the single episode seeded `s + i`. gust_step has
 /// turbulence and sensor noise, and the spread randomises the initial state (so the rapier
@@ -139,10 +140,15 @@ fn roll_out(
 fn batches_are_deterministic_whatever_the_thread_count() {
     let sc = load("gust_step", &[("duration", "0.1")]);
     for plant in PlantKind::ALL {
-        let (one, two) = (pool(1), pool(2));
+        let (one, two, three) = (pool(1), pool(2), pool(3));
         let a = one.install(|| roll_out(&sc, plant, 6, 150, false));
-        for (pool, shared) in [(&two, false), (&one, true), (&two, true)] {
-            let b = pool.install(|| roll_out(&sc, plant, 6, 150, shared));
+        let runs = [(&two, false), (&one, true), (&two, true), (&three, true)];
+        let stepped_in_pools = runs
+            .into_iter()
+            .map(|(pool, shared)| pool.install(|| roll_out(&sc, plant, 6, 150, shared)));
+        // Stepped from outside any pool, as from Python: the caller and its helper threads.
+        let outside = roll_out(&sc, plant, 6, 150, true);
+        for b in stepped_in_pools.chain([outside]) {
             assert_eq!(a.0.len(), b.0.len());
             assert!(a
                 .0
@@ -182,7 +188,7 @@ fn batches_are_deterministic_whatever_the_thread_count() {
 /// swing that sets the cable's anchor, so the plants group. Four plant steps per agent step
 /// (`controller.rate_hz` 250) go in lockstep, with autoresets; 70 episodes make chunks of 16
 /// (and one of 6) on one thread, of 8 (and one of 6) on two. The batch is bit for bit the batch
-/// of plants on their own worlds, on one thread or two.
+/// of plants on their own worlds, on one to three threads and from outside any pool.
 #[test]
 fn rapier_plants_stepped_together_match_their_own_worlds() {
     let sc = load(
@@ -219,8 +225,13 @@ fn rapier_plants_stepped_together_match_their_own_worlds() {
         ends >= 2 * n,
         "{ends} episode ends: autoreset not exercised"
     );
-    for pool in [&one, &two] {
-        let (shared, _) = pool.install(|| roll(true));
+    let three = pool(3);
+    // In pools of one to three threads, and from outside any pool (as from Python).
+    let stepped = [&one, &two, &three]
+        .into_iter()
+        .map(|pool| pool.install(|| roll(true)))
+        .chain([roll(true)]);
+    for (shared, _) in stepped {
         assert_eq!(own.len(), shared.len());
         let same = own
             .iter()

@@ -15,7 +15,7 @@ use arrayvec::ArrayVec;
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::Mutex;
+use std::sync::{Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
 use crate::drive::{ActionKind, AgentDriver};
@@ -616,38 +616,100 @@ fn step_chunk(
     }
 }
 
-/// Calls `f` on every item of `items`, on the calling thread and on `n - 1` tasks of the
-/// current rayon pool (`n` its thread count), each taking the next item in turn. The calling
-/// thread works instead of waiting: called from outside the pool (Python's thread), a step
-/// wakes one worker, not two in a row, and never waits for the first to start. Which thread
-/// takes an item changes nothing of its result (each episode is stepped alone).
+/// Calls `f` on every item of `items`, on the calling thread and on helper threads, so that as
+/// many threads work as the current rayon pool has (`rayon::current_num_threads`). The calling
+/// thread works instead of waiting: called from outside any pool (Python's thread), a step
+/// wakes no thread that is not to work and never waits for one to start. Which thread takes
+/// an item changes nothing of its result (each episode is stepped alone).
+///
+/// **Threads keep their items.** Participant `t` of `T` first takes, in order, the `t`-th of
+/// `T` equal blocks of the items, then what is left of the others' blocks from their ends
+/// (where their owners come last). A batch is stepped again and again, so each thread steps
+/// nearly the same episodes every time and finds them in its own core's cache: 256 analytic
+/// environments do not fit one core's L2 (1 MiB here), half of them do. Taken in turn from
+/// one queue instead, they moved between the cores from step to step, and the batch stepped
+/// 15 % slower (docs/learning.md 7).
+///
+/// **Helpers.** Inside a pool the helpers are that pool's other threads. Outside, they are the
+/// threads of [`outside_helpers`], one fewer than the global pool's: the caller is the last.
+/// (Spawned on the global pool, the helper's task also woke its idle worker at every step, a
+/// third thread on the cores.)
 fn in_place_chunks<I, F>(items: I, f: F)
 where
     I: Iterator + Send,
     I::Item: Send,
     F: Fn(I::Item) + Sync,
 {
-    let items = Mutex::new(items);
-    let work = || loop {
-        // A panic in `f` happens outside the lock, so the lock is never poisoned by one;
-        // if it were, the items are still a valid iterator.
-        let next = items.lock().unwrap_or_else(|p| p.into_inner()).next();
-        match next {
-            Some(item) => f(item),
-            None => break,
+    // One lock per item, each taken once by whichever participant comes to it first; a panic
+    // in `f` happens outside the lock, so no lock is ever poisoned by one.
+    let slots: Vec<Mutex<Option<I::Item>>> = items.map(|i| Mutex::new(Some(i))).collect();
+    let inside = rayon::current_thread_index().is_some();
+    let outside = if inside { None } else { outside_helpers() };
+    let helpers = match (inside, outside) {
+        (true, _) => rayon::current_num_threads().saturating_sub(1),
+        (false, Some(pool)) => pool.current_num_threads(),
+        (false, None) => 0,
+    };
+    let parties = helpers + 1;
+    let block = |b: usize| (b * slots.len() / parties)..((b + 1) * slots.len() / parties);
+    let take =
+        |i: usize| -> Option<I::Item> { slots[i].lock().unwrap_or_else(|p| p.into_inner()).take() };
+    let work = |t: usize| {
+        let t = t % parties;
+        let own = block(t);
+        let others = (1..parties).flat_map(|k| block((t + k) % parties).rev());
+        for item in own.chain(others).filter_map(take) {
+            f(item);
         }
     };
-    let helpers = rayon::current_num_threads().saturating_sub(1);
     let started = CALLS_STARTED.fetch_add(1, Ordering::Relaxed) + 1;
-    rayon::in_place_scope(|s| {
+    if inside {
+        // A pool thread's index is its participant number: the caller's too.
+        let me = || rayon::current_thread_index().unwrap_or(0);
+        rayon::in_place_scope(|s| {
+            for _ in 0..helpers {
+                s.spawn(|_| work(me()));
+            }
+            work(me());
+        });
         for _ in 0..helpers {
-            s.spawn(|_| work());
+            rayon::spawn(move || linger(started));
         }
-        work();
-    });
-    for _ in 0..helpers {
-        rayon::spawn(move || linger(started));
+    } else if let Some(pool) = outside {
+        // The caller is participant 0, helper thread `i` participant `i + 1`.
+        pool.in_place_scope(|s| {
+            for _ in 0..helpers {
+                s.spawn(|_| work(rayon::current_thread_index().map_or(0, |i| i + 1)));
+            }
+            work(0);
+        });
+        for _ in 0..helpers {
+            pool.spawn(move || linger(started));
+        }
+    } else {
+        work(0);
     }
+}
+
+/// The helper threads of [`in_place_chunks`] called from outside any rayon pool: a pool of one
+/// thread fewer than the global pool (so `RAYON_NUM_THREADS` sets both), built at the first
+/// such call; `None` for a global pool of one thread, or if the threads cannot be started
+/// (then the caller steps the batch alone: the same numbers, slower).
+fn outside_helpers() -> Option<&'static rayon::ThreadPool> {
+    static POOL: OnceLock<Option<rayon::ThreadPool>> = OnceLock::new();
+    POOL.get_or_init(|| {
+        let helpers = rayon::current_num_threads().saturating_sub(1);
+        (helpers > 0)
+            .then(|| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(helpers)
+                    .thread_name(|i| format!("uosl-batch-{i}"))
+                    .build()
+                    .ok()
+            })
+            .flatten()
+    })
+    .as_ref()
 }
 
 /// Calls of [`in_place_chunks`] begun in this process.
