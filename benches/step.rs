@@ -154,6 +154,7 @@ fn episode_steps(c: &mut Criterion) {
             spread: InitialSpread::default(),
             reward: RewardWeights::default(),
             engine_per_thread: false,
+            input_work: true,
         };
         let mut ep = uosl::assemble::episode(&sc, &o).unwrap();
         let mut obs = [0.0; OBSERVATION_DIM];
@@ -166,9 +167,11 @@ fn episode_steps(c: &mut Criterion) {
                 }
             })
         });
-        // Batches as the vector environment builds them: rapier on one engine world per thread.
+        // Batches as the vector environment builds them: rapier on one engine world per thread,
+        // no input work (never recorded).
         let ob = EpisodeOptions {
             engine_per_thread: true,
+            input_work: false,
             ..o
         };
         for n in [16, 256] {

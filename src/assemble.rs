@@ -551,6 +551,11 @@ pub struct EpisodeOptions {
     /// Rapier plants step through one engine world per thread ([`PlantUse`]): for batches
     /// of episodes; the numbers are the same either way.
     pub engine_per_thread: bool,
+    /// Integrate the input work ([`RunOptions::input_work`]), which a recording of the episode
+    /// plots: off for episodes that are never recorded (the vector environment's), where the
+    /// analytic plant then skips it (4 of its 16 evaluations per step, with the same numbers
+    /// otherwise).
+    pub input_work: bool,
 }
 
 /// Episodes of `sc` for a learning agent: each reset builds the scenario's run (plant,
@@ -608,7 +613,7 @@ pub fn episode(sc: &Scenario, o: &EpisodeOptions) -> Result<Episode, AssembleErr
     }
     // Build once here, so a scenario that cannot run fails now with its field.
     let used = PlantUse {
-        input_work: true,
+        input_work: o.input_work,
         engine_per_thread: o.engine_per_thread,
     };
     agent_run(sc, o.plant, o.action, every, used)?;

@@ -32,6 +32,7 @@ fn options(plant: PlantKind, action: ActionKind) -> EpisodeOptions {
         spread: InitialSpread::default(),
         reward: RewardWeights::default(),
         engine_per_thread: false,
+        input_work: true,
     }
 }
 
@@ -93,9 +94,12 @@ fn batch(sc: &Scenario, plant: PlantKind, n: usize) -> EpisodeBatch {
     batch_with(sc, plant, n, false)
 }
 
-fn batch_with(sc: &Scenario, plant: PlantKind, n: usize, engine_per_thread: bool) -> EpisodeBatch {
+/// With `as_vector_env`, the batch the vector environment builds: rapier plants on one engine
+/// world per thread, no input work.
+fn batch_with(sc: &Scenario, plant: PlantKind, n: usize, as_vector_env: bool) -> EpisodeBatch {
     let mut o = options(plant, ActionKind::RotorThrusts);
-    o.engine_per_thread = engine_per_thread;
+    o.engine_per_thread = as_vector_env;
+    o.input_work = !as_vector_env;
     o.spread.q[6] = 5f64.to_radians();
     o.spread.qdot[0] = 0.2;
     EpisodeBatch::new((0..n).map(|_| assemble::episode(sc, &o).unwrap()).collect())
@@ -114,9 +118,9 @@ fn roll_out(
     plant: PlantKind,
     n: usize,
     steps: u64,
-    engine_per_thread: bool,
+    as_vector_env: bool,
 ) -> (Vec<f64>, Vec<f64>) {
-    let mut b = batch_with(sc, plant, n, engine_per_thread);
+    let mut b = batch_with(sc, plant, n, as_vector_env);
     let mut obs = vec![0.0; n * OBSERVATION_DIM];
     b.reset(Some(42), &mut obs).unwrap();
     let mut all_obs = obs.clone();
@@ -131,8 +135,8 @@ fn roll_out(
 
 /// Same seed, same batch, bit for bit, on one to three threads and from outside any rayon
 /// pool (the caller and helper threads, as from Python), and with the rapier plants on
-/// their own worlds or on one engine world per thread (`EpisodeOptions::engine_per_thread`);
-/// episode `i` of a batch seeded `s` is the single episode seeded `s + i`. gust_step has
+/// their own worlds and integrating the input work, or as the vector environment builds them
+/// (`EpisodeOptions::engine_per_thread`, no `input_work`); episode `i` of a batch seeded `s` is the single episode seeded `s + i`. gust_step has
 /// turbulence and sensor noise, and the spread randomises the initial state (so the rapier
 /// plants differ in structure too: the cable's anchor follows the initial swing), so every
 /// random process is exercised.

@@ -582,6 +582,7 @@ fn episode_options(
         spread,
         reward,
         engine_per_thread: false,
+        input_work: true,
     })
 }
 
@@ -793,9 +794,11 @@ impl PyBatch {
         }
         let sc = &scenario.inner;
         // The batch's rapier plants share one engine world per thread (the same numbers; the
-        // worlds of a few hundred environments would not stay in the caches).
+        // worlds of a few hundred environments would not stay in the caches); a batch is never
+        // recorded, so its plants skip the input work.
         let o = EpisodeOptions {
             engine_per_thread: true,
+            input_work: false,
             ..episode_options(sc, plant, action, initial_spread, reward_weights)?
         };
         let first = assemble::episode(sc, &o).map_err(assemble_error)?;
@@ -1024,8 +1027,10 @@ fn rust_batch_rate(
     seconds: f64,
 ) -> PyResult<f64> {
     let sc = &scenario.inner;
+    // Built as the vector environment builds its batch.
     let o = EpisodeOptions {
         engine_per_thread: true,
+        input_work: false,
         ..episode_options(sc, plant, action_kind, None, None)?
     };
     py.detach(|| -> Result<f64, String> {
