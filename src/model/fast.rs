@@ -44,8 +44,6 @@ pub struct ModelAt {
     offset: Vector3<f64>,
     /// Body rate `ω = R_v η̇`.
     w: Vector3<f64>,
-    /// `J_L η̇ = R_b^i (ω × L)`: the hook's velocity relative to the CoM.
-    hook_rate: Vector3<f64>,
     /// `m_p (g e3 − a_p)`: the load's gravity and velocity terms, before external forces.
     load_side: Vector3<f64>,
     /// `m_q g e3`.
@@ -164,7 +162,6 @@ impl ModelAt {
             ns,
             offset,
             w,
-            hook_rate: r * w.cross(&offset),
             load_side: (Vector3::z() * g - a_p) * mp,
             uav_gravity: Vector3::z() * (mq * g),
             gyro,
@@ -250,9 +247,12 @@ impl ModelAt {
         let thrust = self.r.column(2) * rotors.collective;
         let torque = rotors.torque + external.uav_torque;
         let f_load = external.load_force;
+        // `J_L η̇ = R_b^i (ω × L)`: the hook's velocity relative to the CoM (here, not in
+        // `build`: only the input work needs it).
+        let hook_rate = self.r * self.w.cross(&self.offset);
         (thrust + external.uav_force + f_load).dot(&self.uav_velocity)
             + torque.dot(&self.w)
-            + f_load.dot(&self.hook_rate)
+            + f_load.dot(&hook_rate)
             + (self.ns.transpose() * f_load * p.cable_length).dot(&self.sigma_dot)
     }
 }
