@@ -876,12 +876,23 @@ impl PyBatch {
             Ok(s) => s.to_vec(),
             Err(_) => actions.as_array().iter().copied().collect(),
         };
-        let (obs, out) = py.detach(|| -> PyResult<_> {
-            let mut guard = self.lock()?;
-            let st = &mut *guard;
-            let out = st.inner.step(&a, &mut st.obs).map_err(episode_error)?;
-            Ok((st.obs.clone(), out))
-        })?;
+        // The observations go straight into the array returned, each thread writing its own
+        // episodes' rows: no copy on this thread, which would read half of them from the other
+        // core's cache at every step (docs/learning.md 7).
+        // SAFETY: `new` leaves the elements uninitialised; a step that returns Ok has written
+        // every row (each episode steps or resets into its own), and on an error the array is
+        // dropped unread.
+        let obs = unsafe { PyArray2::<f64>::new(py, [n, OBSERVATION_DIM], false) };
+        let out = {
+            let mut rows = obs.readwrite();
+            let rows = rows
+                .as_slice_mut()
+                .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+            py.detach(|| -> PyResult<_> {
+                let mut guard = self.lock()?;
+                guard.inner.step(&a, rows).map_err(episode_error)
+            })?
+        };
         let rewards: Vec<f64> = out.iter().map(|o| o.reward).collect();
         let terminated: Vec<bool> = out.iter().map(|o| o.terminated).collect();
         let truncated: Vec<bool> = out.iter().map(|o| o.truncated).collect();
@@ -891,7 +902,7 @@ impl PyBatch {
             .filter_map(|(i, o)| o.failure.map(|f| (i, f)))
             .collect();
         Ok((
-            self.observations(py, obs)?,
+            obs,
             PyArray1::from_vec(py, rewards),
             PyArray1::from_vec(py, terminated),
             PyArray1::from_vec(py, truncated),

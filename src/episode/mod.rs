@@ -464,8 +464,9 @@ impl EpisodeBatch {
         results.into_iter().collect()
     }
 
-    /// One step of every episode with `actions` (`len × ACTION_DIM`); observations into `obs`.
-    /// Episodes that ended on the previous step are reset instead (their action is ignored).
+    /// One step of every episode with `actions` (`len × ACTION_DIM`); observations into `obs`,
+    /// every episode's row of it written when the step succeeds. Episodes that ended on the
+    /// previous step are reset instead (their action is ignored).
     /// The first bad action (by index) is the error, and then no episode has moved.
     pub fn step(
         &mut self,
