@@ -136,10 +136,10 @@ fn roll_out(
 /// Same seed, same batch, bit for bit, on one to three threads and from outside any rayon
 /// pool (the caller and helper threads, as from Python), and with the rapier plants on
 /// their own worlds and integrating the input work, or as the vector environment builds them
-/// (`EpisodeOptions::engine_per_thread`, no `input_work`); episode `i` of a batch seeded `s` is the single episode seeded `s + i`. gust_step has
-/// turbulence and sensor noise, and the spread randomises the initial state (so the rapier
-/// plants differ in structure too: the cable's anchor follows the initial swing), so every
-/// random process is exercised.
+/// (`EpisodeOptions::engine_per_thread`, no `input_work`); episode `i` of a batch seeded `s`
+/// is the single episode seeded `s + i`. gust_step has turbulence and sensor noise, and the
+/// spread randomises the initial state (so the rapier plants differ in structure too: the
+/// cable's anchor follows the initial swing), so every random process is exercised.
 #[test]
 fn batches_are_deterministic_whatever_the_thread_count() {
     let sc = load("gust_step", &[("duration", "0.1")]);
