@@ -764,14 +764,9 @@ impl PyEpisode {
 /// `uosl.envs.SlungLoadVecEnv`).
 #[pyclass(name = "BatchCore", module = "uosl")]
 struct PyBatch {
-    /// The episodes and their observations, behind a lock so any Python thread may step them.
-    state: Mutex<BatchState>,
+    /// The episodes, behind a lock so any Python thread may step them.
+    state: Mutex<EpisodeBatch>,
     num_envs: usize,
-}
-
-struct BatchState {
-    inner: EpisodeBatch,
-    obs: Vec<f64>,
 }
 
 #[pymethods]
@@ -814,10 +809,7 @@ impl PyBatch {
             episodes.push(e.map_err(SimulationError::new_err)?);
         }
         Ok(Self {
-            state: Mutex::new(BatchState {
-                inner: EpisodeBatch::new(episodes),
-                obs: vec![0.0; num_envs * OBSERVATION_DIM],
-            }),
+            state: Mutex::new(EpisodeBatch::new(episodes)),
             num_envs,
         })
     }
@@ -830,7 +822,7 @@ impl PyBatch {
 
     /// Lowest and highest action (4 each).
     fn action_bounds(&self) -> PyResult<([f64; 4], [f64; 4])> {
-        Ok(self.lock()?.inner.episodes[0].action_bounds())
+        Ok(self.lock()?.episodes[0].action_bounds())
     }
 
     /// Resets every environment (environment `i` from `seed + i`); the observations
@@ -841,13 +833,15 @@ impl PyBatch {
         py: Python<'py>,
         seed: Option<u64>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let obs = py.detach(|| -> PyResult<Vec<f64>> {
-            let mut guard = self.lock()?;
-            let st = &mut *guard;
-            st.inner.reset(seed, &mut st.obs).map_err(episode_error)?;
-            Ok(st.obs.clone())
-        })?;
-        self.observations(py, obs)
+        let obs = PyArray2::<f64>::zeros(py, [self.num_envs, OBSERVATION_DIM], false);
+        {
+            let mut rows = obs.readwrite();
+            let rows = rows
+                .as_slice_mut()
+                .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+            py.detach(|| self.lock()?.reset(seed, rows).map_err(episode_error))?;
+        }
+        Ok(obs)
     }
 
     /// One step of every environment with `actions` `(num_envs, 4)` float64:
@@ -888,10 +882,7 @@ impl PyBatch {
             let rows = rows
                 .as_slice_mut()
                 .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-            py.detach(|| -> PyResult<_> {
-                let mut guard = self.lock()?;
-                guard.inner.step(&a, rows).map_err(episode_error)
-            })?
+            py.detach(|| self.lock()?.step(&a, rows).map_err(episode_error))?
         };
         let rewards: Vec<f64> = out.iter().map(|o| o.reward).collect();
         let terminated: Vec<bool> = out.iter().map(|o| o.terminated).collect();
@@ -912,25 +903,15 @@ impl PyBatch {
 
     /// Environments that reset at the next step (they ended on this one).
     fn pending_resets(&self) -> PyResult<Vec<bool>> {
-        Ok(self.lock()?.inner.pending_resets().to_vec())
+        Ok(self.lock()?.pending_resets().to_vec())
     }
 }
 
 impl PyBatch {
-    fn lock(&self) -> PyResult<std::sync::MutexGuard<'_, BatchState>> {
+    fn lock(&self) -> PyResult<std::sync::MutexGuard<'_, EpisodeBatch>> {
         self.state
             .lock()
             .map_err(|_| PyRuntimeError::new_err("an earlier step of this batch panicked"))
-    }
-
-    fn observations<'py>(
-        &self,
-        py: Python<'py>,
-        obs: Vec<f64>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        PyArray1::from_vec(py, obs)
-            .reshape([self.num_envs, OBSERVATION_DIM])
-            .map_err(|e| PyRuntimeError::new_err(e.to_string()))
     }
 }
 
