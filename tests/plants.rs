@@ -520,3 +520,109 @@ fn plants_stepped_together_step_as_on_their_own() {
     let expected: Vec<bool> = (0..n).map(|i| i == 2).collect();
     assert_eq!(stopped, expected);
 }
+
+/// Every number an analytic plant reports after a step, as bits.
+fn analytic_bits(p: &AnalyticPlant) -> Vec<u64> {
+    let s = p.state();
+    let e = p.energy_balance();
+    s.q.iter()
+        .chain(s.qdot.iter())
+        .chain(p.cable_tension().iter())
+        .chain(p.load_position().iter())
+        .chain(p.load_velocity().iter())
+        .chain([e.energy.kinetic, e.energy.potential, e.input_work].iter())
+        .map(|v| v.to_bits())
+        .collect()
+}
+
+/// Analytic plants stepped together (`plant::analytic::step_together`, what a batch does:
+/// four RK4 steps side by side in the lanes of one SIMD group) report bit for bit what each
+/// reports stepped alone, step after step, and fail where and as it does. Eleven plants in
+/// different motion with different inputs: three with another load mass (they group apart),
+/// two with another step length, one without the input work, one driven to overflow mid-run
+/// (its group's others fly on unaffected), and two pitched into the Euler singularity.
+#[test]
+fn analytic_plants_stepped_together_step_as_on_their_own() {
+    use uosl::plant::analytic::step_together;
+    let p = paper_params();
+    let mut heavy = p.clone();
+    heavy.load_mass *= 1.5;
+    let hover = (p.uav_mass + p.load_mass) * p.gravity / 4.0;
+    let n = 11;
+    let dt_of = |i: usize| if i == 4 || i == 9 { 2e-3 } else { 1e-3 };
+    let make = |i: usize| {
+        let mut q = Vector8::zeros();
+        q[0] = 0.3 * i as f64;
+        q[2] = -10.0 - i as f64;
+        q[3] = 0.02 * i as f64;
+        q[6] = 0.1 - 0.03 * i as f64;
+        q[7] = 0.15 * (i % 4) as f64;
+        let mut qd = Vector8::zeros();
+        qd[0] = 0.1 * i as f64;
+        qd[4] = if i == 7 { 30.0 } else { 0.0 };
+        qd[5] = 0.05 * i as f64;
+        qd[6] = -0.2 * (i % 3) as f64;
+        let params = if i % 4 == 1 { heavy.clone() } else { p.clone() };
+        let plant = AnalyticPlant::new(params, State::new(q, qd));
+        let plant = if i == 5 {
+            plant.without_input_work()
+        } else {
+            plant
+        };
+        (plant.clone(), plant)
+    };
+    let (mut alone, mut together): (Vec<_>, Vec<_>) = (0..n).map(make).unzip();
+    let mut stopped = vec![false; n];
+    for k in 0..1500 {
+        let t = k as f64 * 1e-3;
+        let inputs: Vec<PlantInput> = (0..n)
+            .map(|i| {
+                let mut input = PlantInput {
+                    rotor_thrusts: std::array::from_fn(|r| {
+                        hover * (1.0 + 0.05 * (3.0 * t + (i + r) as f64).sin())
+                    }),
+                    ..PlantInput::default()
+                };
+                if k % 400 < 50 {
+                    input.external.load_force.x = 3.0 - i as f64;
+                    input.external.uav_torque.y = 0.01 * i as f64;
+                }
+                if i == 2 && k >= 700 {
+                    input.rotor_thrusts = [1e305; 4];
+                }
+                input
+            })
+            .collect();
+        let mut begun = Vec::new();
+        for i in (0..n).filter(|&i| !stopped[i]) {
+            let first = together[i].begin_step(&inputs[i], dt_of(i));
+            assert!(first.is_ok(), "plant {i} step {k}: {first:?}");
+            begun.push(i);
+        }
+        let mut refs: Vec<&mut AnalyticPlant> = together
+            .iter_mut()
+            .enumerate()
+            .filter(|(i, _)| !stopped[*i])
+            .map(|(_, p)| p)
+            .collect();
+        step_together(&mut refs);
+        for i in begun {
+            let a = alone[i].step(&inputs[i], dt_of(i));
+            let b = together[i].finish_step();
+            assert_eq!(a, b, "plant {i} step {k}");
+            assert_eq!(
+                analytic_bits(&alone[i]),
+                analytic_bits(&together[i]),
+                "plant {i} step {k}"
+            );
+            stopped[i] = a.is_err();
+        }
+    }
+    // The overflowing plant (step 700, diverged) and the two pitched into the singularity
+    // (7 by its initial rate at step 53, 8 by the torque at step 545) stopped; the rest flew.
+    assert_eq!(
+        (0..n).filter(|&i| stopped[i]).collect::<Vec<_>>(),
+        vec![2, 7, 8],
+        "stopped {stopped:?}"
+    );
+}

@@ -3,7 +3,21 @@
 
 #[allow(unused_imports)] // supplies sin_cos etc. when built without std
 use nalgebra::{ComplexField, RealField};
-use nalgebra::{Matrix3, Matrix3x2, Vector2, Vector3};
+use nalgebra::{Matrix3, Matrix3x2, SimdRealField, Vector2, Vector3};
+
+/// The numbers the model's formulas take: `f64`, or a group of `f64` lanes (simba's
+/// `AutoSimd`) on which each operation is the same IEEE operation lane by lane, so a lane's
+/// result is bit for bit the `f64` one (docs/model.md 2.10: the analytic plants of a batch step
+/// four at a time).
+pub trait Real: SimdRealField<Element = f64> + Copy {}
+
+impl<T: SimdRealField<Element = f64> + Copy> Real for T {}
+
+/// `x` in every lane.
+#[inline(always)]
+fn c<T: Real>(x: f64) -> T {
+    T::splat(x)
+}
 
 /// `[v]×`, the skew matrix with `[v]× w = v × w`.
 #[inline]
@@ -13,19 +27,19 @@ pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 
 /// Sines and cosines of the Euler angles, computed once and shared by every matrix of them.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct EulerTrig {
+pub struct EulerTrig<T = f64> {
     /// `sin φ`.
-    pub sf: f64,
+    pub sf: T,
     /// `cos φ`.
-    pub cf: f64,
+    pub cf: T,
     /// `sin θ`.
-    pub st: f64,
+    pub st: T,
     /// `cos θ`.
-    pub ct: f64,
+    pub ct: T,
     /// `sin ψ`.
-    pub sp: f64,
+    pub sp: T,
     /// `cos ψ`.
-    pub cp: f64,
+    pub cp: T,
 }
 
 impl EulerTrig {
@@ -34,10 +48,12 @@ impl EulerTrig {
     pub fn new(eta: &Vector3<f64>) -> Self {
         Self::with(eta, f64::sin_cos)
     }
+}
 
+impl<T: Real> EulerTrig<T> {
     /// [`EulerTrig::new`] with another implementation of `x ↦ (sin x, cos x)`.
-    #[inline]
-    pub fn with(eta: &Vector3<f64>, sin_cos: impl Fn(f64) -> (f64, f64)) -> Self {
+    #[inline(always)]
+    pub fn with(eta: &Vector3<T>, sin_cos: impl Fn(T) -> (T, T)) -> Self {
         let (sf, cf) = sin_cos(eta.x);
         let (st, ct) = sin_cos(eta.y);
         let (sp, cp) = sin_cos(eta.z);
@@ -54,15 +70,15 @@ impl EulerTrig {
 
 /// Sines and cosines of the swing angles, computed once.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SwingTrig {
+pub struct SwingTrig<T = f64> {
     /// `sin α`.
-    pub sa: f64,
+    pub sa: T,
     /// `cos α`.
-    pub ca: f64,
+    pub ca: T,
     /// `sin β`.
-    pub sb: f64,
+    pub sb: T,
     /// `cos β`.
-    pub cb: f64,
+    pub cb: T,
 }
 
 impl SwingTrig {
@@ -71,10 +87,12 @@ impl SwingTrig {
     pub fn new(sigma: &Vector2<f64>) -> Self {
         Self::with(sigma, f64::sin_cos)
     }
+}
 
+impl<T: Real> SwingTrig<T> {
     /// [`SwingTrig::new`] with another implementation of `x ↦ (sin x, cos x)`.
-    #[inline]
-    pub fn with(sigma: &Vector2<f64>, sin_cos: impl Fn(f64) -> (f64, f64)) -> Self {
+    #[inline(always)]
+    pub fn with(sigma: &Vector2<T>, sin_cos: impl Fn(T) -> (T, T)) -> Self {
         let (sa, ca) = sin_cos(sigma.x);
         let (sb, cb) = sin_cos(sigma.y);
         Self { sa, ca, sb, cb }
@@ -88,8 +106,8 @@ pub fn body_to_inertial(eta: &Vector3<f64>) -> Matrix3<f64> {
 }
 
 /// [`body_to_inertial`] from the angles' sines and cosines.
-#[inline]
-pub fn rotation_of(t: &EulerTrig) -> Matrix3<f64> {
+#[inline(always)]
+pub fn rotation_of<T: Real>(t: &EulerTrig<T>) -> Matrix3<T> {
     let EulerTrig {
         sf,
         cf,
@@ -123,10 +141,11 @@ pub fn euler_rate_matrix(eta: &Vector3<f64>) -> Matrix3<f64> {
 }
 
 /// [`euler_rate_matrix`] from the angles' sines and cosines.
-#[inline]
-pub fn euler_rate_matrix_of(t: &EulerTrig) -> Matrix3<f64> {
+#[inline(always)]
+pub fn euler_rate_matrix_of<T: Real>(t: &EulerTrig<T>) -> Matrix3<T> {
     let EulerTrig { sf, cf, st, ct, .. } = *t;
-    Matrix3::new(1.0, 0.0, -st, 0.0, cf, sf * ct, 0.0, -sf, cf * ct)
+    let (one, zero) = (T::one(), T::zero());
+    Matrix3::new(one, zero, -st, zero, cf, sf * ct, zero, -sf, cf * ct)
 }
 
 /// `Ṙ_v` (docs/conventions.md 1.2).
@@ -136,15 +155,16 @@ pub fn euler_rate_matrix_dot(eta: &Vector3<f64>, eta_dot: &Vector3<f64>) -> Matr
 }
 
 /// [`euler_rate_matrix_dot`] from the angles' sines and cosines.
-#[inline]
-pub fn euler_rate_matrix_dot_of(t: &EulerTrig, eta_dot: &Vector3<f64>) -> Matrix3<f64> {
+#[inline(always)]
+pub fn euler_rate_matrix_dot_of<T: Real>(t: &EulerTrig<T>, eta_dot: &Vector3<T>) -> Matrix3<T> {
     let EulerTrig { sf, cf, st, ct, .. } = *t;
     let (fd, td) = (eta_dot.x, eta_dot.y);
+    let zero = T::zero();
     #[rustfmt::skip]
     let m = Matrix3::new(
-        0.0, 0.0, -ct * td,
-        0.0, -sf * fd, cf * ct * fd - sf * st * td,
-        0.0, -cf * fd, -sf * ct * fd - cf * st * td,
+        zero, zero, -ct * td,
+        zero, -sf * fd, cf * ct * fd - sf * st * td,
+        zero, -cf * fd, -sf * ct * fd - cf * st * td,
     );
     m
 }
@@ -165,8 +185,8 @@ pub fn cable_direction(sigma: &Vector2<f64>) -> Vector3<f64> {
 }
 
 /// [`cable_direction`] from the angles' sines and cosines.
-#[inline]
-pub fn cable_direction_of(t: &SwingTrig) -> Vector3<f64> {
+#[inline(always)]
+pub fn cable_direction_of<T: Real>(t: &SwingTrig<T>) -> Vector3<T> {
     let SwingTrig { sa, ca, sb, cb } = *t;
     Vector3::new(ca * sb, -sa, ca * cb)
 }
@@ -191,10 +211,10 @@ pub fn swing_jacobian(sigma: &Vector2<f64>) -> Matrix3x2<f64> {
 }
 
 /// [`swing_jacobian`] from the angles' sines and cosines.
-#[inline]
-pub fn swing_jacobian_of(t: &SwingTrig) -> Matrix3x2<f64> {
+#[inline(always)]
+pub fn swing_jacobian_of<T: Real>(t: &SwingTrig<T>) -> Matrix3x2<T> {
     let SwingTrig { sa, ca, sb, cb } = *t;
-    Matrix3x2::new(-sa * sb, ca * cb, -ca, 0.0, -sa * cb, -ca * sb)
+    Matrix3x2::new(-sa * sb, ca * cb, -ca, T::zero(), -sa * cb, -ca * sb)
 }
 
 /// `a_n`, the velocity-product part of the cable direction's acceleration,
@@ -205,15 +225,16 @@ pub fn cable_accel_bias(sigma: &Vector2<f64>, sigma_dot: &Vector2<f64>) -> Vecto
 }
 
 /// [`cable_accel_bias`] from the angles' sines and cosines.
-#[inline]
-pub fn cable_accel_bias_of(t: &SwingTrig, sigma_dot: &Vector2<f64>) -> Vector3<f64> {
+#[inline(always)]
+pub fn cable_accel_bias_of<T: Real>(t: &SwingTrig<T>, sigma_dot: &Vector2<T>) -> Vector3<T> {
     let SwingTrig { sa, ca, sb, cb } = *t;
     let (ad, bd) = (sigma_dot.x, sigma_dot.y);
     let s2 = ad * ad + bd * bd;
+    let two = c::<T>(2.0);
     Vector3::new(
-        -ca * sb * s2 - 2.0 * sa * cb * ad * bd,
+        -ca * sb * s2 - two * sa * cb * ad * bd,
         sa * ad * ad,
-        -ca * cb * s2 + 2.0 * sa * sb * ad * bd,
+        -ca * cb * s2 + two * sa * sb * ad * bd,
     )
 }
 
@@ -227,13 +248,13 @@ pub fn hook_jacobian(r: &Matrix3<f64>, offset: &Vector3<f64>, rv: &Matrix3<f64>)
 /// The hook's acceleration relative to the CoM, `R̈_b^i L = R_b^i (ω̇ × L + ω × (ω × L))`
 /// (docs/model.md 2.1), from `r = R_b^i`, the body angular acceleration `ω̇`, the body rate `ω`
 /// and the offset `L`.
-#[inline]
-pub fn hook_acceleration(
-    r: &Matrix3<f64>,
-    w_dot: &Vector3<f64>,
-    w: &Vector3<f64>,
-    offset: &Vector3<f64>,
-) -> Vector3<f64> {
+#[inline(always)]
+pub fn hook_acceleration<T: Real>(
+    r: &Matrix3<T>,
+    w_dot: &Vector3<T>,
+    w: &Vector3<T>,
+    offset: &Vector3<T>,
+) -> Vector3<T> {
     r * (w_dot.cross(offset) + w.cross(&w.cross(offset)))
 }
 
@@ -252,30 +273,30 @@ pub fn hook_accel_bias(
 
 /// The load's position `ξ_p = ξ_q + R_b^i L + l n` (docs/model.md 2.1), from the UAV position,
 /// `r = R_b^i`, the offset `L`, the cable direction `n` and the cable length `l`.
-#[inline]
-pub fn load_position(
-    uav_position: &Vector3<f64>,
-    r: &Matrix3<f64>,
-    offset: &Vector3<f64>,
-    n: &Vector3<f64>,
-    cable_length: f64,
-) -> Vector3<f64> {
+#[inline(always)]
+pub fn load_position<T: Real>(
+    uav_position: &Vector3<T>,
+    r: &Matrix3<T>,
+    offset: &Vector3<T>,
+    n: &Vector3<T>,
+    cable_length: T,
+) -> Vector3<T> {
     (uav_position + r * offset) + n * cable_length
 }
 
 /// The load's velocity `ξ̇_p = ξ̇_q + R_b^i (ω × L) + l N_σ σ̇` (docs/model.md 2.1), from the
 /// UAV velocity, `r = R_b^i`, the body rate `ω`, the offset `L`, `ns = N_σ`, the swing rates and
 /// the cable length `l`.
-#[inline]
-pub fn load_velocity(
-    uav_velocity: &Vector3<f64>,
-    r: &Matrix3<f64>,
-    w: &Vector3<f64>,
-    offset: &Vector3<f64>,
-    ns: &Matrix3x2<f64>,
-    sigma_dot: &Vector2<f64>,
-    cable_length: f64,
-) -> Vector3<f64> {
+#[inline(always)]
+pub fn load_velocity<T: Real>(
+    uav_velocity: &Vector3<T>,
+    r: &Matrix3<T>,
+    w: &Vector3<T>,
+    offset: &Vector3<T>,
+    ns: &Matrix3x2<T>,
+    sigma_dot: &Vector2<T>,
+    cable_length: T,
+) -> Vector3<T> {
     uav_velocity + r * w.cross(offset) + ns * sigma_dot * cable_length
 }
 

@@ -21,7 +21,7 @@ use std::time::{Duration, Instant};
 use crate::drive::{ActionKind, AgentDriver};
 use crate::model::State;
 use crate::plant::rapier::step_engines_together;
-use crate::plant::RapierPlant;
+use crate::plant::{analytic, AnalyticPlant, RapierPlant};
 use crate::record::Recorder;
 use crate::sim::Run;
 use uosl_controllers::{Estimate, Reference, VehicleModel};
@@ -588,10 +588,16 @@ fn step_chunk(
         }
         {
             let mut engines = ArrayVec::<&mut RapierPlant, MAX_CHUNK>::new();
+            let mut analytic = ArrayVec::<&mut AnalyticPlant, MAX_CHUNK>::new();
             for (e, _) in eps.iter_mut().zip(pending).filter(|(_, p)| *p) {
-                engines.push(e.run.plant.rapier_mut().expect("a pending rapier step"));
+                if e.run.plant.rapier_mut().is_some() {
+                    engines.extend(e.run.plant.rapier_mut());
+                } else {
+                    analytic.extend(e.run.plant.analytic_mut());
+                }
             }
             step_engines_together(&mut engines);
+            analytic::step_together(&mut analytic);
         }
         for (i, e) in eps.iter_mut().enumerate() {
             if !pending[i] {

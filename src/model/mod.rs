@@ -14,7 +14,8 @@ pub use dynamics::{
     coriolis, energy, forward_dynamics, generalized_force, gravity, mass_matrix, tension, Energy,
     ExternalWrench, ModelError,
 };
-pub use fast::{accelerations, ModelAt};
+pub(crate) use fast::pack;
+pub use fast::{accelerations, Forces, LoadMotion, ModelAt};
 pub use kinematics::Kinematics;
 pub use params::{Aero, Params};
 pub use state::{State, Vector8};

@@ -197,6 +197,11 @@ pub trait Plant: Send {
     fn rapier_mut(&mut self) -> Option<&mut RapierPlant> {
         None
     }
+    /// The plant as an analytic plant, for a batch that steps many analytic plants together
+    /// (`crate::episode`); `None` for any other plant.
+    fn analytic_mut(&mut self) -> Option<&mut AnalyticPlant> {
+        None
+    }
 }
 
 /// A cable that can go slack, as the bodies have it.

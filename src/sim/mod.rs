@@ -93,11 +93,12 @@ impl<D: Driver + ?Sized> Run<D> {
         Ok(())
     }
 
-    /// [`Run::step`] in two parts, for a batch that steps many rapier plants' engines together
-    /// (`crate::episode`): the data path and the plant's step up to its last engine step.
-    /// `true`: a rapier plant's engine step is pending; after it
-    /// (`crate::plant::rapier::step_engines_together`) comes [`Run::finish_step`]. `false`: the
-    /// plant is not a rapier plant and the step has been taken whole.
+    /// [`Run::step`] in two parts, for a batch that steps many plants together
+    /// (`crate::episode`): the data path and the plant's step up to the part that goes
+    /// together. `true`: that part is pending, a rapier plant's last engine step
+    /// (`crate::plant::rapier::step_engines_together`) or an analytic plant's RK4 step
+    /// (`crate::plant::analytic::step_together`); after it comes [`Run::finish_step`].
+    /// `false`: the plant is of another kind and the step has been taken whole.
     pub(crate) fn begin_step(&mut self) -> Result<bool, PlantError> {
         self.prepare_at(self.k);
         let dt = self.timing.dt;
@@ -105,17 +106,25 @@ impl<D: Driver + ?Sized> Run<D> {
             rapier.begin_step(&self.input, dt)?;
             return Ok(true);
         }
+        if let Some(analytic) = self.plant.analytic_mut() {
+            analytic.begin_step(&self.input, dt)?;
+            return Ok(true);
+        }
         self.plant.step(&self.input, dt)?;
         self.k += 1;
         Ok(false)
     }
 
-    /// The rest of a step begun by [`Run::begin_step`] that left an engine step pending.
+    /// The rest of a step begun by [`Run::begin_step`] that left a part pending.
     pub(crate) fn finish_step(&mut self) -> Result<(), PlantError> {
-        self.plant
-            .rapier_mut()
-            .expect("Run::finish_step follows a pending Run::begin_step")
-            .finish_step()?;
+        if let Some(rapier) = self.plant.rapier_mut() {
+            rapier.finish_step()?;
+        } else {
+            self.plant
+                .analytic_mut()
+                .expect("Run::finish_step follows a pending Run::begin_step")
+                .finish_step()?;
+        }
         self.k += 1;
         Ok(())
     }
