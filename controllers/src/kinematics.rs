@@ -54,9 +54,13 @@ impl<T: Real> EulerTrig<T> {
     /// [`EulerTrig::new`] with another implementation of `x ↦ (sin x, cos x)`.
     #[inline(always)]
     pub fn with(eta: &Vector3<T>, sin_cos: impl Fn(T) -> (T, T)) -> Self {
-        let (sf, cf) = sin_cos(eta.x);
-        let (st, ct) = sin_cos(eta.y);
-        let (sp, cp) = sin_cos(eta.z);
+        Self::from_sin_cos([sin_cos(eta.x), sin_cos(eta.y), sin_cos(eta.z)])
+    }
+
+    /// From `(sin, cos)` of `φ`, `θ` and `ψ`.
+    #[inline(always)]
+    pub fn from_sin_cos(roll_pitch_yaw: [(T, T); 3]) -> Self {
+        let [(sf, cf), (st, ct), (sp, cp)] = roll_pitch_yaw;
         Self {
             sf,
             cf,
@@ -93,8 +97,13 @@ impl<T: Real> SwingTrig<T> {
     /// [`SwingTrig::new`] with another implementation of `x ↦ (sin x, cos x)`.
     #[inline(always)]
     pub fn with(sigma: &Vector2<T>, sin_cos: impl Fn(T) -> (T, T)) -> Self {
-        let (sa, ca) = sin_cos(sigma.x);
-        let (sb, cb) = sin_cos(sigma.y);
+        Self::from_sin_cos([sin_cos(sigma.x), sin_cos(sigma.y)])
+    }
+
+    /// From `(sin, cos)` of `α` and `β`.
+    #[inline(always)]
+    pub fn from_sin_cos(alpha_beta: [(T, T); 2]) -> Self {
+        let [(sa, ca), (sb, cb)] = alpha_beta;
         Self { sa, ca, sb, cb }
     }
 }

@@ -536,8 +536,9 @@ fn chunk_len(n: usize) -> usize {
 /// agent step with its action, as [`Episode::reset`] and [`Episode::step`] do, into `obs` and
 /// `res`. The stepping episodes take their plant steps in lockstep, so that at each, the
 /// pending engine steps of their rapier plants go together
-/// ([`crate::plant::rapier::step_engines_together`]); each episode's numbers are those it
-/// has stepped alone.
+/// ([`crate::plant::rapier::step_engines_together`]) and their analytic plants' RK4 steps go
+/// four at a time in SIMD lanes ([`crate::plant::analytic::step_together`]); each episode's
+/// numbers are those it has stepped alone.
 fn step_chunk(
     eps: &mut [Episode],
     resets: &[bool],

@@ -25,6 +25,7 @@
 use arrayvec::ArrayVec;
 use nalgebra::{Matrix3, Matrix3x2, SMatrix, SVector, SimdBool, Vector2, Vector3};
 
+use super::lanes::ModelReal;
 use super::{ExternalWrench, ModelError, Params, State, Vector8};
 use uosl_controllers::kinematics::{
     cable_accel_bias_of, cable_direction_of, euler_rate_matrix_dot_of, euler_rate_matrix_of,
@@ -105,18 +106,12 @@ pub struct LoadMotion<T> {
     pub cos_pitch_and_swing: (T, T),
 }
 
-impl<T: Real> LoadMotion<T> {
-    /// The load's motion at `(q, q̇)` (docs/model.md 2.1), with `sin_cos` for the
-    /// trigonometry: the same numbers as [`ModelAt::build`]'s, without the rest of the model.
+impl<T: ModelReal> LoadMotion<T> {
+    /// The load's motion at `(q, q̇)` (docs/model.md 2.1): the same numbers as
+    /// [`ModelAt::build`]'s, without the rest of the model.
     #[inline(always)]
-    pub fn at(
-        p: &Params,
-        q: &SVector<T, 8>,
-        qdot: &SVector<T, 8>,
-        sin_cos: impl Fn(T) -> (T, T) + Copy,
-    ) -> Self {
-        let et = EulerTrig::with(&q.fixed_rows::<3>(3).into_owned(), sin_cos);
-        let sw = SwingTrig::with(&q.fixed_rows::<2>(6).into_owned(), sin_cos);
+    pub fn at(p: &Params, q: &SVector<T, 8>, qdot: &SVector<T, 8>) -> Self {
+        let (et, sw) = trig_of(q);
         let rv = euler_rate_matrix_of(&et);
         let (c1, c2) = (rv.column(1).into_owned(), rv.column(2).into_owned());
         let w = rv_apply(&c1, &c2, &qdot.fixed_rows::<3>(3).into_owned());
@@ -208,13 +203,13 @@ pub struct ModelAt<T: Real = f64> {
 impl ModelAt {
     /// Evaluates everything at `state` that the input does not change.
     pub fn new(p: &Params, state: &State) -> Self {
-        Self::build(p, &state.q, &state.qdot, true, libm::sincos)
+        Self::build(p, &state.q, &state.qdot, true)
     }
 
     /// [`ModelAt::new`] for an intermediate stage of an integrator, which needs the
     /// accelerations only: the load motion is left at zero.
     pub fn stage(p: &Params, state: &State) -> Self {
-        Self::build(p, &state.q, &state.qdot, false, libm::sincos)
+        Self::build(p, &state.q, &state.qdot, false)
     }
 
     /// `q̈` under the rotor wrench and the external wrench; `state` is the one this was built
@@ -241,21 +236,12 @@ impl ModelAt {
     }
 }
 
-impl<T: Real> ModelAt<T> {
+impl<T: ModelReal> ModelAt<T> {
     /// Evaluates everything at `(q, q̇)` that the input does not change, the load motion too
-    /// if `with_load` (else it is left at zero), with `sin_cos` for the trigonometry.
+    /// if `with_load` (else it is left at zero).
     #[inline(always)]
-    pub fn build(
-        p: &Params,
-        q: &SVector<T, 8>,
-        qdot: &SVector<T, 8>,
-        with_load: bool,
-        sin_cos: impl Fn(T) -> (T, T) + Copy,
-    ) -> Self {
-        // The trigonometry of the state, once (docs/conventions.md 1.2), by the libm crate's
-        // sincos (docs/model.md 2.10: speed).
-        let et = EulerTrig::with(&q.fixed_rows::<3>(3).into_owned(), sin_cos);
-        let sw = SwingTrig::with(&q.fixed_rows::<2>(6).into_owned(), sin_cos);
+    pub fn build(p: &Params, q: &SVector<T, 8>, qdot: &SVector<T, 8>, with_load: bool) -> Self {
+        let (et, sw) = trig_of(q);
         let eta_dot = qdot.fixed_rows::<3>(3).into_owned();
         let sigma_dot = qdot.fixed_rows::<2>(6).into_owned();
         let r = rotation_of(&et);
@@ -443,6 +429,16 @@ pub(crate) fn pack<T: Real, const R: usize, const C: usize>(
         }
         v
     })
+}
+
+/// The trigonometry of the state `q`, once (docs/conventions.md 1.2), by the libm crate's
+/// sincos (docs/model.md 2.10: speed).
+#[inline(always)]
+fn trig_of<T: ModelReal>(q: &SVector<T, 8>) -> (EulerTrig<T>, SwingTrig<T>) {
+    (
+        EulerTrig::from_sin_cos([q[3].sincos(), q[4].sincos(), q[5].sincos()]),
+        SwingTrig::from_sin_cos([q[6].sincos(), q[7].sincos()]),
+    )
 }
 
 /// `R_v v` from `R_v`'s last two columns (its first is `e1`).

@@ -6,6 +6,7 @@
 pub mod dynamics;
 mod fast;
 pub mod kinematics;
+pub mod lanes;
 pub mod params;
 pub mod state;
 mod trim;

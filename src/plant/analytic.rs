@@ -2,11 +2,10 @@
 
 use arrayvec::ArrayVec;
 use nalgebra::{SVector, Vector3};
-use simba::simd::AutoF64x4;
 
 use super::{EnergyBalance, Plant, PlantError, PlantInput};
+use crate::model::lanes::{Group, ModelReal, LANES};
 use crate::model::{self, pack, Forces, Kinematics, LoadMotion, ModelAt, Params, State};
-use uosl_controllers::kinematics::Real;
 
 /// The paper's model integrated by RK4, with the input work integrated alongside (unless
 /// [`AnalyticPlant::without_input_work`]).
@@ -44,7 +43,7 @@ type Lanes8<T> = SVector<T, 8>;
 /// one.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn rk4_lanes<T: Real>(
+fn rk4_lanes<T: ModelReal>(
     p: &Params,
     q0: &Lanes8<T>,
     qd0: &Lanes8<T>,
@@ -52,15 +51,14 @@ fn rk4_lanes<T: Real>(
     forces: &Forces<T>,
     h: f64,
     work: bool,
-    sin_cos: impl Fn(T) -> (T, T) + Copy,
 ) -> (Lanes8<T>, Lanes8<T>, T, u64) {
     let (a1, w1, ok1) = derivative(p, here, forces, work);
     let v1 = *qd0;
-    let (v2, at2) = stage(p, q0, qd0, &v1, &a1, 0.5 * h, sin_cos);
+    let (v2, at2) = stage(p, q0, qd0, &v1, &a1, 0.5 * h);
     let (a2, w2, ok2) = derivative(p, &at2, forces, work);
-    let (v3, at3) = stage(p, q0, qd0, &v2, &a2, 0.5 * h, sin_cos);
+    let (v3, at3) = stage(p, q0, qd0, &v2, &a2, 0.5 * h);
     let (a3, w3, ok3) = derivative(p, &at3, forces, work);
-    let (v4, at4) = stage(p, q0, qd0, &v3, &a3, h, sin_cos);
+    let (v4, at4) = stage(p, q0, qd0, &v3, &a3, h);
     let (a4, w4, ok4) = derivative(p, &at4, forces, work);
     let (two, h6) = (T::splat(2.0), T::splat(h / 6.0));
     let q = q0 + (v1 + (v2 + v3) * two + v4) * h6;
@@ -71,7 +69,7 @@ fn rk4_lanes<T: Real>(
 
 /// `q̈`, the input power `Q·q̇` (0 unless `work`) and the regular lanes at the terms `at`.
 #[inline(always)]
-fn derivative<T: Real>(
+fn derivative<T: ModelReal>(
     p: &Params,
     at: &ModelAt<T>,
     forces: &Forces<T>,
@@ -87,17 +85,16 @@ fn derivative<T: Real>(
 
 /// An RK4 stage `(q0 + v h, q̇0 + a h)`: its `q̇` and its terms.
 #[inline(always)]
-fn stage<T: Real>(
+fn stage<T: ModelReal>(
     p: &Params,
     q0: &Lanes8<T>,
     qd0: &Lanes8<T>,
     v: &Lanes8<T>,
     a: &Lanes8<T>,
     h: f64,
-    sin_cos: impl Fn(T) -> (T, T) + Copy,
 ) -> (Lanes8<T>, ModelAt<T>) {
     let (q, qd) = (q0 + v * T::splat(h), qd0 + a * T::splat(h));
-    let at = ModelAt::build(p, &q, &qd, false, sin_cos);
+    let at = ModelAt::build(p, &q, &qd, false);
     (qd, at)
 }
 
@@ -114,32 +111,14 @@ pub(super) fn rk4(
 ) -> Result<(State, ModelAt, f64), model::ModelError> {
     // The rotor wrench is held over the step: mix it once.
     let forces = Forces::of(&p.mixer().wrench(&input.rotor_thrusts), &input.external);
-    let (q, qd, w, regular) = rk4_lanes(p, &s0.q, &s0.qdot, here, &forces, h, work, libm::sincos);
+    let (q, qd, w, regular) = rk4_lanes(p, &s0.q, &s0.qdot, here, &forces, h, work);
     if regular == 0 {
         let mut q0 = [0.0; 8];
         q0.copy_from_slice(s0.q.as_slice());
         return Err(model::ModelError::Singular(q0));
     }
-    let there = ModelAt::build(p, &q, &qd, true, libm::sincos);
+    let there = ModelAt::build(p, &q, &qd, true);
     Ok((State::new(q, qd), there, w))
-}
-
-/// Lanes of the analytic plants that [`step_together`] steps as one.
-const LANES: usize = 4;
-
-/// Four numbers side by side, each operation the same IEEE one lane by lane (simba's
-/// `AutoSimd`, which the compiler turns into vector instructions).
-type Group = AutoF64x4;
-
-/// `(sin x, cos x)` lane by lane, by the libm crate's sincos as for one plant: the same bits.
-#[inline(always)]
-fn group_sin_cos(x: Group) -> (Group, Group) {
-    let mut s = x;
-    let mut c = x;
-    for i in 0..LANES {
-        (s.0[i], c.0[i]) = libm::sincos(x.0[i]);
-    }
-    (s, c)
 }
 
 /// Takes the pending steps (see [`AnalyticPlant::begin_step`]) of `plants`, four at a time
@@ -223,7 +202,7 @@ fn step_group_lanes(plants: &mut [&mut AnalyticPlant], group: &[usize]) {
     });
     let q0: Lanes8<Group> = pack(&lanes.map(|pl| &pl.state.q));
     let qd0: Lanes8<Group> = pack(&lanes.map(|pl| &pl.state.qdot));
-    let here = ModelAt::build(p, &q0, &qd0, false, group_sin_cos);
+    let here = ModelAt::build(p, &q0, &qd0, false);
     let (q, qd, w, regular) = rk4_lanes(
         p,
         &q0,
@@ -232,9 +211,8 @@ fn step_group_lanes(plants: &mut [&mut AnalyticPlant], group: &[usize]) {
         &Forces::from_lanes(&forces.each_ref()),
         dt,
         work,
-        group_sin_cos,
     );
-    let load = LoadMotion::at(p, &q, &qd, group_sin_cos);
+    let load = LoadMotion::at(p, &q, &qd);
     for (k, &i) in group.iter().enumerate() {
         let x = |v: Group| v.0[k];
         let stepped = ((regular >> k) & 1 == 1).then(|| Stepped {
