@@ -176,10 +176,10 @@ fn avx_available() -> bool {
     *AVX.get_or_init(|| std::arch::is_x86_feature_detected!("avx"))
 }
 
-/// [`step_group_lanes`] compiled for AVX, where one instruction takes the four lanes, and
-/// its three-operand form saves the register copies of SSE2's: one plant step of four costs
-/// about a third less (docs/model.md 2.10). The lanes' numbers are the same: AVX's
-/// arithmetic is IEEE's like SSE2's, and FMA is not enabled (nothing is fused).
+/// [`step_group_lanes`] compiled for AVX, where one instruction takes the four lanes and its
+/// three-operand form saves SSE2's register copies (docs/model.md 2.10 has the measurements).
+/// The lanes' numbers are the same: AVX's arithmetic is IEEE's like SSE2's, and FMA is not
+/// enabled (nothing is fused).
 ///
 /// # Safety
 /// The processor must have AVX.
