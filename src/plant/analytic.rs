@@ -425,9 +425,21 @@ mod tests {
     /// in different motion under different inputs the bits of its step alone, over 300 steps.
     #[test]
     fn the_portable_group_step_is_each_plant_s_own() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("assets/vehicles/paper_quad.toml");
-        let p = crate::config::load_vehicle(&path).unwrap();
+        // The paper's vehicle (assets/vehicles/paper_quad.toml), written out: the plant does not
+        // read files.
+        let p = Params {
+            gravity: 9.81,
+            uav_mass: 1.32,
+            uav_inertia: Vector3::new(12.71e-3, 12.71e-3, 2.37e-3),
+            arm_length: 0.225,
+            torque_ratio: 0.016,
+            max_rotor_thrust: 8.0,
+            load_mass: 0.066,
+            load_inertia: 1e-9,
+            cable_length: 1.0,
+            suspension_point: Vector3::new(-0.12, 0.0, -0.05),
+            aero: crate::model::Aero::default(),
+        };
         let hover = (p.uav_mass + p.load_mass) * p.gravity / 4.0;
         let mut alone: Vec<AnalyticPlant> = (0..3)
             .map(|i| {
