@@ -151,11 +151,12 @@ def test_the_gil_is_released_while_a_batch_steps():
     running Python: the longest gap between its clock readings stays far below the step. A step
     holding the GIL would stop this thread for the whole Rust call (Python switches threads only
     between bytecodes)."""
-    # A 100 Hz agent over 10 µs plant steps: 1000 plant steps per agent step, 64 envs.
-    venv = SlungLoadVecEnv(64, plant="analytic", action="attitude",
+    # A 100 Hz agent over 10 µs plant steps: 1000 plant steps per agent step, 256 envs (about
+    # 0.1 s a step here, 25 ms at 64 envs: too close to the 30 ms floor below).
+    venv = SlungLoadVecEnv(256, plant="analytic", action="attitude",
                            set={"controller.rate_hz": 100.0, "plant.dt": 1e-5, "duration": 1.0})
     venv.reset(seed=0)
-    a = np.tile([0.0, 0.0, 0.0, HOVER], (64, 1))
+    a = np.tile([0.0, 0.0, 0.0, HOVER], (256, 1))
     started = threading.Event()
     done = threading.Event()
     intervals = []
@@ -289,6 +290,28 @@ def test_sweep_on_a_process_pool_is_the_cli_s(tmp_path):
         assert (out / name).read_bytes() == (cli / name).read_bytes(), name
     default = uosl.sweep(f, out=tmp_path / "py_default", progress=False)
     assert (default / "results.csv").read_bytes() == (cli / "results.csv").read_bytes()
+
+
+def test_a_script_s_sweep_on_the_default_pool(tmp_path):
+    # The default pool's spawned workers import the calling script: under the __main__ guard
+    # the sweep is the CLI's; at the top level the script fails, saying to add the guard,
+    # instead of multiprocessing's bootstrap error and a broken pool.
+    f = _sweep_file(tmp_path)
+    cli = _cli_sweep(tmp_path, f)
+    out = tmp_path / "script"
+    call = f"import uosl\n{{}}uosl.sweep({str(f)!r}, out={str(out)!r}, progress=False)\n"
+    guarded = tmp_path / "guarded.py"
+    guarded.write_text(call.format('if __name__ == "__main__":\n    '))
+    subprocess.run([sys.executable, str(guarded)], check=True, cwd=tmp_path, timeout=300)
+    assert (out / "results.csv").read_bytes() == (cli / "results.csv").read_bytes()
+    unguarded = tmp_path / "unguarded.py"
+    unguarded.write_text(call.format(""))
+    run = subprocess.run([sys.executable, str(unguarded)], cwd=tmp_path, timeout=300,
+                         capture_output=True, text=True)
+    assert run.returncode != 0
+    assert "uosl.sweep called while a worker process imports its script" in run.stderr
+    assert "RuntimeError: uosl.sweep: a worker process of the default pool stopped" in run.stderr
+    assert 'if __name__ == "__main__":' in run.stderr.splitlines()[-1], run.stderr
 
 
 def test_sweep_on_a_local_dask_cluster_is_the_cli_s(tmp_path):

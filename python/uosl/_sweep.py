@@ -7,6 +7,7 @@ import os
 import pathlib
 import sys
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from . import _uosl
@@ -52,6 +53,13 @@ class _Progress:
             self.bar.close()
 
 
+_GUARD = (
+    "the default process pool starts its workers with the 'spawn' method, and each imports the "
+    "script that called uosl.sweep: when the call is at the script's top level, put it under "
+    "`if __name__ == \"__main__\":` (or pass an executor of your own)"
+)
+
+
 def sweep(
     path: str | os.PathLike,
     executor: Any = None,
@@ -67,10 +75,19 @@ def sweep(
     the seed the sweep file gives it, so the files are byte-identical to the CLI's whatever the
     executor. On a cluster the sweep file and its scenario and vehicle files must be readable at
     the same absolute path on every worker (a shared filesystem), and the workers need this
-    package installed. Returns the output directory."""
+    package installed. The default pool's workers are started with 'spawn' (a forked child of
+    a process running threads may deadlock) and import the calling script, so a script calls
+    this under ``if __name__ == "__main__":``; unguarded, it gets a ``RuntimeError`` saying so.
+    Returns the output directory."""
     path = os.path.abspath(os.fspath(path))
-    total = _uosl.sweep_jobs(path)
     own = executor is None
+    if own and sys._getframe(1).f_globals.get("__name__") == "__mp_main__":
+        # A worker of the default pool importing an unguarded script: it would start a pool of
+        # its own (and fail in multiprocessing's bootstrap check). Say why, before any work.
+        raise RuntimeError(
+            f"uosl.sweep called while a worker process imports its script: {_GUARD}"
+        )
+    total = _uosl.sweep_jobs(path)
     if own:
         # spawn, not fork: a forked child of a process with running threads may deadlock.
         executor = ProcessPoolExecutor(
@@ -83,6 +100,13 @@ def sweep(
         for f in futures:
             rows.append(f.result())
             bar.update()
+    except BrokenProcessPool as e:
+        if not own:
+            raise
+        raise RuntimeError(
+            "uosl.sweep: a worker process of the default pool stopped before returning its run "
+            f"(its traceback is above); if it was importing your script, {_GUARD}"
+        ) from e
     finally:
         bar.close()
         if own:
