@@ -905,3 +905,53 @@ fn a_csv_trajectory_is_flown_and_checked() {
         "{e}"
     );
 }
+
+/// A vehicle file alone (what `uosl.controllers.Proposed("vehicle.toml")` is built for) is the
+/// scenario written out by hand with that vehicle, a 1 s duration and the default
+/// `[controller]`: the same flight bit for bit, on either plant, with set fields reaching it and
+/// bad ones naming the vehicle file. A scenario file given to the same loader is loaded as such.
+#[test]
+fn a_vehicle_file_alone_is_the_default_closed_loop_around_it() {
+    let vehicle = root().join("assets/vehicles/paper_quad.toml");
+    let dir = tmpdir("around_vehicle");
+    let written = write_scenario(&dir, "paper_quad", "duration = 1.0\n[controller]\n");
+    let gain = [(
+        "controller.gains.k_xi_p".to_string(),
+        "[1.2, 1.2, 1.0]".to_string(),
+    )];
+    for sets in [&[][..], &gain[..]] {
+        let around = Scenario::load_scenario_or_vehicle(&vehicle, sets).expect("a vehicle file");
+        let by_hand = Scenario::load_with(&written, sets).unwrap();
+        assert_eq!(around.name, "paper_quad");
+        assert_eq!(around.duration, 1.0);
+        for plant in [PlantKind::Analytic, PlantKind::Rapier] {
+            let (a, b) = (fly(&around, plant), fly(&by_hand, plant));
+            assert_eq!(a.len(), b.len());
+            for (x, y) in a.iter().zip(&b) {
+                assert_eq!(x.state, y.state, "{plant:?} t = {}", x.time);
+                assert_eq!(x.rotor_thrusts, y.rotor_thrusts);
+            }
+            // The hover holds: the load, hanging at rest under the trimmed vehicle, stays where
+            // it started to round-off (measured: 1e-16 m analytic, 3e-13 m rapier, in 1 s).
+            let start = a[0].load_position;
+            let drift = a
+                .iter()
+                .map(|s| (s.load_position - start).norm())
+                .fold(0.0, f64::max);
+            assert!(drift < 1e-9, "{plant:?}: the load moved {drift} m");
+        }
+    }
+    let e = Scenario::load_scenario_or_vehicle(
+        &vehicle,
+        &[("controller.gains.k_nope".into(), "1.0".into())],
+    )
+    .expect_err("no such gain")
+    .to_string();
+    assert!(e.contains("paper_quad.toml") && e.contains("k_nope"), "{e}");
+    let sc = root().join("assets/scenarios/hover_swing.toml");
+    let as_scenario = Scenario::load_scenario_or_vehicle(&sc, &[]).unwrap();
+    assert_eq!(
+        format!("{as_scenario:?}"),
+        format!("{:?}", Scenario::load(&sc).unwrap())
+    );
+}

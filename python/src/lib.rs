@@ -171,6 +171,16 @@ fn load_scenario(path: PathBuf, sets: Vec<(String, String)>) -> PyResult<PyScena
         .map_err(config_error)
 }
 
+/// A built-in controller's scenario: a scenario file, or a vehicle file as the vehicle
+/// hovering under the default `[controller]` (`Scenario::load_scenario_or_vehicle`).
+#[pyfunction]
+#[pyo3(signature = (path, sets=Vec::new()))]
+fn controller_scenario(path: PathBuf, sets: Vec<(String, String)>) -> PyResult<PyScenario> {
+    Scenario::load_scenario_or_vehicle(&path, &sets)
+        .map(|inner| PyScenario { inner, sets })
+        .map_err(config_error)
+}
+
 /// Sets `key` of `d` to a float64 array of `v`.
 fn set_array(d: &Bound<'_, PyDict>, key: &str, v: &[f64]) -> PyResult<()> {
     d.set_item(key, PyArray1::from_slice(d.py(), v))
@@ -391,10 +401,7 @@ impl PyBuiltin {
                 .flatten(),
         };
         let load_position = match reference.get_item("load_position")? {
-            Some(v) if !v.is_none() => {
-                let p: Vec<f64> = v.extract()?;
-                Some(nalgebra::Vector3::new(p[0], p[1], p[2]))
-            }
+            Some(v) if !v.is_none() => Some(vec3(reference, "load_position")?),
             _ => None,
         };
         let r = Reference {
@@ -1107,6 +1114,7 @@ mod bundled {
 #[pymodule]
 fn _uosl(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(load_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(controller_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_class::<PyScenario>()?;
     m.add_class::<PySimulator>()?;

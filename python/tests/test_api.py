@@ -2,6 +2,7 @@
 
 import csv
 import json
+import math
 import os
 import pathlib
 import subprocess
@@ -122,3 +123,94 @@ def test_simulator_takes_a_wrench():
     assert c.state["qdot"][3] - b.state["qdot"][3] > 0.01
     with pytest.raises(ValueError):
         a.step([1, 1, 1, 1], collective=3.0)
+
+
+class PythonPid:
+    """The built-in cascaded PID (controllers/src/baselines/pid.rs, docs/baselines.md 4) written
+    again in Python from its equations, not calling it: velocity PI on the point mass, the
+    thrust constraint, the attitude inversion at the measured yaw, attitude P to body rates,
+    body-rate P with the gyroscopic term, the exact mixer inverse. The unsaturated mixer only:
+    a thrust outside [0, F_max] stops the test."""
+
+    GAINS = dict(velocity_p=[1.4, 1.4, 4.0], velocity_i=[0.1, 0.1, 0.4],
+                 rate_p=[27.2, 27.2, 10.4])
+
+    def __init__(self, vehicle, dt, max_collective, min_collective, max_tilt_deg):
+        self.v, self.dt = vehicle, dt
+        self.f_up, self.f_min, self.tilt = max_collective, min_collective, math.radians(max_tilt_deg)
+        kr = self.GAINS["rate_p"]
+        # attitude_p = (ω_n² + 1) / k_rate per axis (pid.rs PidGains::default)
+        wn = [13.6, 13.6, 5.2]
+        self.ka = [(w * w + 1.0) / k for w, k in zip(wn, kr)]
+        self.integral = [0.0, 0.0, 0.0]
+
+    def __call__(self, e, r, t):
+        v, g = self.v, self.GAINS
+        m = v["uav_mass"] + v["load_mass"]
+        err = [r["load_velocity"][k] - e["uav_velocity"][k] for k in range(3)]
+        accel = [r["load_acceleration"][k] + g["velocity_p"][k] * err[k]
+                 + g["velocity_i"][k] * self.integral[k] for k in range(3)]
+        f = [accel[0] * m, accel[1] * m, (accel[2] - v["gravity"]) * m]
+        # Thrust constraint (docs/controller.md 3 step 7)
+        limited = False
+        if f[2] > -self.f_min:
+            f[2], limited = -self.f_min, True
+        if f[2] < -self.f_up:
+            f, limited = [0.0, 0.0, -self.f_up], True
+        elif math.sqrt(f[0] ** 2 + f[1] ** 2 + f[2] ** 2) > self.f_up:
+            h = math.sqrt(self.f_up * self.f_up - f[2] * f[2]) / math.sqrt(f[0] ** 2 + f[1] ** 2)
+            f, limited = [h * f[0], h * f[1], f[2]], True
+        # Attitude from the thrust vector at the measured yaw (step 8)
+        psi = e["attitude"][2]
+        sp, cp = math.sin(psi), math.cos(psi)
+        ux, uy = cp * f[0] + sp * f[1], -sp * f[0] + cp * f[1]
+        theta = math.atan(ux / f[2])
+        phi = -math.atan(uy * math.cos(theta) / f[2])
+        if abs(phi) > self.tilt or abs(theta) > self.tilt:
+            phi, theta = max(-self.tilt, min(self.tilt, phi)), max(-self.tilt, min(self.tilt, theta))
+            limited = True
+        collective = f[2] / (math.cos(phi) * math.cos(theta))
+        if not limited:
+            self.integral = [self.integral[k] + err[k] * self.dt for k in range(3)]
+        # Attitude P to body rates through R_v, body-rate P with ω × Iω
+        eta_d = [phi, theta, r["yaw"]]
+        a = e["attitude"]
+        ea = [eta_d[k] - a[k] for k in range(3)]
+        ea[2] = ea[2] - 2 * math.pi * math.floor((ea[2] + math.pi) / (2 * math.pi))
+        sf, cf, st, ct = math.sin(a[0]), math.cos(a[0]), math.sin(a[1]), math.cos(a[1])
+        rv = [[1.0, 0.0, -st], [0.0, cf, sf * ct], [0.0, -sf, cf * ct]]
+        mul = lambda M, x: [M[i][0] * x[0] + M[i][1] * x[1] + M[i][2] * x[2] for i in range(3)]
+        w_d = mul(rv, [self.ka[k] * ea[k] for k in range(3)])
+        w = mul(rv, e["attitude_rates"])
+        inertia = v["uav_inertia"]
+        iw = [inertia[k] * w[k] for k in range(3)]
+        cross = [w[1] * iw[2] - w[2] * iw[1], w[2] * iw[0] - w[0] * iw[2], w[0] * iw[1] - w[1] * iw[0]]
+        tau = [inertia[k] * (g["rate_p"][k] * (w_d[k] - w[k])) + cross[k] for k in range(3)]
+        # Exact mixer inverse (docs/controller.md 3 step 15)
+        arm = v["arm_length"] / math.sqrt(2.0)
+        fc, tx, ty = -collective / 4.0, tau[0] / (4.0 * arm), tau[1] / (4.0 * arm)
+        tz = tau[2] / (4.0 * v["torque_ratio"])
+        thrusts = [fc - tx + ty + tz, fc + tx - ty + tz, fc + tx + ty - tz, fc - tx - ty - tz]
+        assert all(0.0 <= x <= v["max_rotor_thrust"] for x in thrusts), (t, thrusts)
+        return thrusts
+
+
+def test_a_python_pid_written_out_flies_the_built_in_pid_s_trajectory():
+    """A controller written in Python from the PID baseline's equations (not calling it) flies
+    the built-in PID's trajectory to 1e-12, on both plants: the estimate, the reference and the
+    thrusts cross the boundary unchanged, at the controller's rate and instants."""
+    limits = {"controller.max_collective": 25.0, "controller.min_collective": 0.5,
+              "controller.max_tilt_deg": 35.0}
+    for plant in ["analytic", "rapier"]:
+        sc = uosl.load_scenario(SCENARIOS / "hover_swing.toml",
+                                set={"plant.kind": plant, "controller.kind": "pid", **limits})
+        builtin = uosl.simulate(sc)
+        mine = uosl.simulate(sc, controller=PythonPid(
+            sc.vehicle, 1.0 / sc.rate_hz, 25.0, 0.5, 35.0))
+        assert len(mine.trajectory["t"]) == len(builtin.trajectory["t"])
+        moved = np.max(np.abs(builtin.trajectory["beta"] - builtin.trajectory["beta"][0]))
+        assert moved > 0.05, "the run exercises the loops"
+        for name in ["x_q", "y_q", "z_q", "alpha", "beta", "phi", "theta", "psi",
+                     "f1", "f2", "f3", "f4"]:
+            d = np.max(np.abs(mine.trajectory[name] - builtin.trajectory[name]))
+            assert d <= 1e-12, (plant, name, d)

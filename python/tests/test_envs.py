@@ -241,6 +241,18 @@ def test_builtin_controllers_with_gains():
     assert np.max(np.abs(tuned.trajectory["phi"] - base.trajectory["phi"])) > 1e-6
     with pytest.raises(uosl.ConfigError, match="k_nope"):
         uosl.controllers.Pid(sc, gains={"k_nope": [1.0]})
+    # From a vehicle file: its default [controller] options are hover_swing's, so the flight is
+    # the one from the scenario, bit for bit.
+    vehicle = ROOT / "assets" / "vehicles" / "paper_quad.toml"
+    from_vehicle = uosl.controllers.Proposed(vehicle, gains={"k_eta": [20.0, 20.0, 10.0]})
+    assert from_vehicle.scenario.name == "paper_quad" and from_vehicle.scenario.rate_hz == 1000.0
+    flown = uosl.simulate(sc, controller=from_vehicle)
+    for name in ["phi", "beta", "f1"]:
+        assert np.array_equal(flown.trajectory[name], tuned.trajectory[name]), name
+    with pytest.raises(uosl.ConfigError, match=r"paper_quad\.toml.*k_nope"):
+        uosl.controllers.Pid(vehicle, gains={"k_nope": [1.0]})
+    with pytest.raises(TypeError, match="scenario or vehicle file"):
+        uosl.controllers.Pid(sc.vehicle)
 
 
 def test_bundled_assets():

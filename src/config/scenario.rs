@@ -34,7 +34,47 @@ impl Scenario {
     /// Like [`Scenario::load`], with fields set first (`("controller.velocity_gain",
     /// "literal")`, see [`set_path`]); what is set is validated like the rest of the file.
     pub fn load_with(file: &Path, sets: &[(String, String)]) -> Result<Self, ConfigError> {
-        let mut table = read_table(file)?;
+        Self::from_table(file, read_table(file)?, sets)
+    }
+
+    /// The closed-loop scenario of a vehicle file alone: the vehicle hovering with its load at
+    /// rest for 1 s under the default `[controller]` (and the fields `sets` gives), every other
+    /// field its default. What a built-in controller made from a vehicle is built for (the
+    /// Python package's `uosl.controllers`); errors name the vehicle file.
+    pub fn around_vehicle(vehicle: &Path, sets: &[(String, String)]) -> Result<Self, ConfigError> {
+        let name = vehicle.file_stem().unwrap_or_default().to_string_lossy();
+        let file_name = vehicle.file_name().unwrap_or_default().to_string_lossy();
+        let mut table = toml::Table::new();
+        table.insert("name".into(), toml::Value::String(name.into_owned()));
+        table.insert(
+            "vehicle".into(),
+            toml::Value::String(file_name.into_owned()),
+        );
+        table.insert("duration".into(), toml::Value::Float(1.0));
+        table.insert("controller".into(), toml::Value::Table(toml::Table::new()));
+        Self::from_table(vehicle, table, sets)
+    }
+
+    /// A scenario file like [`Scenario::load_with`], or a vehicle file (a `[uav]` table and no
+    /// `vehicle` field) as its [`Scenario::around_vehicle`] scenario.
+    pub fn load_scenario_or_vehicle(
+        file: &Path,
+        sets: &[(String, String)],
+    ) -> Result<Self, ConfigError> {
+        let table = read_table(file)?;
+        if table.contains_key("uav") && !table.contains_key("vehicle") {
+            Self::around_vehicle(file, sets)
+        } else {
+            Self::from_table(file, table, sets)
+        }
+    }
+
+    /// A scenario from its file's table, with fields set first.
+    fn from_table(
+        file: &Path,
+        mut table: toml::Table,
+        sets: &[(String, String)],
+    ) -> Result<Self, ConfigError> {
         for (k, v) in sets {
             set_path(file, &mut table, k, v)?;
         }
