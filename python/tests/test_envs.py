@@ -241,6 +241,8 @@ def test_builtin_controllers_with_gains():
     assert np.max(np.abs(tuned.trajectory["phi"] - base.trajectory["phi"])) > 1e-6
     with pytest.raises(uosl.ConfigError, match="k_nope"):
         uosl.controllers.Pid(sc, gains={"k_nope": [1.0]})
+    with pytest.raises(uosl.ConfigError, match="k_eta.*expected 3 component"):
+        uosl.controllers.Proposed(sc, gains={"k_eta": 20.0})
     # From a vehicle file: its default [controller] options are hover_swing's, so the flight is
     # the one from the scenario, bit for bit.
     vehicle = ROOT / "assets" / "vehicles" / "paper_quad.toml"

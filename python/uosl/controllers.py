@@ -44,7 +44,7 @@ class _Builtin:
                 f"file, not {type(scenario).__name__}"
             )
         for k, v in (gains or {}).items():
-            sets[f"controller.gains.{self.kind}.{k}"] = _toml_text(list(v))
+            sets[f"controller.gains.{self.kind}.{k}"] = _toml_text(v)
         if not isinstance(scenario, _uosl.Scenario) or gains:
             scenario = _uosl.controller_scenario(file, list(sets.items()))
         self.scenario = scenario
