@@ -298,6 +298,12 @@ fn reported_bits(p: &RapierPlant) -> Vec<u64> {
         .collect()
 }
 
+/// Rotor thrusts swaying ±5 % about `hover` [N], each rotor of plant `i` in its own phase at
+/// time `t` [s]: inputs that differ per plant for the stepped-together tests below.
+fn swaying_thrusts(hover: f64, t: f64, i: usize) -> [f64; 4] {
+    std::array::from_fn(|r| hover * (1.0 + 0.05 * (3.0 * t + (i + r) as f64).sin()))
+}
+
 /// Rapier plants stepped in turn through one engine world per thread
 /// (`RapierPlant::with_engine_per_thread`, what a vector environment does) report bit for bit
 /// what the same plants report on their own worlds: the shared world carries nothing of one
@@ -341,9 +347,7 @@ fn plants_sharing_an_engine_world_step_as_on_their_own() {
         let t = k as f64 * dt;
         for (i, (own, shared)) in pairs.iter_mut().enumerate() {
             let mut input = PlantInput {
-                rotor_thrusts: std::array::from_fn(|r| {
-                    hover * (1.0 + 0.05 * (3.0 * t + (i + r) as f64).sin())
-                }),
+                rotor_thrusts: swaying_thrusts(hover, t, i),
                 ..PlantInput::default()
             };
             if k % 500 < 60 {
@@ -470,9 +474,7 @@ fn plants_stepped_together_step_as_on_their_own() {
         let inputs: Vec<PlantInput> = (0..n)
             .map(|i| {
                 let mut input = PlantInput {
-                    rotor_thrusts: std::array::from_fn(|r| {
-                        hover * (1.0 + 0.05 * (3.0 * t + (i + r) as f64).sin())
-                    }),
+                    rotor_thrusts: swaying_thrusts(hover, t, i),
                     ..PlantInput::default()
                 };
                 if k % 400 < 50 {
@@ -578,9 +580,7 @@ fn analytic_plants_stepped_together_step_as_on_their_own() {
         let inputs: Vec<PlantInput> = (0..n)
             .map(|i| {
                 let mut input = PlantInput {
-                    rotor_thrusts: std::array::from_fn(|r| {
-                        hover * (1.0 + 0.05 * (3.0 * t + (i + r) as f64).sin())
-                    }),
+                    rotor_thrusts: swaying_thrusts(hover, t, i),
                     ..PlantInput::default()
                 };
                 if k % 400 < 50 {
