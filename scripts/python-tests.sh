@@ -1,23 +1,53 @@
 #!/usr/bin/env bash
-# Builds the Python package from ./python in its own virtual environment (everything from PyPI:
-# maturin, numpy, pytest), installs it the way a user does (`pip install ./python`), and runs its
-# tests. The venv lives in target/python-venv (removed with `cargo clean`).
+# Runs the Python package's tests (python/tests/) in the package's own virtual environment
+# (target/python-venv, everything from PyPI: numpy, pytest, gymnasium, dask; removed with
+# `cargo clean`).
+#
+# The extension they load is the test build's: `cargo test` builds python/ (crate uosl-py) from
+# the dependencies it has compiled for the Rust tests and passes its cdylib (UOSL_EXTENSION) and
+# the CLI (UOSL_BIN) here, through tests/python.rs. The package is put together from python/uosl
+# and that cdylib under target/python-dev (on PYTHONPATH), so no second, release build of the
+# dependencies is made for the tests. Run by hand, this script makes that build itself
+# (`cargo test --workspace --no-run`). A user's `pip install ./python` stays a release build.
+#
+# Extra arguments go to pytest (e.g. `scripts/python-tests.sh -k sweep -x`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+root=$PWD
+
+if [ -z "${UOSL_EXTENSION:-}" ] || [ -z "${UOSL_BIN:-}" ]; then
+  cargo test --workspace --no-run --quiet
+  export UOSL_EXTENSION=$root/target/debug/deps/lib_uosl.so
+  export UOSL_BIN=$root/target/debug/uosl
+fi
+for f in "$UOSL_EXTENSION" "$UOSL_BIN"; do
+  if [ ! -f "$f" ]; then
+    echo "python-tests: $f is missing (build it with cargo test --workspace --no-run)" >&2
+    exit 1
+  fi
+done
+
+# The environment, made once and brought up to date when this list changes.
 venv=target/python-venv
+requirements=("numpy>=1.23" "pytest>=7" "gymnasium>=1.1" "dask[distributed]>=2024.1")
 if [ ! -x "$venv/bin/python" ]; then
   python3 -m venv "$venv"
 fi
-"$venv/bin/pip" install --quiet --upgrade pip
-"$venv/bin/pip" install --quiet "maturin>=1.9,<2" "numpy>=1.23" "pytest>=7" "gymnasium>=1.1" "dask[distributed]>=2024.1"
-# The CLI the tests compare against: the caller's build (UOSL_BIN, as `cargo test` passes it),
-# or a release build.
-if [ -z "${UOSL_BIN:-}" ]; then
-  cargo build --release --quiet --bin uosl
-  export UOSL_BIN=$PWD/target/release/uosl
+if [ "$(cat "$venv/.uosl-requirements" 2>/dev/null)" != "${requirements[*]}" ]; then
+  echo "python-tests: installing ${requirements[*]} into $venv (from PyPI)" >&2
+  "$venv/bin/pip" install --quiet --disable-pip-version-check "${requirements[@]}"
+  echo "${requirements[*]}" >"$venv/.uosl-requirements"
 fi
-# The extension's lock pins the same versions as the root workspace's.
-cp Cargo.lock python/Cargo.lock
-echo "python-tests: building the extension (pip install ./python; the first build takes minutes)" >&2
-"$venv/bin/pip" install --quiet ./python
-"$venv/bin/python" -m pytest -q python/tests "$@"
+
+# The package as it is installed: python/uosl's modules and the extension beside them.
+pkg=target/python-dev/uosl
+rm -rf target/python-dev
+mkdir -p "$pkg"
+cp python/uosl/*.py python/uosl/*.pyi python/uosl/py.typed "$pkg/"
+cp "$UOSL_EXTENSION" "$pkg/_uosl.abi3.so"
+export PYTHONPATH=$root/target/python-dev${PYTHONPATH:+:$PYTHONPATH}
+
+status=0
+"$venv/bin/python" -m pytest -q python/tests "$@" || status=$?
+# pytest's 5 is "no tests collected": never a pass here.
+exit $status
