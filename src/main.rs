@@ -246,9 +246,10 @@ fn dispatch(cli: Cli) -> Result<()> {
                 .into_iter()
                 .map(|p| if p.is_dir() { p.join("results.csv") } else { p })
                 .collect();
-            let rows = uosl::sweep::merge(&files)?;
+            let (rows, provenance) = uosl::sweep::merge(&files)?;
             let dir = OutputDir::create(&out)?;
             uosl::sweep::write_outputs(&name, &rows, dir.path())?;
+            provenance.write(dir.path())?;
             let input = files.first().cloned().unwrap_or_default();
             dir.finish("sweep-merge", &input)?;
             if !cli.quiet {
@@ -320,17 +321,14 @@ fn run_one(
     out
 }
 
-/// The `.rrd` path: `--rrd FILE`, else `DIR/run.rrd` when the scenario asks for one.
 /// The `.rrd` path: `--rrd FILE`, else `run.rrd` in the output when the scenario asks for one.
 /// A `--rrd` inside the output directory is written into its temporary copy, so it is renamed
-/// into place with the rest.
-fn rrd_path(sc: &Scenario, rrd: Option<PathBuf>, out: &OutputDir) -> Option<PathBuf> {
+/// into place with the rest; one that would collide with the command's own files, or replace
+/// anything but a regular file, is refused before any work (`OutputDir::place_file`).
+fn rrd_path(sc: &Scenario, rrd: Option<PathBuf>, out: &OutputDir) -> Result<Option<PathBuf>> {
     match rrd {
-        Some(p) => Some(match p.strip_prefix(out.dest()) {
-            Ok(inside) => out.path().join(inside),
-            Err(_) => p,
-        }),
-        None => sc.record.rrd.then(|| out.path().join("run.rrd")),
+        Some(p) => out.place_file(&p, "--rrd", "rrd").map(Some),
+        None => Ok(sc.record.rrd.then(|| out.path().join("run.rrd"))),
     }
 }
 
@@ -348,7 +346,7 @@ fn simulate(
     let out = OutputDir::create(&out_dir(out, sc))?;
     let dir = out.path().to_path_buf();
     let root = assemble::label(sc, o.controller);
-    let file = match rrd_path(sc, rrd, &out) {
+    let file = match rrd_path(sc, rrd, &out)? {
         Some(p) => Some(RrdFile::create_at(
             &p,
             &format!("uosl-{}", sc.name),
@@ -413,7 +411,7 @@ fn compare(
         None => vec![None],
     };
     let roots: Vec<String> = kinds.iter().map(|k| assemble::label(sc, *k)).collect();
-    let file = match rrd_path(sc, rrd, &out) {
+    let file = match rrd_path(sc, rrd, &out)? {
         Some(p) => Some(RrdFile::create_at(
             &p,
             &format!("uosl-{}-compare", sc.name),
@@ -515,17 +513,12 @@ fn sweep_cmd(file: &Path, a: SweepArgs, quiet: bool) -> Result<()> {
             None => base,
         }
     });
-    let runs =
-        uosl::sweep::points(&sweep).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
-    let per_run = sweep.controllers.len().max(1) as u64;
-    let total = match shard {
-        Some(s) => (0..runs)
-            .filter(|r| *r as usize % s.count == s.index)
-            .count() as u64,
-        None => runs,
-    } * per_run;
-    // Refuse a destination that is not ours before any work.
-    drop(OutputDir::create(&dest)?);
+    let total = uosl::sweep::shard_jobs(&sweep, shard)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+    let provenance = uosl::sweep::Provenance::of(&sweep, shard)?;
+    // Refuse a destination that is not ours (or that another process is writing) before any
+    // work; the output holds its lock until the journal is gone.
+    let out = OutputDir::create(&dest)?;
     let journal = uosl::sweep::Journal::open(&dest, &sweep, shard, a.resume)?;
     let bar = progress_bar(quiet, total);
     bar.set_message(format!("sweep {} on {threads} threads", sweep.name));
@@ -533,14 +526,15 @@ fn sweep_cmd(file: &Path, a: SweepArgs, quiet: bool) -> Result<()> {
         bar.inc(1)
     })?;
     bar.finish_and_clear();
-    let out = OutputDir::create(&dest)?;
     uosl::sweep::write_outputs(&sweep.name, &rows, out.path())?;
+    provenance.write(out.path())?;
     if a.keep_runs && journal.runs_dir().exists() {
         std::fs::rename(journal.runs_dir(), out.path().join("runs"))
             .context("cannot move the kept runs into the output")?;
     }
-    let dest = out.finish("sweep", file)?;
+    let (dest, lock) = out.finish_locked("sweep", file)?;
     journal.close()?;
+    drop(lock);
     if !quiet {
         let busy = timing.stepping_s / (timing.wall_s * threads as f64).max(1e-12);
         println!(

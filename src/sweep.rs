@@ -313,6 +313,117 @@ pub struct Journal {
     file: Mutex<std::fs::File>,
     /// Rows finished by earlier, interrupted invocations (with `--resume`).
     pub done: Vec<Row>,
+    /// Journal lines left out on resume: cut short by a kill, unreadable, repeated, or not a
+    /// row of one of this sweep's jobs in this shard.
+    pub dropped: usize,
+}
+
+/// Reads a journal file whole: a regular file (a FIFO or a device would block or never end)
+/// of at most `limit` bytes.
+fn read_journal_file(file: &Path, limit: u64) -> Result<String> {
+    match std::fs::symlink_metadata(file) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(String::new()),
+        Err(e) => return Err(e).with_context(|| format!("cannot read {}", file.display())),
+        Ok(m) if !m.is_file() => bail!(
+            "{}: the journal file is {}, not one uosl wrote; remove the journal to start again",
+            file.display(),
+            crate::record::file_kind(&m.file_type())
+        ),
+        Ok(m) if m.len() > limit => bail!(
+            "{}: {} bytes, more than a journal of this sweep can hold ({limit})",
+            file.display(),
+            m.len()
+        ),
+        Ok(_) => {}
+    }
+    std::fs::read_to_string(file).with_context(|| format!("cannot read {}", file.display()))
+}
+
+/// The identity of `sweep` (and `shard`): a SHA-256 digest of what its runs read and do, by
+/// content rather than by path: the sweep's settings (every field but the scenario's path), the
+/// base scenario as loaded (its settings, its vehicle's parameters, the values of every CSV
+/// series it reads: the loaded scenario's full description with the file's path left out),
+/// each base scenario with one string-valued varied value set (a varied file name reaches that
+/// file's content), and the shard. Two spellings of one path give the same identity; a change
+/// in any input file's content gives another.
+pub fn identity(sweep: &Sweep, shard: Option<Shard>) -> Result<String> {
+    use sha2::{Digest, Sha256};
+    use std::fmt::Write;
+    let described = |sc: Scenario| {
+        let mut sc = sc;
+        sc.file = PathBuf::new();
+        format!("{sc:?}")
+    };
+    let mut h = Sha256::new();
+    let settings = Sweep {
+        scenario: PathBuf::new(),
+        ..sweep.clone()
+    };
+    h.update(format!("uosl sweep identity 2\n{settings:?}\n").as_bytes());
+    h.update(described(Scenario::load(&sweep.scenario)?).as_bytes());
+    let mut strings = 0;
+    for v in &sweep.vary {
+        if let VaryKind::Values(values) = &v.kind {
+            for text in values
+                .iter()
+                .filter(|t| t.starts_with('"') || t.starts_with('\''))
+            {
+                strings += 1;
+                if strings > MAX_IDENTITY_LOADS {
+                    break;
+                }
+                let edit = [(v.field.clone(), text.clone())];
+                // A value that does not load makes its runs fail, as recorded in their rows.
+                if let Ok(sc) = Scenario::load_with(&sweep.scenario, &edit) {
+                    h.update(format!("\n{}={}\n", v.field, text).as_bytes());
+                    h.update(described(sc).as_bytes());
+                }
+            }
+        }
+    }
+    h.update(format!("\nshard {shard:?}").as_bytes());
+    let mut hex = String::new();
+    for b in h.finalize() {
+        let _ = write!(hex, "{b:02x}");
+    }
+    Ok(hex)
+}
+
+/// Most string-valued varied values loaded for a sweep's [`identity`].
+const MAX_IDENTITY_LOADS: usize = 256;
+
+/// True when `row` is the row of one of `sweep`'s jobs in `shard`: a run index the sweep has,
+/// in the shard, a controller the sweep runs (any label when it runs the scenario's own), and
+/// that job's seed and varied values.
+pub fn is_row_of(sweep: &Sweep, shard: Option<Shard>, row: &Row) -> bool {
+    let Ok(runs) = points(sweep) else {
+        return false;
+    };
+    if row.run as u64 >= runs || shard.is_some_and(|s| row.run % s.count != s.index) {
+        return false;
+    }
+    let per_run = sweep.controllers.len().max(1) as u64;
+    let slot = if sweep.controllers.is_empty() {
+        Some(0)
+    } else {
+        sweep
+            .controllers
+            .iter()
+            .position(|c| c.name() == row.controller)
+    };
+    let Some(slot) = slot else { return false };
+    let j = job(sweep, row.run as u64 * per_run + slot as u64);
+    j.seed == row.seed && j.values == row.values
+}
+
+/// What makes a row unique within a sweep: its run, and its controller when the sweep names
+/// them (a sweep of the scenario's own controller has one row per run).
+fn row_key(sweep: &Sweep, row: &Row) -> (usize, String) {
+    if sweep.controllers.is_empty() {
+        (row.run, String::new())
+    } else {
+        (row.run, row.controller.clone())
+    }
 }
 
 impl Journal {
@@ -326,33 +437,53 @@ impl Journal {
     }
 
     /// Opens the journal of `sweep` (with `shard`) into `dest`. A journal left by an
-    /// interrupted sweep is continued with `resume`, and refused without it (or when it belongs
-    /// to another sweep).
+    /// interrupted sweep is continued with `resume`, and refused without it, or when it belongs
+    /// to another sweep: its identity ([`identity`]) is a digest of the content of everything
+    /// the sweep's runs read, so a changed scenario, vehicle or CSV file is another sweep, and
+    /// the same files reached by another spelling of a path are the same one. Of its rows, only
+    /// those of this sweep's jobs in this shard, each once, are kept ([`Journal::dropped`]
+    /// counts the others). The caller holds the output's lock (`OutputDir`), so no other
+    /// process writes this journal meanwhile.
     pub fn open(dest: &Path, sweep: &Sweep, shard: Option<Shard>, resume: bool) -> Result<Self> {
         let dir = Self::dir_for(dest);
-        let identity = format!("{sweep:?} {shard:?}");
+        let identity = identity(sweep, shard)?;
         let id_file = dir.join("sweep.id");
         let rows_file = dir.join("rows.jsonl");
         let mut done = Vec::new();
-        if dir.exists() {
+        let mut dropped = 0;
+        let found = std::fs::symlink_metadata(&dir).ok();
+        if let Some(meta) = found {
+            if !meta.is_dir() {
+                bail!(
+                    "{}: the sweep's journal path is {}, not a directory uosl wrote; remove it or choose another --out",
+                    dir.display(),
+                    crate::record::file_kind(&meta.file_type())
+                );
+            }
             if !resume {
                 bail!(
                     "{}: an interrupted sweep left its journal here; continue it with --resume, or remove that directory to start again",
                     dir.display()
                 );
             }
-            let id = std::fs::read_to_string(&id_file).unwrap_or_default();
+            let id = read_journal_file(&id_file, 1 << 10)?;
             if id != identity {
                 bail!(
-                    "{}: this journal belongs to a different sweep (or shard); remove it or choose another --out",
+                    "{}: this journal belongs to a different sweep (or shard), or one whose scenario, vehicle or data files have changed since; remove it or choose another --out",
                     dir.display()
                 );
             }
-            let text = std::fs::read_to_string(&rows_file).unwrap_or_default();
+            let text = read_journal_file(&rows_file, crate::config::MAX_RESULTS_BYTES)?;
+            let mut seen = std::collections::BTreeSet::new();
             // A kill may cut the last line short: only whole lines count.
             for line in text.split_inclusive('\n').filter(|l| l.ends_with('\n')) {
-                if let Ok(row) = serde_json::from_str::<Row>(line) {
-                    done.push(row);
+                match serde_json::from_str::<Row>(line) {
+                    Ok(row)
+                        if is_row_of(sweep, shard, &row) && seen.insert(row_key(sweep, &row)) =>
+                    {
+                        done.push(row)
+                    }
+                    _ => dropped += 1,
                 }
             }
         } else {
@@ -375,6 +506,7 @@ impl Journal {
             dir,
             file: Mutex::new(file),
             done,
+            dropped,
         })
     }
 
@@ -587,7 +719,15 @@ pub fn parse_results(file: &Path) -> Result<(Vec<String>, Vec<Row>)> {
                     }
                     let x = v
                         .parse::<f64>()
-                        .with_context(|| format!("{}: `{v}` is not a number", at()))?;
+                        .ok()
+                        .filter(|x| x.is_finite())
+                        .with_context(|| {
+                            format!(
+                                "{}: {k} is `{}`, not a finite number (an undefined metric is an empty field)",
+                                at(),
+                                crate::config::excerpt(v)
+                            )
+                        })?;
                     Ok((k.clone(), Some(x)))
                 })
                 .collect::<Result<_>>()?,
@@ -596,13 +736,21 @@ pub fn parse_results(file: &Path) -> Result<(Vec<String>, Vec<Row>)> {
     Ok((header, rows))
 }
 
-/// Percentile (nearest rank) of sorted values.
-fn percentile(sorted: &[f64], p: f64) -> f64 {
+/// Percentile (nearest rank) of sorted values; `None` of none.
+fn percentile(sorted: &[f64], p: f64) -> Option<f64> {
     if sorted.is_empty() {
-        return f64::NAN;
+        return None;
     }
     let i = ((p / 100.0) * (sorted.len() - 1) as f64).round() as usize;
-    sorted[i.min(sorted.len() - 1)]
+    Some(sorted[i.min(sorted.len() - 1)])
+}
+
+/// A table cell of a statistic: three decimals, or `—` where there was nothing to take it of.
+fn cell(x: Option<f64>) -> String {
+    match x {
+        Some(x) => format!("{x:.3}"),
+        None => "—".into(),
+    }
 }
 
 /// `summary.md`: per controller, success rate and percentiles of the main metrics, plus a
@@ -640,29 +788,42 @@ pub fn summary(name: &str, rows: &[Row], dir: &Path) -> Result<String> {
     for c in &controllers {
         let rs: Vec<&Row> = rows.iter().filter(|r| &r.controller == c).collect();
         let ok = rs.iter().filter(|r| r.success).count();
-        for (i, k) in keys.iter().enumerate() {
-            let mut v: Vec<f64> = rs
-                .iter()
-                .filter_map(|r| r.metrics.iter().find(|(n, _)| n == k).and_then(|x| x.1))
-                .filter(|x| x.is_finite())
-                .collect();
-            v.sort_by(f64::total_cmp);
-            let mean = v.iter().sum::<f64>() / v.len().max(1) as f64;
+        let rate = format!("{:.1} %", 100.0 * ok as f64 / rs.len().max(1) as f64);
+        let values: Vec<Vec<f64>> = keys
+            .iter()
+            .map(|k| {
+                let mut v: Vec<f64> = rs
+                    .iter()
+                    .filter_map(|r| r.metrics.iter().find(|(n, _)| n == k).and_then(|x| x.1))
+                    .filter(|x| x.is_finite())
+                    .collect();
+                v.sort_by(f64::total_cmp);
+                v
+            })
+            .collect();
+        if ok == 0 && values.iter().all(Vec::is_empty) {
+            // Every run failed before it had metrics: there is no statistic to give.
+            let _ = writeln!(
+                s,
+                "| {c} | {} | {rate} | no successful run | — | — | — | — |",
+                rs.len()
+            );
+            continue;
+        }
+        for (i, (k, v)) in keys.iter().zip(&values).enumerate() {
+            let mean = (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
             let (cn, n, rate) = if i == 0 {
-                (
-                    c.as_str(),
-                    rs.len().to_string(),
-                    format!("{:.1} %", 100.0 * ok as f64 / rs.len().max(1) as f64),
-                )
+                (c.as_str(), rs.len().to_string(), rate.as_str())
             } else {
-                ("", String::new(), String::new())
+                ("", String::new(), "")
             };
             let _ = writeln!(
                 s,
-                "| {cn} | {n} | {rate} | {k} | {:.3} | {:.3} | {:.3} | {mean:.3} |",
-                percentile(&v, 5.0),
-                percentile(&v, 50.0),
-                percentile(&v, 95.0)
+                "| {cn} | {n} | {rate} | {k} | {} | {} | {} | {} |",
+                cell(percentile(v, 5.0)),
+                cell(percentile(v, 50.0)),
+                cell(percentile(v, 95.0)),
+                cell(mean)
             );
         }
     }
@@ -773,12 +934,12 @@ fn by_value(s: &mut String, rows: &[Row], controllers: &[String]) {
                 };
                 let _ = write!(
                     s,
-                    " {:.0} % | {:.3} |",
+                    " {:.0} % | {} |",
                     100.0 * ok as f64 / at.len().max(1) as f64,
-                    median("swing_rms_beta_deg")
+                    cell(median("swing_rms_beta_deg"))
                 );
                 if let Some(m) = &step_rmse {
-                    let _ = write!(s, " {:.3} |", median(m));
+                    let _ = write!(s, " {} |", cell(median(m)));
                 }
             }
             s.push('\n');
@@ -813,13 +974,122 @@ pub fn write_outputs(name: &str, rows: &[Row], dir: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Joins shard outputs: every file must have the same header (the same varied fields and
-/// metrics); rows sorted by run and controller; a run present twice is an error.
-pub fn merge(files: &[PathBuf]) -> Result<Vec<Row>> {
+/// The file of a sweep's output that says which sweep and shard its rows are of.
+pub const PROVENANCE_FILE: &str = "sweep.json";
+
+/// What `sweep.json` records: the sweep's [`identity`] (without the shard), the shard, and how
+/// many jobs the output holds, so that `sweep-merge` joins only every shard of one sweep.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// [`identity`] of the whole sweep (`shard` = `None`).
+    pub sweep: String,
+    /// `[K, N]`: shard K of N; absent for a whole sweep (or a merge).
+    pub shard: Option<[usize; 2]>,
+    /// Jobs (rows) the output holds.
+    pub jobs: u64,
+}
+
+impl Provenance {
+    /// The provenance of `sweep`'s output for `shard`.
+    pub fn of(sweep: &Sweep, shard: Option<Shard>) -> Result<Self> {
+        Ok(Self {
+            sweep: identity(sweep, None)?,
+            shard: shard.map(|s| [s.index, s.count]),
+            jobs: shard_jobs(sweep, shard)?,
+        })
+    }
+
+    /// Writes `sweep.json` into `dir`.
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        write_atomic(
+            &dir.join(PROVENANCE_FILE),
+            serde_json::to_string_pretty(self)?.as_bytes(),
+        )?;
+        Ok(())
+    }
+
+    /// Reads the `sweep.json` beside `results`.
+    fn read_beside(results: &Path) -> Result<Self> {
+        let dir = results.parent().unwrap_or(Path::new("."));
+        let file = dir.join(PROVENANCE_FILE);
+        let text = read_journal_file(&file, 1 << 16)?;
+        if text.is_empty() {
+            bail!(
+                "{}: missing; {} is not the output of a uosl sweep that records its sweep and shard (run the shard again)",
+                file.display(),
+                results.display()
+            );
+        }
+        serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a uosl sweep.json", file.display()))
+    }
+}
+
+/// Jobs of `sweep` in `shard` (all of them without one): its runs in the shard × controllers.
+pub fn shard_jobs(sweep: &Sweep, shard: Option<Shard>) -> Result<u64> {
+    let runs = points(sweep).map_err(|e| anyhow::anyhow!("{}", e))?;
+    let in_shard = match shard {
+        Some(s) => runs / s.count as u64 + u64::from((s.index as u64) < runs % s.count as u64),
+        None => runs,
+    };
+    Ok(in_shard * sweep.controllers.len().max(1) as u64)
+}
+
+/// Joins shard outputs: every shard of one sweep, once each (their `sweep.json` name the same
+/// sweep and shard count, and together every shard index), each holding all its jobs' rows;
+/// every file has the same header (the same varied fields and metrics) and only finite numbers;
+/// rows sorted by run and controller; a run present twice is an error. Returns the rows and
+/// the merged output's provenance (the whole sweep).
+pub fn merge(files: &[PathBuf]) -> Result<(Vec<Row>, Provenance)> {
+    if files.is_empty() {
+        bail!("sweep-merge: no inputs");
+    }
     let mut rows = Vec::new();
     let mut first: Option<(PathBuf, Vec<String>)> = None;
+    let mut sweep_of: Option<(PathBuf, Provenance)> = None;
+    let mut shards = std::collections::BTreeMap::new();
+    let mut jobs = 0;
     for f in files {
+        let p = Provenance::read_beside(f)?;
+        if let Some((f0, p0)) = &sweep_of {
+            if p0.sweep != p.sweep {
+                bail!(
+                    "{}: its rows are of another sweep than those of {} (their sweep.json differ): a merge joins the shards of one sweep",
+                    f.display(),
+                    f0.display()
+                );
+            }
+            if p0.shard.map(|s| s[1]) != p.shard.map(|s| s[1]) {
+                bail!(
+                    "{}: its shard ({}) is not of the split of {} ({}): a merge joins the K/N shards of one N",
+                    f.display(),
+                    shard_text(p.shard),
+                    f0.display(),
+                    shard_text(p0.shard)
+                );
+            }
+        } else {
+            sweep_of = Some((f.clone(), p.clone()));
+        }
+        let key = p.shard.map_or(0, |s| s[0]);
+        if let Some(other) = shards.insert(key, f.clone()) {
+            bail!(
+                "{} and {}: both are shard {}",
+                other.display(),
+                f.display(),
+                shard_text(p.shard)
+            );
+        }
         let (header, r) = parse_results(f)?;
+        if r.len() as u64 != p.jobs {
+            bail!(
+                "{}: {} rows, its sweep.json says the shard has {} jobs",
+                f.display(),
+                r.len(),
+                p.jobs
+            );
+        }
+        jobs += p.jobs;
         match &first {
             None => first = Some((f.clone(), header)),
             Some((f0, h0)) if *h0 != header => bail!(
@@ -833,6 +1103,20 @@ pub fn merge(files: &[PathBuf]) -> Result<Vec<Row>> {
         }
         rows.extend(r);
     }
+    let (f0, p0) = sweep_of.expect("at least one input");
+    if let Some([_, count]) = p0.shard {
+        let missing: Vec<String> = (0..count)
+            .filter(|k| !shards.contains_key(k))
+            .map(|k| format!("{k}/{count}"))
+            .collect();
+        if !missing.is_empty() {
+            bail!(
+                "the sweep of {} has {count} shards; missing: {} (a merge needs every shard)",
+                f0.display(),
+                missing.join(", ")
+            );
+        }
+    }
     rows.sort_by(|a, b| (a.run, &a.controller).cmp(&(b.run, &b.controller)));
     for w in rows.windows(2) {
         if w[0].run == w[1].run && w[0].controller == w[1].controller {
@@ -843,5 +1127,17 @@ pub fn merge(files: &[PathBuf]) -> Result<Vec<Row>> {
             );
         }
     }
-    Ok(rows)
+    let merged = Provenance {
+        sweep: p0.sweep,
+        shard: None,
+        jobs,
+    };
+    Ok((rows, merged))
+}
+
+fn shard_text(shard: Option<[usize; 2]>) -> String {
+    match shard {
+        Some([k, n]) => format!("{k}/{n}"),
+        None => "the whole sweep".into(),
+    }
 }

@@ -268,24 +268,61 @@ pub struct ReferenceComparison {
     pub convergence: Vec<ConvergenceRow>,
 }
 
-/// Slack intervals of a run, from its samples: `[start, end]` [s] of each stretch the cable is
-/// not taut (`end` NaN when it never comes taut again).
-pub fn slack_intervals(t: &Trajectory) -> Vec<[f64; 2]> {
-    let mut out: Vec<[f64; 2]> = Vec::new();
+/// A stretch of a run during which the cable is not taut.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct SlackInterval {
+    /// The first slack sample [s].
+    pub start_s: f64,
+    /// The first taut sample after it [s]; the run's last sample when it is still slack there.
+    pub end_s: f64,
+    /// Still slack at the end of the run (`end_s` is then the run's end, not a re-tension).
+    pub open: bool,
+}
+
+impl SlackInterval {
+    /// The re-tension time, if the cable came taut again.
+    pub fn retension_s(&self) -> Option<f64> {
+        (!self.open).then_some(self.end_s)
+    }
+}
+
+/// Slack intervals of a run, from its samples: each stretch the cable is not taut.
+pub fn slack_intervals(t: &Trajectory) -> Vec<SlackInterval> {
+    let mut out: Vec<SlackInterval> = Vec::new();
     let mut slack = false;
     for s in &t.samples {
         let Some(c) = s.cable else { continue };
         if !c.taut && !slack {
-            out.push([s.time, f64::NAN]);
+            out.push(SlackInterval {
+                start_s: s.time,
+                end_s: s.time,
+                open: true,
+            });
             slack = true;
         } else if c.taut && slack {
             if let Some(last) = out.last_mut() {
-                last[1] = s.time;
+                last.end_s = s.time;
+                last.open = false;
             }
             slack = false;
         }
     }
+    if let (Some(last), Some(end)) = (out.last_mut(), t.samples.last()) {
+        if last.open {
+            last.end_s = end.time;
+        }
+    }
     out
+}
+
+/// rapier minus analytic for one slack interval [ms].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct IntervalDifference {
+    /// Onset.
+    pub onset_ms: f64,
+    /// Re-tension; absent when either run is still slack at its end.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub retension_ms: Option<f64>,
 }
 
 /// Time over which a re-tension is measured [s]: rapier's rope spreads its jerk over two or
@@ -338,12 +375,12 @@ fn load_difference(a: &Trajectory, b: &Trajectory, t0: f64, t1: f64) -> f64 {
 /// rigid link beside them (docs/model.md 2.11).
 #[derive(Clone, Debug, Serialize)]
 pub struct SlackComparison {
-    /// Slack intervals of the hybrid analytic plant [s].
-    pub analytic_slack_s: Vec<[f64; 2]>,
-    /// Slack intervals of rapier's rope [s].
-    pub rapier_slack_s: Vec<[f64; 2]>,
-    /// rapier minus analytic: onset and re-tension of each interval [ms].
-    pub interval_differences_ms: Vec<[f64; 2]>,
+    /// Slack intervals of the hybrid analytic plant.
+    pub analytic_slack_s: Vec<SlackInterval>,
+    /// Slack intervals of rapier's rope.
+    pub rapier_slack_s: Vec<SlackInterval>,
+    /// rapier minus analytic: onset and re-tension of each interval both have.
+    pub interval_differences_ms: Vec<IntervalDifference>,
     /// At each re-tension of the hybrid plant, over 5 ms: the cable's impulse on the load
     /// [N·s] and the energy lost [J].
     pub analytic_jerks: Vec<[f64; 2]>,
@@ -371,11 +408,10 @@ fn slack_comparison(
     rigid_sc.plant.analytic.cable = crate::plant::AnalyticCable::Rigid;
     let rigid = run_plant(&rigid_sc, PlantKind::Analytic, dt, sample)?;
     let (ia, ir) = (slack_intervals(a), slack_intervals(r));
-    let first = ia.first().map(|i| i[0]).unwrap_or(scenario.duration);
+    let first = ia.first().map(|i| i.start_s).unwrap_or(scenario.duration);
     let back = ia
         .first()
-        .map(|i| i[1])
-        .filter(|x| x.is_finite())
+        .and_then(SlackInterval::retension_s)
         .unwrap_or(scenario.duration);
     let windows = |x: &Trajectory, y: &Trajectory| {
         [
@@ -390,7 +426,13 @@ fn slack_comparison(
         interval_differences_ms: ia
             .iter()
             .zip(&ir)
-            .map(|(x, y)| [(y[0] - x[0]) * 1e3, (y[1] - x[1]) * 1e3])
+            .map(|(x, y)| IntervalDifference {
+                onset_ms: (y.start_s - x.start_s) * 1e3,
+                retension_ms: x
+                    .retension_s()
+                    .zip(y.retension_s())
+                    .map(|(a, b)| (b - a) * 1e3),
+            })
             .collect(),
         analytic_slack_s: ia,
         rapier_slack_s: ir,
@@ -634,23 +676,31 @@ impl ValidationReport {
                 "| slack interval | analytic [s] | rapier [s] | rapier − analytic [ms] |"
             );
             let _ = writeln!(s, "|---|---|---|---|");
-            for (i, a) in c.analytic_slack_s.iter().enumerate() {
-                let r = c.rapier_slack_s.get(i).copied().unwrap_or([f64::NAN; 2]);
-                let d = c
-                    .interval_differences_ms
-                    .get(i)
-                    .copied()
-                    .unwrap_or([f64::NAN; 2]);
+            let interval = |x: Option<&SlackInterval>| match x {
+                Some(x) if x.open => {
+                    format!("{:.4} – open until the end ({:.4})", x.start_s, x.end_s)
+                }
+                Some(x) => format!("{:.4} – {:.4}", x.start_s, x.end_s),
+                None => "none".into(),
+            };
+            let intervals = c.analytic_slack_s.len().max(c.rapier_slack_s.len());
+            for i in 0..intervals {
+                let d = match c.interval_differences_ms.get(i) {
+                    Some(d) => format!(
+                        "{:+.1} / {}",
+                        d.onset_ms,
+                        d.retension_ms
+                            .map(|x| format!("{x:+.1}"))
+                            .unwrap_or_else(|| "—".into())
+                    ),
+                    None => "—".into(),
+                };
                 let _ = writeln!(
                     s,
-                    "| {} | {:.4} – {:.4} | {:.4} – {:.4} | {:+.1} / {:+.1} |",
+                    "| {} | {} | {} | {d} |",
                     i + 1,
-                    a[0],
-                    a[1],
-                    r[0],
-                    r[1],
-                    d[0],
-                    d[1]
+                    interval(c.analytic_slack_s.get(i)),
+                    interval(c.rapier_slack_s.get(i)),
                 );
             }
             let fmt = |v: &[[f64; 2]]| {

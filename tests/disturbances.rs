@@ -318,3 +318,53 @@ fn sensor_noise_does_not_depend_on_the_state_measured() {
         assert!((da - db).amax() < 1e-14, "t = {t}");
     }
 }
+
+/// A recorded series' integral over a step visits only the pieces that overlap it (found by
+/// bisection), and is, bit for bit, the walk over every piece it replaced: on random tables
+/// with jumps and random steps inside, across and outside them.
+#[test]
+fn a_series_integral_by_bisection_is_the_whole_walk_bit_for_bit() {
+    use nalgebra::SVector;
+    use rand::{RngExt, SeedableRng};
+    use uosl::environment::TimeSeries;
+    fn walk(s: &TimeSeries<2>, a: f64, b: f64) -> SVector<f64, 2> {
+        let mut sum = SVector::<f64, 2>::zeros();
+        for i in 0..s.times.len() - 1 {
+            let (t0, t1) = (s.times[i], s.times[i + 1]);
+            let (lo, hi) = (a.max(t0), b.min(t1));
+            if hi <= lo || t1 <= t0 {
+                continue;
+            }
+            let at =
+                |t: f64| s.values[i] + (s.values[i + 1] - s.values[i]) * ((t - t0) / (t1 - t0));
+            sum += (at(lo) + at(hi)) * (0.5 * (hi - lo));
+        }
+        sum
+    }
+    let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(7);
+    let mut compared = 0;
+    for _ in 0..300 {
+        let n = rng.random_range(2..60);
+        let mut t = rng.random::<f64>();
+        let (mut times, mut values) = (Vec::new(), Vec::new());
+        for k in 0..n {
+            // Every fifth knot repeats the time before it (a jump), never three in a row.
+            if k % 5 != 4 || k == 0 {
+                t += rng.random::<f64>() * 0.1;
+            }
+            times.push(t);
+            values.push(SVector::<f64, 2>::new(
+                rng.random::<f64>() - 0.5,
+                rng.random::<f64>(),
+            ));
+        }
+        let s = TimeSeries { times, values };
+        for _ in 0..40 {
+            let a = s.times[0] - 0.2 + rng.random::<f64>() * (t - s.times[0] + 0.4);
+            let b = a + rng.random::<f64>() * 0.05;
+            assert_eq!(s.integral(a, b), walk(&s, a, b), "[{a}, {b}]");
+            compared += 1;
+        }
+    }
+    assert_eq!(compared, 12_000);
+}

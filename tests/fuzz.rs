@@ -6,7 +6,16 @@
 //! - no hang: a run is bounded (the scenario's `[limits]`, and here at most `STEP_CAP` engine
 //!   steps per run, so that thousands of cases fit in CI);
 //! - a refused input is an error that names the file (and the field, for a field error);
-//! - an accepted run that completes has no NaN or infinity anywhere in its samples.
+//! - an accepted run that completes has no NaN or infinity anywhere in its samples;
+//! - output targets (`--out`, `--rrd` at files, devices, symbolic links, FIFOs and each other):
+//!   a refused one is left as it was, an accepted one ends as a whole directory whose manifest
+//!   agrees with its files;
+//! - sweep journals (repeated, cut, alien and garbage lines, FIFOs, other identities) keep only
+//!   rows of the sweep's jobs, each once, or are refused by name;
+//! - merge shards (missing, repeated, of another sweep, non-finite or huge numbers) merge into
+//!   a table and summary with no NaN, or are refused;
+//! - time-series CSVs of every size up to past `[limits] max_series_rows`, with bad rows and
+//!   long column names, load or are refused quoting at most an excerpt.
 //!
 //! CI runs `CI_CASES` cases (about a minute in the dev profile). The long run:
 //! `UOSL_FUZZ_CASES=100000 cargo test --release --test fuzz -- --ignored --nocapture`.
@@ -326,6 +335,389 @@ struct Case {
     plots: bool,
 }
 
+/// Manifest check: every file the manifest of `dir` lists exists at its size, and every file
+/// in `dir` is listed (the manifest itself aside).
+fn agrees_with_manifest(dir: &Path) -> bool {
+    let Ok(text) = std::fs::read_to_string(dir.join("manifest.json")) else {
+        return false;
+    };
+    let m: serde_json::Value = serde_json::from_str(&text).expect("a manifest is JSON");
+    let listed: Vec<(String, u64)> = m["files"]
+        .as_array()
+        .expect("files")
+        .iter()
+        .map(|f| (f[0].as_str().unwrap().to_string(), f[1].as_u64().unwrap()))
+        .collect();
+    let mut found = Vec::new();
+    fn walk(root: &Path, d: &Path, out: &mut Vec<String>) {
+        for e in std::fs::read_dir(d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                out.push(p.strip_prefix(root).unwrap().display().to_string());
+            }
+        }
+    }
+    walk(dir, dir, &mut found);
+    found.retain(|f| f != "manifest.json");
+    found.sort();
+    let mut names: Vec<String> = listed.iter().map(|l| l.0.clone()).collect();
+    names.sort();
+    names == found
+        && listed
+            .iter()
+            .all(|(f, n)| std::fs::metadata(dir.join(f)).map(|m| m.len()).ok() == Some(*n))
+}
+
+/// No `NaN` or infinity written as text in `text` (a results table, a summary, a report).
+fn no_nan_text(text: &str, what: &str) {
+    for bad in ["NaN", "inf,", ",inf", "| inf", "-inf"] {
+        assert!(!text.contains(bad), "{what} contains {bad}: {text}");
+    }
+}
+
+/// What exists at `p` (for "refused targets are left as they were").
+fn kind_at(p: &Path) -> Option<String> {
+    std::fs::symlink_metadata(p).ok().map(|m| {
+        format!(
+            "{:?} {}",
+            m.file_type(),
+            if m.is_file() { m.len() } else { 0 }
+        )
+    })
+}
+
+/// Output targets: `--out` and `--rrd` at nothing, an empty directory, a complete output, a
+/// foreign directory, a regular file, a symbolic link, a FIFO, and at each other. A refused
+/// target is left as it was; an accepted one ends as a complete directory whose manifest agrees
+/// with its files.
+fn exercise_targets(c: &Case, dir: &Path, tally: &Tally) {
+    let out = dir.join("out");
+    let pick = |k: usize| c.mutations[k % c.mutations.len()].pick;
+    let make = |p: &Path, how: usize| match how % 8 {
+        0 => {}
+        1 => std::fs::create_dir_all(p).unwrap(),
+        2 => {
+            std::fs::create_dir_all(p).unwrap();
+            std::fs::write(p.join("manifest.json"), r#"{"files":[]}"#).unwrap();
+        }
+        3 => {
+            std::fs::create_dir_all(p).unwrap();
+            std::fs::write(p.join("notes.txt"), "mine").unwrap();
+        }
+        4 => std::fs::write(p, "a file").unwrap(),
+        5 => {
+            let t = p.with_extension("target");
+            std::fs::create_dir_all(&t).unwrap();
+            std::os::unix::fs::symlink(&t, p).unwrap();
+        }
+        6 => {
+            let t = p.with_extension("target");
+            std::fs::write(&t, "x").unwrap();
+            std::os::unix::fs::symlink(&t, p).unwrap();
+        }
+        _ => {
+            let st = std::process::Command::new("mkfifo")
+                .arg(p)
+                .status()
+                .unwrap();
+            assert!(st.success());
+        }
+    };
+    make(&out, pick(0));
+    let names = [
+        "x.rrd",
+        "manifest.json",
+        "trajectory.csv",
+        "plots/a.png",
+        "",
+        "sub/y.rrd",
+        "./x/../z.rrd",
+    ];
+    let rrd = match pick(1) % 3 {
+        0 => out.join(names[pick(2) % names.len()]),
+        1 => dir.join("beside.rrd"),
+        _ => dir.join("other"),
+    };
+    if rrd.starts_with(dir.join("other")) || rrd == dir.join("beside.rrd") {
+        make(&rrd, pick(3));
+    }
+    let (before_out, before_rrd) = (kind_at(&out), kind_at(&rrd));
+    let writer = match uosl::record::output::OutputDir::create(&out) {
+        Err(e) => {
+            assert!(e.to_string().contains(&*out.to_string_lossy()), "{e}");
+            assert_eq!(
+                kind_at(&out),
+                before_out,
+                "a refused --out is left as it was"
+            );
+            tally.refused.fetch_add(1, Ordering::Relaxed);
+            return;
+        }
+        Ok(w) => w,
+    };
+    let placed = writer.place_file(&rrd, "--rrd", "rrd");
+    match placed {
+        Err(e) => {
+            assert!(
+                e.to_string().contains("--rrd") || e.to_string().contains(&*rrd.to_string_lossy()),
+                "{e}"
+            );
+            tally.refused.fetch_add(1, Ordering::Relaxed);
+            drop(writer);
+            assert_eq!(
+                kind_at(&rrd),
+                before_rrd,
+                "a refused --rrd is left as it was"
+            );
+        }
+        Ok(path) => {
+            uosl::record::write_atomic(&writer.path().join("trajectory.csv"), b"t\n0\n").unwrap();
+            uosl::record::write_atomic(&path, b"rrd").unwrap();
+            let done = writer.finish("fuzz", Path::new("fuzz.toml")).unwrap();
+            assert!(
+                agrees_with_manifest(&done),
+                "{}: manifest and files differ",
+                done.display()
+            );
+            tally.runs_ok.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+}
+
+/// The sweep the journal and merge cases use: 6 runs of two controllers, no run taken.
+fn small_sweep(dir: &Path) -> (PathBuf, Sweep) {
+    let f = dir.join("sweep.toml");
+    std::fs::write(
+        &f,
+        format!(
+            "name = \"fz\"\nscenario = \"{}\"\nruns = 6\nseed = 2\ncontrollers = [\"proposed\", \"pid\"]\n[[vary]]\nfield = \"wind.turbulence_w20\"\nuniform = [0.0, 10.0]\n",
+            root().join("assets/scenarios/gust_step.toml").display()
+        ),
+    )
+    .unwrap();
+    let s = Sweep::load(&f).unwrap();
+    (f, s)
+}
+
+/// A made-up row of job `index` (the journal and merge code never look inside metrics).
+fn fake_row(s: &Sweep, index: u64, value: f64) -> uosl::sweep::Row {
+    let j = uosl::sweep::job(s, index);
+    uosl::sweep::Row {
+        run: j.run,
+        controller: j
+            .controller
+            .map(|c| c.name().to_string())
+            .unwrap_or_default(),
+        seed: j.seed,
+        values: j.values,
+        success: index % 5 != 3,
+        reason: String::new(),
+        metrics: vec![
+            ("swing_rms_beta_deg".into(), Some(value)),
+            (
+                "max_tilt_deg".into(),
+                (!index.is_multiple_of(3)).then_some(value * 2.0),
+            ),
+        ],
+    }
+}
+
+/// A sweep journal mutated (repeated, cut, alien, reseeded and garbage lines; a FIFO; another
+/// identity): opening it either refuses with the journal's path, or keeps only rows of the
+/// sweep's jobs, each once.
+fn exercise_journal(c: &Case, dir: &Path, tally: &Tally) {
+    let (_, s) = small_sweep(dir);
+    let dest = dir.join("out");
+    let journal = uosl::sweep::Journal::dir_for(&dest);
+    std::fs::create_dir_all(&journal).unwrap();
+    let id = uosl::sweep::identity(&s, None).unwrap();
+    let mut lines = String::new();
+    for m in &c.mutations {
+        let index = (m.pick % 20) as u64;
+        let mut row = fake_row(&s, index % 12, m.pick as f64 * 1e-3);
+        match m.kind {
+            0 => row.run = 6 + m.pick % 1000,
+            1 => row.seed ^= 1,
+            2 => row.controller = "nope".into(),
+            3 => row.values.clear(),
+            _ => {}
+        }
+        let mut line = serde_json::to_string(&row).unwrap();
+        match m.node % 4 {
+            0 => line.truncate(m.pick % (line.len() + 1)),
+            1 => line = String::from_utf8_lossy(&c.bytes).into_owned(),
+            _ => {}
+        }
+        for _ in 0..(1 + m.node % 3) {
+            lines.push_str(&line);
+            lines.push('\n');
+        }
+    }
+    let fifo = c.mutations[0].kind >= 8;
+    match c.mutations[0].pick % 4 {
+        0 => std::fs::write(journal.join("sweep.id"), "another sweep").unwrap(),
+        _ => std::fs::write(journal.join("sweep.id"), &id).unwrap(),
+    }
+    if fifo {
+        let st = std::process::Command::new("mkfifo")
+            .arg(journal.join("rows.jsonl"))
+            .status()
+            .unwrap();
+        assert!(st.success());
+    } else {
+        std::fs::write(journal.join("rows.jsonl"), &lines).unwrap();
+    }
+    match uosl::sweep::Journal::open(&dest, &s, None, true) {
+        Err(e) => {
+            assert!(e.to_string().contains(&*journal.to_string_lossy()), "{e}");
+            tally.refused.fetch_add(1, Ordering::Relaxed);
+        }
+        Ok(j) => {
+            let mut keys = std::collections::BTreeSet::new();
+            for r in &j.done {
+                assert!(
+                    uosl::sweep::is_row_of(&s, None, r),
+                    "kept a row of no job: {r:?}"
+                );
+                assert!(
+                    keys.insert((r.run, r.controller.clone())),
+                    "kept a row twice: {r:?}"
+                );
+            }
+            let rows = std::fs::read_to_string(journal.join("rows.jsonl")).unwrap();
+            assert_eq!(
+                rows.lines().count(),
+                j.done.len(),
+                "the journal rewritten to its rows"
+            );
+            tally.runs_ok.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+}
+
+/// Merge shards mutated: one missing, one repeated, one of another sweep, a row count that
+/// disagrees, non-finite or huge numbers, garbage bytes: a merge either refuses with a file's
+/// name, or joins every shard of one sweep into a table and summary with no NaN.
+fn exercise_merge(c: &Case, dir: &Path, tally: &Tally) {
+    let (_, s) = small_sweep(dir);
+    let n = 1 + c.mutations[0].pick % 3;
+    let mut files = Vec::new();
+    for k in 0..n {
+        let shard = uosl::sweep::Shard { index: k, count: n };
+        let mut p = uosl::sweep::Provenance::of(&s, Some(shard)).unwrap();
+        let rows: Vec<uosl::sweep::Row> = (0..12u64)
+            .filter(|i| (i / 2) as usize % n == k)
+            .map(|i| fake_row(&s, i, 1.0 + i as f64))
+            .collect();
+        let mut text = uosl::sweep::results_csv(&rows).unwrap();
+        if let Some(m) = c.mutations.get(k + 1) {
+            match m.kind {
+                0 => text = text.replacen("1.0", ["NaN", "inf", "1e309", "-inf"][m.pick % 4], 1),
+                1 => text = text.replacen("2.0", "1.7e308", 1),
+                2 => p.sweep = "another".into(),
+                3 => p.jobs += 1,
+                4 => text.push_str(&String::from_utf8_lossy(&c.bytes)),
+                5 => text.truncate(m.pick % (text.len() + 1)),
+                _ => {}
+            }
+        }
+        let d = dir.join(format!("shard{k}"));
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(d.join("results.csv"), text).unwrap();
+        p.write(&d).unwrap();
+        std::fs::write(d.join("manifest.json"), "{}").unwrap();
+        files.push(d.join("results.csv"));
+    }
+    match c.mutations[0].kind {
+        6 if files.len() > 1 => {
+            files.pop();
+        }
+        7 => files.push(files[0].clone()),
+        _ => {}
+    }
+    match uosl::sweep::merge(&files) {
+        Err(e) => {
+            assert!(!e.to_string().is_empty());
+            tally.refused.fetch_add(1, Ordering::Relaxed);
+        }
+        Ok((rows, p)) => {
+            assert_eq!(rows.len() as u64, p.jobs);
+            assert_eq!(rows.len(), 12, "every job once");
+            let out = dir.join("merged");
+            uosl::sweep::write_outputs("fz", &rows, &out).unwrap();
+            no_nan_text(
+                &std::fs::read_to_string(out.join("results.csv")).unwrap(),
+                "results.csv",
+            );
+            no_nan_text(
+                &std::fs::read_to_string(out.join("summary.md")).unwrap(),
+                "summary.md",
+            );
+            tally.runs_ok.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+}
+
+/// Recorded force CSVs of every size from nothing to past `[limits] max_series_rows`, with bad
+/// rows and long, secret-looking column names: refused with the file and line, quoting at most
+/// an excerpt, or run.
+fn exercise_csv(c: &Case, dir: &Path, tally: &Tally) {
+    let m = &c.mutations[0];
+    let rows = [0usize, 1, 2, 3, 10, 1000, 20_000][m.pick % 7];
+    let limit = [2u64, 5, 100, 1_000_000][m.node % 4];
+    let secret = "s3cr3t-0123456789-abcdefghijklmnopqrstuvwxyz-ABCDEFGHIJ";
+    let mut csv = match m.kind % 4 {
+        0 => format!("t,fx,fy,{secret}\n"),
+        _ => "t,fx,fy,fz\n".to_string(),
+    };
+    for i in 0..rows {
+        let t = i as f64 * 1e-3;
+        match (m.kind, i == rows / 2) {
+            (4, true) => csv.push_str(&format!("{t},NaN,0,0\n")),
+            (5, true) => csv.push_str(&format!("{},0,0,0\n", t - 1.0)),
+            (6, true) => csv.push_str(&format!("{t},{secret},0,0\n")),
+            (7, true) => csv.push_str(&String::from_utf8_lossy(&c.bytes)),
+            _ => csv.push_str(&format!("{t},0.01,0,0\n")),
+        }
+    }
+    let data = dir.join("force.csv");
+    std::fs::write(&data, csv).unwrap();
+    let scenario = dir.join("s.toml");
+    let base = std::fs::read_to_string(root().join("assets/scenarios/hover_swing.toml")).unwrap();
+    std::fs::write(
+        &scenario,
+        format!(
+            "{}\n[[disturbances.force_file]]\nfile = \"force.csv\"\nbody = \"load\"\n",
+            base.replace(
+                "vehicle = \"../vehicles/paper_quad.toml\"",
+                &format!(
+                    "vehicle = \"{}\"",
+                    root().join("assets/vehicles/paper_quad.toml").display()
+                )
+            ) + &format!("\n[limits]\nmax_series_rows = {limit}\n")
+        ),
+    )
+    .unwrap();
+    match Scenario::load(&scenario) {
+        Err(e) => {
+            let msg = e.to_string();
+            assert!(msg.contains(&*scenario.to_string_lossy()), "{msg}");
+            assert!(
+                !msg.contains(&secret[..41]),
+                "quotes more than an excerpt: {msg}"
+            );
+            tally.refused.fetch_add(1, Ordering::Relaxed);
+        }
+        Ok(sc) => {
+            assert!((rows as u64) <= limit && rows >= 2);
+            let _ = sc;
+            exercise_scenario(&scenario, c.cli, false, tally);
+        }
+    }
+}
+
 fn case() -> impl Strategy<Value = Case> {
     let wild = prop_oneof![
         Just(1e-3),
@@ -340,7 +732,7 @@ fn case() -> impl Strategy<Value = Case> {
     ];
     (
         any::<usize>(),
-        0u8..8,
+        0u8..12,
         prop::collection::vec(mutation(), 1..4),
         prop::collection::vec(any::<u8>(), 0..600),
         (wild.clone(), wild),
@@ -393,6 +785,10 @@ fn run_case(c: &Case, dir: &Path, n: usize, tally: &Tally) {
             exercise_scenario(&scenario_file, c.cli, false, tally);
             return;
         }
+        8 => return exercise_targets(c, &case_dir, tally),
+        9 => return exercise_journal(c, &case_dir, tally),
+        10 => return exercise_merge(c, &case_dir, tally),
+        11 => return exercise_csv(c, &case_dir, tally),
         // A sweep file, mutated: loaded and its jobs generated (not run).
         _ => {
             let mut sw: toml::Value = toml::from_str(&sweep).unwrap();
@@ -476,7 +872,7 @@ fn fuzz(cases: u32, name: &str) {
     if let Err(e) = result {
         panic!("fuzz case failed: {e}");
     }
-    eprintln!("fuzz: 0 panics, 0 hangs, 0 completed runs with a non-finite value");
+    eprintln!("fuzz: 0 panics, 0 hangs, 0 completed runs with a non-finite value, 0 NaN in an output, 0 outputs that disagree with their manifest");
 }
 
 #[test]

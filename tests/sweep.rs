@@ -119,7 +119,7 @@ fn same_bytes_for_any_thread_count_and_sharding() {
         "-q",
     ]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("more than one shard"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("both are shard 0/2"));
 }
 
 #[test]

@@ -276,6 +276,11 @@ fn simulate<'py>(
         ..RunOptions::of(sc)
     };
     if let Some(callable) = python_controller {
+        if out.is_some() {
+            return Err(PyValueError::new_err(
+                "out: a run with a Python controller is returned, not written (write its trajectory yourself)",
+            ));
+        }
         let error = Arc::new(Mutex::new(None));
         let c = PythonController {
             callable,
@@ -293,8 +298,15 @@ fn simulate<'py>(
         return columns_and_metrics(py, sc, o.plant, &t.samples, &m);
     }
     let (samples, metrics) = match out {
-        Some(dir) => {
-            let r = uosl::experiment::run_to_dir(sc, &o, &dir, &mut |_, _| {})
+        Some(dest) => {
+            // The CLI's whole-directory output: refused where the CLI refuses (a directory
+            // uosl did not write, a symbolic link, one another process is writing), written
+            // under a temporary name with its manifest, renamed into place when complete.
+            let out = uosl::record::output::OutputDir::create(&dest)
+                .map_err(|e| ConfigError::new_err(format!("out: {e:#}")))?;
+            let r = uosl::experiment::run_to_dir(sc, &o, out.path(), &mut |_, _| {})
+                .map_err(|e| SimulationError::new_err(format!("{e:#}")))?;
+            out.finish("simulate", &sc.file)
                 .map_err(|e| SimulationError::new_err(format!("{e:#}")))?;
             (r.trajectory.samples, r.metrics)
         }
@@ -789,11 +801,7 @@ impl PyBatch {
         initial_spread: Option<Vec<f64>>,
         reward_weights: Option<[f64; 4]>,
     ) -> PyResult<Self> {
-        if num_envs == 0 || num_envs > 65_536 {
-            return Err(ConfigError::new_err(format!(
-                "num_envs: {num_envs} is outside 1..=65536"
-            )));
-        }
+        check_num_envs(num_envs)?;
         let sc = &scenario.inner;
         // The batch's rapier plants share one engine world per thread (the same numbers; the
         // worlds of a few hundred environments would not stay in the caches); a batch is never
@@ -929,6 +937,31 @@ fn observation_layout() -> (Vec<&'static str>, Vec<f64>, Vec<f64>) {
     (OBSERVATION_NAMES.to_vec(), lo.to_vec(), hi.to_vec())
 }
 
+/// Most environments of one batch (every entry point that builds one checks it).
+const MAX_ENVS: usize = 65_536;
+/// Longest a benchmark entry point may time [s].
+const MAX_BENCH_SECONDS: f64 = 3600.0;
+
+/// A batch size within 1..=[`MAX_ENVS`], or a `ConfigError` (a `ValueError`).
+fn check_num_envs(num_envs: usize) -> PyResult<()> {
+    if num_envs == 0 || num_envs > MAX_ENVS {
+        return Err(ConfigError::new_err(format!(
+            "num_envs: {num_envs} is outside 1..={MAX_ENVS}"
+        )));
+    }
+    Ok(())
+}
+
+/// A benchmark's timing length within (0, [`MAX_BENCH_SECONDS`]], or a `ValueError`.
+fn check_seconds(seconds: f64) -> PyResult<()> {
+    if !(seconds.is_finite() && seconds > 0.0 && seconds <= MAX_BENCH_SECONDS) {
+        return Err(PyValueError::new_err(format!(
+            "seconds: {seconds} is outside (0, {MAX_BENCH_SECONDS}]"
+        )));
+    }
+    Ok(())
+}
+
 /// Steps per second of the scenario's whole Rust closed loop (controller, sensors, motors,
 /// disturbances, plant; nothing recorded) on one thread, timed over at least `seconds` of wall
 /// time: the reference the Python benchmark compares against.
@@ -940,6 +973,7 @@ fn rust_closed_loop_rate(
     plant: Option<&str>,
     seconds: f64,
 ) -> PyResult<f64> {
+    check_seconds(seconds)?;
     let sc = &scenario.inner;
     let o = RunOptions {
         plant: plant_kind(plant, sc)?,
@@ -966,6 +1000,7 @@ fn rust_closed_loop_threads_rate(
             "threads: {threads} is outside 1..=1024"
         )));
     }
+    check_seconds(seconds)?;
     let sc = &scenario.inner;
     let o = RunOptions {
         plant: plant_kind(plant, sc)?,
@@ -1025,6 +1060,8 @@ fn rust_batch_rate(
     plant: Option<&str>,
     seconds: f64,
 ) -> PyResult<f64> {
+    check_num_envs(num_envs)?;
+    check_seconds(seconds)?;
     let sc = &scenario.inner;
     // Built as the vector environment builds its batch.
     let o = EpisodeOptions {
@@ -1063,10 +1100,18 @@ fn sweep_jobs(path: PathBuf) -> PyResult<u64> {
     Ok(runs * sweep.controllers.len().max(1) as u64)
 }
 
-/// Runs job `index` of a sweep file; its row as JSON (what an executor's worker returns).
+/// Runs job `index` of a sweep file; its row as JSON (what an executor's worker returns). An
+/// index the sweep does not have is a `ValueError`.
 #[pyfunction]
 fn sweep_run_job(py: Python<'_>, path: PathBuf, index: u64) -> PyResult<String> {
     let sweep = uosl::config::Sweep::load(&path).map_err(config_error)?;
+    let jobs = sweep_jobs(path.clone())?;
+    if index >= jobs {
+        return Err(PyValueError::new_err(format!(
+            "index: {index} is not a job of {} (it has jobs 0..{jobs})",
+            path.display()
+        )));
+    }
     let row = py.detach(|| uosl::sweep::run_one(&sweep, index));
     serde_json::to_string(&row).map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
@@ -1089,12 +1134,36 @@ fn sweep_write(path: PathBuf, rows: Vec<String>, out: Option<PathBuf>) -> PyResu
             rows.len()
         )));
     }
+    // Each row must be one of this sweep's jobs, and each job's row must be there once: an
+    // executor that returns a wrong or repeated row is caught here, not written.
+    let mut seen = std::collections::BTreeSet::new();
+    for (i, r) in rows.iter().enumerate() {
+        if !uosl::sweep::is_row_of(&sweep, None, r) {
+            return Err(PyValueError::new_err(format!(
+                "rows[{i}]: run {} ({}) with seed {} is not a job of {}",
+                r.run,
+                uosl::config::excerpt(&r.controller),
+                r.seed,
+                path.display()
+            )));
+        }
+        if !seen.insert((r.run, r.controller.clone())) {
+            return Err(PyValueError::new_err(format!(
+                "rows[{i}]: run {} ({}) is given twice",
+                r.run,
+                uosl::config::excerpt(&r.controller)
+            )));
+        }
+    }
+    let provenance = uosl::sweep::Provenance::of(&sweep, None)
+        .map_err(|e| ConfigError::new_err(format!("{e:#}")))?;
     let dest = out.unwrap_or_else(|| {
         PathBuf::from("out").join(format!("sweep-{}", uosl::record::output::slug(&sweep.name)))
     });
     let write = || -> anyhow::Result<PathBuf> {
         let dir = uosl::record::output::OutputDir::create(&dest)?;
         uosl::sweep::write_outputs(&sweep.name, &rows, dir.path())?;
+        provenance.write(dir.path())?;
         dir.finish("sweep", &path)
     };
     write().map_err(|e| PyRuntimeError::new_err(format!("{e:#}")))

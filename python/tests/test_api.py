@@ -6,6 +6,7 @@ import math
 import os
 import pathlib
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -214,3 +215,42 @@ def test_a_python_pid_written_out_flies_the_built_in_pid_s_trajectory():
                      "f1", "f2", "f3", "f4"]:
             d = np.max(np.abs(mine.trajectory[name] - builtin.trajectory[name]))
             assert d <= 1e-12, (plant, name, d)
+
+
+def test_simulate_out_is_the_cli_s_whole_directory(tmp_path):
+    """`out=` writes as the CLI does: as a whole with its manifest, refusing a directory uosl did
+    not write (and leaving it as it was), and a run with a Python controller is not silently
+    left unwritten."""
+    sc = uosl.load_scenario(SCENARIOS / "hover_trim.toml", set={"plant.kind": "analytic",
+                                                               "duration": 0.1})
+    out = tmp_path / "o"
+    uosl.simulate(sc, out=out)
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert {f for f, _ in manifest["files"]} >= {"trajectory.csv", "metrics.json"}
+    uosl.simulate(sc, out=out)  # an earlier complete output is replaced as a whole
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep me")
+    with pytest.raises(uosl.ConfigError, match="not written by uosl"):
+        uosl.simulate(sc, out=mine)
+    assert (mine / "notes.txt").read_text() == "keep me" and not (mine / "trajectory.csv").exists()
+    with pytest.raises(ValueError, match="out"):
+        uosl.simulate(sc, controller=lambda e, r, t: [3.4] * 4, out=tmp_path / "py")
+
+
+def test_every_batch_entry_point_is_bounded():
+    sc = uosl.load_scenario(SCENARIOS / "hover_swing.toml", set={"plant.kind": "analytic"})
+    for n in [0, 65_537, 10**9]:
+        with pytest.raises(uosl.ConfigError, match="num_envs"):
+            uosl._uosl.rust_batch_rate(sc, n, "rotor_thrusts", [3.4] * 4, "analytic", 0.01)
+    for seconds in [0.0, -1.0, float("nan"), 1e9]:
+        with pytest.raises(ValueError, match="seconds"):
+            uosl._uosl.rust_closed_loop_rate(sc, "analytic", seconds)
+
+
+def test_gymnasium_knows_the_environment_after_a_plain_import():
+    code = ("import gymnasium as gym, uosl; env = gym.make('uosl/SlungLoad-v0', plant='analytic');"
+            "print(env.reset(seed=0)[0].shape)")
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
+                         text=True)
+    assert out.stdout.strip() == "(23,)", out.stderr

@@ -340,6 +340,33 @@ def test_sweep_on_a_local_dask_cluster_is_the_cli_s(tmp_path):
         assert (out / name).read_bytes() == (cli / name).read_bytes(), name
 
 
+def test_sweep_rows_are_checked_job_by_job(tmp_path):
+    """An executor's rows must be this sweep's jobs, each once: a made-up or repeated row is a
+    ValueError, not a results.csv; an index the sweep does not have is refused."""
+    import json as _json
+    from uosl import _uosl
+
+    f = _sweep_file(tmp_path)
+    jobs = _uosl.sweep_jobs(str(f))
+    assert jobs == 6
+    with pytest.raises(ValueError, match="not a job"):
+        _uosl.sweep_run_job(str(f), 10**12)
+    with pytest.raises(ValueError, match="not a job"):
+        _uosl.sweep_run_job(str(f), jobs)
+    row = _json.loads(_uosl.sweep_run_job(str(f), 0))
+    alien = dict(row, run=999999)
+    with pytest.raises(ValueError, match="run 999999"):
+        _uosl.sweep_write(str(f), [_json.dumps(alien)] * jobs, str(tmp_path / "a"))
+    rows = [_uosl.sweep_run_job(str(f), i) for i in range(jobs)]
+    with pytest.raises(ValueError, match="given twice"):
+        _uosl.sweep_write(str(f), [rows[0]] * jobs, str(tmp_path / "b"))
+    reseeded = dict(_json.loads(rows[1]), seed=1)
+    with pytest.raises(ValueError, match="not a job"):
+        _uosl.sweep_write(str(f), [rows[0], _json.dumps(reseeded)] + rows[2:], str(tmp_path / "c"))
+    out = _uosl.sweep_write(str(f), rows, str(tmp_path / "d"))
+    assert (pathlib.Path(out) / "sweep.json").is_file()
+
+
 def test_bench_runs():
     out = subprocess.run(
         [sys.executable, "-m", "uosl.bench", "--plants", "analytic", "--sizes", "4",

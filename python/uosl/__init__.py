@@ -96,12 +96,16 @@ def simulate(
     sensors, with its reference, disturbances and motors. ``estimate`` and ``reference`` are
     dicts of float64 arrays (radians, SI units). An exception the callable raises stops the run
     and is raised here. With ``out``, also writes the CLI's ``trajectory.csv`` and
-    ``metrics.json`` into that directory (built-in controllers only). Raises
-    :class:`SimulationError` if the run stops early."""
+    ``metrics.json`` into that directory as the CLI does: as a whole, with its
+    ``manifest.json``, refusing a directory uosl did not write (built-in controllers only).
+    Raises :class:`SimulationError` if the run stops early."""
     if controller is not None and not isinstance(controller, str):
         call = getattr(controller, "update", controller)
         if not callable(call):
             raise TypeError("controller: a name, a callable, or an object with update()")
+        if out is not None:
+            raise ValueError("out: only a run of a built-in controller is written (a Python "
+                             "controller's run is returned: write its trajectory yourself)")
         columns, metrics = _simulate(scenario, plant, None, None, call)
         return SimulationResult(trajectory=dict(columns), metrics=json.loads(metrics))
     columns, metrics = _simulate(
@@ -112,3 +116,20 @@ def simulate(
 
 from . import controllers  # noqa: E402  (needs load_scenario above)
 from ._sweep import sweep  # noqa: E402
+
+
+def _register_envs() -> None:
+    """Registers ``uosl/SlungLoad-v0`` with gymnasium when it is installed, so that
+    ``gym.make("uosl/SlungLoad-v0")`` works after a plain ``import uosl``, as gymnasium packages
+    do (the environment's module is imported only when one is made)."""
+    try:
+        import gymnasium
+    except ImportError:
+        return
+    if ENV_ID not in gymnasium.registry:
+        gymnasium.register(id=ENV_ID, entry_point="uosl.envs:SlungLoadEnv")
+
+
+ENV_ID = "uosl/SlungLoad-v0"
+"""The gymnasium id of :class:`uosl.envs.SlungLoadEnv`."""
+_register_envs()

@@ -32,7 +32,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.vector.utils import batch_space
 
-from . import _uosl, load_scenario
+from . import _register_envs, _uosl, load_scenario
 from ._assets import bundled_scenario
 
 __all__ = ["SlungLoadEnv", "SlungLoadVecEnv", "observation_names", "DEFAULT_SCENARIO"]
@@ -292,4 +292,5 @@ class SlungLoadVecEnv(gym.vector.VectorEnv):
         return obs, rewards, terminated, truncated, infos
 
 
-gym.register(id="uosl/SlungLoad-v0", entry_point="uosl.envs:SlungLoadEnv")
+# `import uosl` registers the id already; this keeps `import uosl.envs` alone enough.
+_register_envs()

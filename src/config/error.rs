@@ -20,7 +20,8 @@ pub enum ConfigError {
     Parse {
         /// The file.
         file: PathBuf,
-        /// The parser's message, which names the key and shows the line.
+        /// The parser's message (which names the key) and where, quoting at most an
+        /// [`excerpt`] of the file.
         message: String,
     },
     /// A line of a data file (a CSV time series) that cannot be used.
@@ -256,6 +257,76 @@ pub(crate) fn check_numbers(file: &Path, v: &toml::Value, path: &str) -> Result<
     }
 }
 
+/// Most characters of a file's content an error quotes ([`excerpt`]).
+pub const MAX_EXCERPT_CHARS: usize = 40;
+
+/// What an error may quote of a file's content: at most [`MAX_EXCERPT_CHARS`] characters of
+/// `text`, escaped (control characters and quotes as `\n`, `\u{0}`, ...), with `…` when cut.
+/// An input file may be anything readable (a scenario can name any path), so an error never
+/// prints a whole line of it: pointed at a password or environment file, it shows no more than
+/// this.
+pub fn excerpt(text: &str) -> String {
+    let mut out: String = text
+        .chars()
+        .take(MAX_EXCERPT_CHARS)
+        .flat_map(char::escape_debug)
+        .collect();
+    if text.chars().nth(MAX_EXCERPT_CHARS).is_some() {
+        out.push('…');
+    }
+    out
+}
+
+/// A parser's message made safe to print: every piece it quotes (in backticks or double
+/// quotes: a key, a value, a column of the file) cut to an [`excerpt`], control characters
+/// escaped, the whole at most 1000 characters.
+pub(crate) fn sanitized(message: &str) -> String {
+    let mut out = String::new();
+    let mut quote: Option<char> = None;
+    let mut piece = String::new();
+    for c in message.trim_end().chars() {
+        match quote {
+            Some(q) if c == q => {
+                out.push_str(&excerpt(&piece));
+                out.push(c);
+                piece.clear();
+                quote = None;
+            }
+            Some(_) => piece.push(c),
+            None if c == '`' || c == '"' => {
+                out.push(c);
+                quote = Some(c);
+            }
+            None if c.is_control() && c != '\n' => out.extend(c.escape_debug()),
+            None => out.push(c),
+        }
+    }
+    // An unclosed quote: its rest is a quoted piece too.
+    out.push_str(&excerpt(&piece));
+    if out.chars().count() > 1000 {
+        out = out.chars().take(1000).collect::<String>() + "…";
+    }
+    out
+}
+
+/// A TOML syntax or schema error as a message that quotes none of the file: where (line and
+/// column, when the parser knows the place in `text`) and the parser's reason, [`sanitized`].
+/// (toml's own `Display` prints the offending line, which may be any file's content.)
+pub(crate) fn toml_message(e: &toml::de::Error, text: Option<&str>) -> String {
+    let place = e.span().zip(text).and_then(|(span, text)| {
+        let before = text.get(..span.start)?;
+        let line = before.matches('\n').count() + 1;
+        let column = before.rsplit('\n').next().unwrap_or("").chars().count() + 1;
+        Some(format!("line {line}, column {column}: "))
+    });
+    match place {
+        // A syntax error: toml's Display would quote the line; say where instead.
+        Some(place) => format!("{place}{}", sanitized(e.message())),
+        // A schema error (no source text to quote): its Display names the key (`in `mass``).
+        None => sanitized(&e.to_string()),
+    }
+}
+
 /// Reads and parses a TOML file into `T`, naming the file in every error.
 pub(crate) fn read_toml<T: serde::de::DeserializeOwned>(file: &Path) -> Result<T, ConfigError> {
     let text = read_text(file)?;
@@ -267,12 +338,12 @@ pub(crate) fn read_toml<T: serde::de::DeserializeOwned>(file: &Path) -> Result<T
     }
     let value: toml::Table = toml::from_str(&text).map_err(|e| ConfigError::Parse {
         file: file.to_path_buf(),
-        message: e.to_string().trim_end().to_string(),
+        message: toml_message(&e, Some(&text)),
     })?;
     let value = toml::Value::Table(value);
     check_numbers(file, &value, "")?;
     T::deserialize(value).map_err(|e| ConfigError::Parse {
         file: file.to_path_buf(),
-        message: e.to_string().trim_end().to_string(),
+        message: toml_message(&e, None),
     })
 }

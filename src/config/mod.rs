@@ -19,7 +19,7 @@ use std::path::PathBuf;
 
 use nalgebra::Vector3;
 
-pub use error::ConfigError;
+pub use error::{excerpt, ConfigError, MAX_EXCERPT_CHARS};
 pub use set::set_path;
 pub use sweep::{Sweep, SweepMode, Vary, VaryKind};
 pub use vehicle::load_vehicle;
@@ -95,6 +95,11 @@ pub const DEFAULT_MAX_STEPS: u64 = 100_000_000;
 /// Default of `[limits] max_samples`: 1e7 recorded samples, about 10 GB of CSV.
 pub const DEFAULT_MAX_SAMPLES: u64 = 10_000_000;
 
+/// Default of `[limits] max_series_rows`: rows of one recorded time series (a force, the wind,
+/// a load path), 1e6 (about 17 minutes at 1 ms; about 60 MB in memory). A step looks its rows
+/// up by bisection, so their number costs memory, not time per step.
+pub const DEFAULT_MAX_SERIES_ROWS: u64 = 1_000_000;
+
 /// `[limits]`: a run refuses to start when it would do more work than this (so no accepted
 /// input can hang the program or fill the disk). Raise them in the scenario when you mean it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -103,6 +108,8 @@ pub struct Limits {
     pub max_steps: u64,
     /// Most recorded samples of one run.
     pub max_samples: u64,
+    /// Most rows of one time-series CSV file the scenario reads.
+    pub max_series_rows: u64,
     /// A run whose swing |α| or |β| passes this has failed [deg] (`uosl compare --variants`
     /// reports it; the learning environments terminate an episode there).
     pub failure_swing_deg: f64,

@@ -85,7 +85,7 @@ impl Scenario {
             ScenarioFile::deserialize(toml::Value::Table(table)).map_err(|e| {
                 ConfigError::Parse {
                     file: file.to_path_buf(),
-                    message: e.to_string().trim_end().to_string(),
+                    message: super::error::toml_message(&e, None),
                 }
             })?;
         let vehicle_path = file.parent().unwrap_or(Path::new(".")).join(&spec.vehicle);
@@ -165,6 +165,17 @@ impl Scenario {
         if spec.limits.max_steps == 0 || spec.limits.max_samples == 0 {
             return Err(c.fail("limits", "max_steps and max_samples must be at least 1"));
         }
+        if !(2..=super::table::MAX_SERIES_ROWS).contains(&spec.limits.max_series_rows) {
+            return Err(c.fail(
+                "limits.max_series_rows",
+                format!(
+                    "{} is outside [2, {}] (a time series needs two rows; the file size limit, {} MiB, bounds the rest)",
+                    spec.limits.max_series_rows,
+                    super::table::MAX_SERIES_ROWS,
+                    super::table::MAX_SERIES_BYTES >> 20
+                ),
+            ));
+        }
         for (field, v) in [
             ("limits.failure_swing_deg", spec.limits.failure_swing_deg),
             ("limits.failure_tilt_deg", spec.limits.failure_tilt_deg),
@@ -198,6 +209,7 @@ impl Scenario {
             c.within(&f("t"), p.t, -1e6, 1e6, "s")?;
             c.bounded_all(&f("impulse"), &p.impulse, 1e6, "N·s")?;
             c.within(&f("duration_s"), d, 0.0, 1e6, "s")?;
+            // Duration 0 ("one plant step") is made a pulse below, once the step is known.
             pushes.push(Push {
                 time: p.t,
                 duration: d,
@@ -224,6 +236,7 @@ impl Scenario {
                         optional: &[],
                     },
                     false,
+                    spec.limits.max_series_rows,
                 )?;
                 recorded_wind = Some(TimeSeries {
                     times: rows.iter().map(|r| r.t).collect(),
@@ -253,6 +266,7 @@ impl Scenario {
                     optional: &[&["tx", "ty", "tz"]],
                 },
                 true,
+                spec.limits.max_series_rows,
             )?;
             if ff.body == PushTarget::Load && !rows[0].groups[0].is_empty() {
                 return Err(c.fail(
@@ -345,6 +359,7 @@ impl Scenario {
                     spec.trajectory.as_ref(),
                     dir,
                     &params,
+                    spec.limits.max_series_rows,
                 )?;
                 sample_ratio(1.0 / cl.rate_hz, dt)
                     .map_err(|e| c.fail("controller.rate_hz", format!("controller period: {e}")))?;
@@ -370,7 +385,16 @@ impl Scenario {
             sample,
             drive,
             disturbances: DisturbanceSettings {
-                pushes,
+                pushes: pushes
+                    .into_iter()
+                    .map(|p| {
+                        if p.duration > 0.0 {
+                            p
+                        } else {
+                            Push::one_step(p.time, p.impulse, p.target, dt)
+                        }
+                    })
+                    .collect(),
                 forces,
                 wind: spec
                     .wind
@@ -394,6 +418,7 @@ impl Scenario {
             limits: super::Limits {
                 max_steps: spec.limits.max_steps,
                 max_samples: spec.limits.max_samples,
+                max_series_rows: spec.limits.max_series_rows,
                 failure_swing_deg: spec.limits.failure_swing_deg,
                 failure_tilt_deg: spec.limits.failure_tilt_deg,
             },
@@ -414,8 +439,9 @@ fn series(
     file: &Path,
     columns: &SeriesColumns,
     allow_jumps: bool,
+    max_rows: u64,
 ) -> Result<Vec<super::table::SeriesRow>, ConfigError> {
-    read_series(file, columns, allow_jumps).map_err(|e| c.fail(field, e.to_string()))
+    read_series(file, columns, allow_jumps, max_rows).map_err(|e| c.fail(field, e.to_string()))
 }
 
 fn sensor_settings(c: &Checker, se: &SensorSpec) -> Result<SensorSettings, ConfigError> {
@@ -604,6 +630,7 @@ fn closed_loop(
     trajectory: Option<&TrajectorySpec>,
     dir: &Path,
     params: &Params,
+    max_series_rows: u64,
 ) -> Result<ClosedLoop, ConfigError> {
     use uosl_controllers::cascade::{
         CableTorque, DesiredRates, Kappa, OuterCTerm, SwingLoopC, TensionEstimate, ThrustFrom,
@@ -803,7 +830,7 @@ fn closed_loop(
     }
     let trajectory = match trajectory {
         Some(t) => {
-            let path = load_path(c, t, dir)?;
+            let path = load_path(c, t, dir, max_series_rows)?;
             // Solvable (the minimum-snap system meets every waypoint), checked once here so a
             // bad path is the file's error, not the run's.
             crate::drive::LoadTrajectory::new(&path).map_err(|e| c.fail("trajectory", e))?;
@@ -964,7 +991,12 @@ pub const MAX_WAYPOINTS: usize = 100;
 
 /// `[trajectory]`: waypoints with times, or a CSV file of `t, x, y, z` (and optionally
 /// `vx, vy, vz` and `ax, ay, az`).
-fn load_path(c: &Checker, t: &TrajectorySpec, dir: &Path) -> Result<LoadPathSettings, ConfigError> {
+fn load_path(
+    c: &Checker,
+    t: &TrajectorySpec,
+    dir: &Path,
+    max_rows: u64,
+) -> Result<LoadPathSettings, ConfigError> {
     match (&t.file, &t.waypoints, &t.times) {
         (Some(f), None, None) => {
             let rows = series(
@@ -976,6 +1008,7 @@ fn load_path(c: &Checker, t: &TrajectorySpec, dir: &Path) -> Result<LoadPathSett
                     optional: &[&["vx", "vy", "vz"], &["ax", "ay", "az"]],
                 },
                 false,
+                max_rows,
             )?;
             let v3 = |v: &[f64]| (!v.is_empty()).then(|| Vector3::new(v[0], v[1], v[2]));
             Ok(LoadPathSettings::Table(

@@ -79,6 +79,7 @@ pub(crate) struct ScenarioFile {
 pub(crate) struct LimitsSpec {
     pub max_steps: u64,
     pub max_samples: u64,
+    pub max_series_rows: u64,
     pub failure_swing_deg: f64,
     pub failure_tilt_deg: f64,
 }
@@ -88,6 +89,7 @@ impl Default for LimitsSpec {
         Self {
             max_steps: super::DEFAULT_MAX_STEPS,
             max_samples: super::DEFAULT_MAX_SAMPLES,
+            max_series_rows: super::DEFAULT_MAX_SERIES_ROWS,
             failure_swing_deg: 45.0,
             failure_tilt_deg: 45.0,
         }

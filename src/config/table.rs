@@ -4,12 +4,12 @@
 
 use std::path::Path;
 
-use super::error::{read_text_limited, ConfigError};
+use super::error::{excerpt, read_text_limited, ConfigError};
 
 /// Largest time-series file read [bytes] (about a million rows).
 pub const MAX_SERIES_BYTES: u64 = 64 << 20;
-/// Most rows of one time series.
-pub const MAX_SERIES_ROWS: usize = 1_000_000;
+/// Most rows of one time series that `[limits] max_series_rows` may allow.
+pub const MAX_SERIES_ROWS: u64 = 10_000_000;
 /// Largest magnitude of a value in a time series (forces [N], positions [m], wind [m/s]).
 pub const MAX_SERIES_VALUE: f64 = 1e6;
 
@@ -37,21 +37,29 @@ fn line_error(file: &Path, line: u64, reason: impl Into<String>) -> ConfigError 
 }
 
 /// Reads a series: `t` non-decreasing (two equal times make a jump, three are an error), at
-/// least two rows, every value a finite number of at most [`MAX_SERIES_VALUE`], no column the
-/// kind does not have. `#` starts a comment line.
+/// least two and at most `max_rows` rows, every value a finite number of at most
+/// [`MAX_SERIES_VALUE`], no column the kind does not have. `#` starts a comment line.
 pub(crate) fn read_series(
     file: &Path,
     columns: &SeriesColumns,
     allow_jumps: bool,
+    max_rows: u64,
 ) -> Result<Vec<SeriesRow>, ConfigError> {
     let text = read_text_limited(file, MAX_SERIES_BYTES)?;
     let mut reader = csv::ReaderBuilder::new()
         .comment(Some(b'#'))
         .trim(csv::Trim::All)
         .from_reader(text.as_bytes());
-    let head = reader
-        .headers()
-        .map_err(|e| line_error(file, 1, format!("cannot read the header: {e}")))?;
+    let head = reader.headers().map_err(|e| {
+        line_error(
+            file,
+            1,
+            format!(
+                "cannot read the header: {}",
+                super::error::sanitized(&e.to_string())
+            ),
+        )
+    })?;
     let header_line = head.position().map(|p| p.line()).unwrap_or(1);
     let header: Vec<String> = head.iter().map(str::to_string).collect();
     let col = |name: &str| header.iter().position(|h| h == name);
@@ -64,7 +72,11 @@ pub(crate) fn read_series(
             return Err(line_error(
                 file,
                 header_line,
-                format!("unknown column `{h}`; the columns are {}", known.join(", ")),
+                format!(
+                    "unknown column `{}`; the columns are {}",
+                    excerpt(h),
+                    known.join(", ")
+                ),
             ));
         }
     }
@@ -105,21 +117,34 @@ pub(crate) fn read_series(
     for record in reader.records() {
         let record = record.map_err(|e| {
             let line = e.position().map(|p| p.line()).unwrap_or(0);
-            line_error(file, line, format!("not a valid CSV row: {e}"))
+            line_error(
+                file,
+                line,
+                format!(
+                    "not a valid CSV row: {}",
+                    super::error::sanitized(&e.to_string())
+                ),
+            )
         })?;
         let line = record.position().map(|p| p.line()).unwrap_or(0);
-        if rows.len() >= MAX_SERIES_ROWS {
+        if rows.len() as u64 >= max_rows {
             return Err(line_error(
                 file,
                 line,
-                format!("more than {MAX_SERIES_ROWS} rows"),
+                format!(
+                    "more than {max_rows} rows, the scenario's limits.max_series_rows (raise it, up to {MAX_SERIES_ROWS}, if you mean it)"
+                ),
             ));
         }
         let number = |i: usize| -> Result<f64, ConfigError> {
             let field = record.get(i).unwrap_or("");
             let name = &header[i];
             let v: f64 = field.parse().map_err(|_| {
-                line_error(file, line, format!("`{name}` = `{field}` is not a number"))
+                line_error(
+                    file,
+                    line,
+                    format!("`{name}` = `{}` is not a number", excerpt(field)),
+                )
             })?;
             if !v.is_finite() {
                 return Err(line_error(

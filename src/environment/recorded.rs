@@ -36,11 +36,20 @@ impl<const N: usize> TimeSeries<N> {
         self.values[i] + (self.values[i + 1] - self.values[i]) * w
     }
 
-    /// `∫_a^b` of the series, zero outside `[t_first, t_last]`.
+    /// `∫_a^b` of the series, zero outside `[t_first, t_last]`. The pieces that overlap
+    /// `[a, b]` are found by bisection and only they are visited, so a step costs
+    /// O(log rows + pieces in the step), not a walk over the whole table; the sum is the one a
+    /// walk over every piece makes (the others add nothing), bit for bit.
     pub fn integral(&self, a: f64, b: f64) -> SVector<f64, N> {
         let mut sum = SVector::<f64, N>::zeros();
-        for i in 0..self.times.len() - 1 {
+        // Pieces before `first` end at or before `a`.
+        let first = self.times.partition_point(|&x| x <= a).saturating_sub(1);
+        for i in first..self.times.len() - 1 {
             let (t0, t1) = (self.times[i], self.times[i + 1]);
+            if t0 >= b {
+                // This piece and every later one start at or after `b`.
+                break;
+            }
             let (lo, hi) = (a.max(t0), b.min(t1));
             if hi <= lo || t1 <= t0 {
                 continue;

@@ -18,9 +18,14 @@ use crate::model::{self, Energy, Kinematics, Params, State, Vector8};
 use uosl_controllers::kinematics::{euler_rates_from_body_rates, swing_jacobian, wrap_angle};
 use uosl_controllers::ROTOR_YAW_SIGN;
 
-/// A rope within this of its length counts as taut [m] (the solver leaves the rope's limit
-/// violated by a fraction of a millimetre while it pulls).
-pub const ROPE_TAUT_TOLERANCE_M: f64 = 1e-4;
+/// A rope counts as taut while it pulls the load with more than this fraction of the load's
+/// weight (its impulse over the last engine step, from the load's momentum balance in the
+/// engine's own velocities): far above the balance's round-off (~1e-12 of the weight), far
+/// below any pull that moves the load. The rope's force,
+/// not its length, decides: a rope whose tension fades to zero by itself parts from its limit
+/// only as t³, so a distance band (0.1 mm) held it "taut" some 26 ms after it had stopped
+/// pulling.
+pub const ROPE_TAUT_PULL: f64 = 1e-6;
 
 /// How the cable is modelled in rapier.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -98,6 +103,10 @@ pub struct RapierPlant {
     /// a step): what [`Plant::state`] returns, read once per step.
     reported: State,
     tension: Vector3<f64>,
+    /// The cable's pull on the load along the rope, towards the hook, over the last engine
+    /// step [N]: its impulse in that step (the load's raw momentum change less gravity and the
+    /// external force) over the step's length. What decides a rope taut or slack.
+    rope_pull: f64,
     input_work: f64,
     steps: u64,
     time: f64,
@@ -571,6 +580,7 @@ impl RapierPlant {
             load,
             cable,
             tension,
+            rope_pull: 0.0,
             input_work: 0.0,
             steps: 0,
             time: 0.0,
@@ -1046,6 +1056,19 @@ impl RapierPlant {
         let v1 = self.after_engine_step(&s.engine, s.load_force);
         let dt = s.dt;
         let (mass, gravity) = (self.params.load_mass, self.params.gravity);
+        if self.options.cable == CableKind::Rope && self.attach_at.is_none() {
+            // The engine's own (half-step) velocities change over an engine step by exactly
+            // the step's impulses: gravity, the external force and the rope's. The reported
+            // velocities are reconstructions at the step's ends, which spread an impulse over
+            // two steps; the raw ones do not.
+            let h = self.engine_dt;
+            let raw1 = self.raw_velocities();
+            let impulse = to_na(raw1.load_lin - s.engine.raw0.load_lin) * mass
+                - (Vector3::z() * (mass * gravity) + to_na(s.load_force)) * h;
+            let towards_hook = self.hook().0 - to_na(self.load_body().translation());
+            self.rope_pull =
+                impulse.dot(&towards_hook) / (towards_hook.norm().max(f64::MIN_POSITIVE) * h);
+        }
         // Mean cable force on the load over the step, from its momentum balance.
         self.tension = match self.attach_at {
             Some(_) => Vector3::zeros(), // not hung yet
@@ -1132,12 +1155,16 @@ impl Plant for RapierPlant {
         if self.options.cable != CableKind::Rope {
             return None;
         }
-        // From the bodies, not the joint: the distance of the load's centre from the hook.
+        // From the bodies, not the joint: the distance of the load's centre from the hook, and
+        // the rope's pull on the load over the last engine step. Before any step there is no
+        // pull to measure: a rope at its length then counts as taut.
         let distance = (self.load_position() - self.hook().0).norm();
-        Some(CableReport {
-            taut: distance >= self.params.cable_length - ROPE_TAUT_TOLERANCE_M,
-            distance,
-        })
+        let taut = if self.steps == 0 {
+            distance >= self.params.cable_length * (1.0 - 1e-9)
+        } else {
+            self.rope_pull > ROPE_TAUT_PULL * self.params.load_mass * self.params.gravity
+        };
+        Some(CableReport { taut, distance })
     }
 
     fn energy_balance(&self) -> EnergyBalance {

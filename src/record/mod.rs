@@ -57,6 +57,7 @@ impl AtomicFile {
 /// per process, so concurrent runs into one directory cannot collide. Temporary files of `dest`
 /// left by uosl processes that are gone (killed) are removed on the way.
 pub fn partial_path(dest: &Path) -> anyhow::Result<PathBuf> {
+    check_file_target(dest)?;
     let name = dest
         .file_name()
         .with_context(|| format!("{}: not a file name", dest.display()))?
@@ -84,6 +85,50 @@ pub fn partial_path(dest: &Path) -> anyhow::Result<PathBuf> {
         }
     }
     Ok(dir.join(format!(".{name}.{}.partial", std::process::id())))
+}
+
+/// Refuses to write `dest` when something other than a regular file is there: an output
+/// replaces only a file (uosl's own earlier output, or one the user named), never a directory,
+/// a symbolic link (whose target would be left or replaced), a device, a FIFO or a socket.
+pub fn check_file_target(dest: &Path) -> anyhow::Result<()> {
+    match std::fs::symlink_metadata(dest) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(anyhow::anyhow!(
+            "{}: cannot check the output path: {e}",
+            dest.display()
+        )),
+        Ok(m) if m.file_type().is_file() => Ok(()),
+        Ok(m) => anyhow::bail!(
+            "{}: the output path exists and is {}; uosl replaces only regular files (choose another path)",
+            dest.display(),
+            file_kind(&m.file_type())
+        ),
+    }
+}
+
+/// What kind of file system object `t` is, in words.
+pub(crate) fn file_kind(t: &std::fs::FileType) -> &'static str {
+    if t.is_symlink() {
+        return "a symbolic link";
+    } else if t.is_dir() {
+        return "a directory";
+    } else if t.is_file() {
+        return "a regular file";
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_char_device() {
+            return "a character device";
+        } else if t.is_block_device() {
+            return "a block device";
+        } else if t.is_fifo() {
+            return "a FIFO";
+        } else if t.is_socket() {
+            return "a socket";
+        }
+    }
+    "not a regular file"
 }
 
 /// Renames a finished temporary file to its final name.

@@ -54,11 +54,116 @@ struct Manifest<'a> {
     files: Vec<(String, u64)>,
 }
 
-/// An output directory being written (see the module doc).
+/// An output directory being written (see the module doc). It holds the destination's lock
+/// ([`OutputLock`]) until it is finished or dropped, so two processes never write one output.
 pub struct OutputDir {
     dest: PathBuf,
     tmp: PathBuf,
     done: bool,
+    _lock: OutputLock,
+}
+
+/// The lock of one output destination: `.NAME.lock` beside it, holding the PID of the process
+/// that writes it, locked with the operating system's advisory file lock, which dies with its
+/// process (a kill included), so a lock is never left behind. A second process (or a second
+/// writer in the same one) is refused with the holder's PID.
+pub struct OutputLock {
+    /// `None` for the placeholder a finished [`OutputDir`] keeps.
+    held: Option<(PathBuf, std::fs::File)>,
+}
+
+impl OutputLock {
+    /// Takes the lock of `dest`, or says which process holds it.
+    pub fn take(dest: &Path) -> Result<Self> {
+        use std::io::{Read, Seek, Write};
+        let name = dest
+            .file_name()
+            .and_then(|n| n.to_str())
+            .with_context(|| format!("{}: not a directory name", dest.display()))?;
+        let parent = match dest.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        std::fs::create_dir_all(&parent)
+            .with_context(|| format!("cannot create output directory {}", parent.display()))?;
+        let path = parent.join(format!(".{name}.lock"));
+        // The lock file is ours to replace only while it is a regular file.
+        super::check_file_target(&path)?;
+        loop {
+            let mut file = std::fs::OpenOptions::new()
+                .read(true)
+                .write(true)
+                .create(true)
+                .truncate(false)
+                .open(&path)
+                .with_context(|| format!("cannot open the lock {}", path.display()))?;
+            match file.try_lock() {
+                Ok(()) => {}
+                Err(std::fs::TryLockError::WouldBlock) => {
+                    let mut holder = String::new();
+                    let _ = file.take(32).read_to_string(&mut holder);
+                    let holder = holder.trim();
+                    let who = if holder.chars().all(|c| c.is_ascii_digit()) && !holder.is_empty() {
+                        format!("uosl process {holder}")
+                    } else {
+                        "another uosl process".to_string()
+                    };
+                    bail!(
+                        "{}: {who} is writing this output now (it holds {}); wait for it to finish, or choose another --out",
+                        dest.display(),
+                        path.display()
+                    );
+                }
+                Err(std::fs::TryLockError::Error(e)) => {
+                    return Err(e).with_context(|| format!("cannot lock {}", path.display()))
+                }
+            }
+            // The holder before us may have removed the file after we opened it: the lock is
+            // good only on the file that is at `path` now.
+            if same_file(&file, &path) {
+                file.set_len(0)?;
+                file.rewind()?;
+                write!(file, "{}", std::process::id())?;
+                return Ok(Self {
+                    held: Some((path, file)),
+                });
+            }
+        }
+    }
+}
+
+/// True when `file` is the file at `path` (same device and inode).
+fn same_file(file: &std::fs::File, path: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        match (file.metadata(), std::fs::metadata(path)) {
+            (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+            _ => false,
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = (file, path);
+        true
+    }
+}
+
+impl OutputLock {
+    /// No lock (what a finished output directory keeps once its lock is handed back).
+    fn none() -> Self {
+        Self { held: None }
+    }
+}
+
+impl Drop for OutputLock {
+    fn drop(&mut self) {
+        if let Some((path, file)) = self.held.take() {
+            // Removed while still locked, so whoever opens it next opens a new file (`take`).
+            let _ = std::fs::remove_file(&path);
+            let _ = file.unlock();
+        }
+    }
 }
 
 /// True when process `pid` is running (Linux: /proc; elsewhere assume it is, and leave its
@@ -77,6 +182,15 @@ impl OutputDir {
     /// run deletes what it did not create. Temporary directories of dead uosl processes beside
     /// it are removed.
     pub fn create(dest: &Path) -> Result<Self> {
+        let lock = OutputLock::take(dest)?;
+        if let Ok(m) = std::fs::symlink_metadata(dest) {
+            if m.file_type().is_symlink() {
+                bail!(
+                    "{}: the output is a symbolic link; uosl writes only directories it owns (give the path it points to, or another --out)",
+                    dest.display()
+                );
+            }
+        }
         if dest.exists() {
             if !dest.is_dir() {
                 bail!(
@@ -118,6 +232,7 @@ impl OutputDir {
             dest: dest.to_path_buf(),
             tmp,
             done: false,
+            _lock: lock,
         })
     }
 
@@ -152,10 +267,87 @@ impl OutputDir {
         &self.dest
     }
 
+    /// Where an extra output file that the user named (`--rrd FILE`) is written. Outside this
+    /// directory it is written where named, as a regular file (see
+    /// [`super::check_file_target`]). Inside it (however the path is spelt: `./`, `..`,
+    /// symbolic links in its parents), it goes into the temporary copy and is renamed into place
+    /// with the rest, and it must be a file with the extension `ext` directly or in a
+    /// subdirectory, so it cannot collide with a file the command writes (none of which has
+    /// it); the directory itself is refused.
+    pub fn place_file(&self, named: &Path, what: &str, ext: &str) -> Result<PathBuf> {
+        let target = resolved(named);
+        let dest = resolved(&self.dest);
+        match target.strip_prefix(&dest) {
+            Ok(inside) if inside.as_os_str().is_empty() => bail!(
+                "{what} {}: that is the output directory itself; name a .{ext} file",
+                named.display()
+            ),
+            Ok(inside) => {
+                if inside.extension().and_then(|e| e.to_str()) != Some(ext) {
+                    bail!(
+                        "{what} {}: inside the output directory {} it would collide with the files the command writes there; inside it, name a .{ext} file",
+                        named.display(),
+                        self.dest.display()
+                    );
+                }
+                let placed = self.tmp.join(inside);
+                if let Some(parent) = placed.parent() {
+                    super::ensure_dir(parent)?;
+                }
+                Ok(placed)
+            }
+            Err(_) => {
+                super::check_file_target(named)?;
+                Ok(named.to_path_buf())
+            }
+        }
+    }
+}
+
+/// `p` absolute, with `.` and `..` folded and its longest existing ancestor canonicalized
+/// (symbolic links resolved), so two spellings of one place compare equal.
+fn resolved(p: &Path) -> PathBuf {
+    use std::path::Component;
+    let abs = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let mut lexical = PathBuf::new();
+    for c in abs.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                lexical.pop();
+            }
+            other => lexical.push(other),
+        }
+    }
+    let mut rest = Vec::new();
+    let mut base = lexical.as_path();
+    loop {
+        if let Ok(canon) = base.canonicalize() {
+            let mut out = canon;
+            out.extend(rest.iter().rev());
+            return out;
+        }
+        match (base.parent(), base.file_name()) {
+            (Some(parent), Some(name)) => {
+                rest.push(name.to_os_string());
+                base = parent;
+            }
+            _ => return lexical,
+        }
+    }
+}
+
+impl OutputDir {
     /// Writes the manifest (listing every file) and renames the directory into place,
     /// replacing an earlier complete output as a whole. `command` and `input` describe what
     /// wrote it.
-    pub fn finish(mut self, command: &str, input: &Path) -> Result<PathBuf> {
+    pub fn finish(self, command: &str, input: &Path) -> Result<PathBuf> {
+        self.finish_locked(command, input).map(|(dest, _lock)| dest)
+    }
+
+    /// [`OutputDir::finish`], handing back the destination's lock, so that the caller can
+    /// tidy what belongs to the output (a sweep's journal) before another process may take it.
+    pub fn finish_locked(mut self, command: &str, input: &Path) -> Result<(PathBuf, OutputLock)> {
         let mut files = Vec::new();
         list_files(&self.tmp, &self.tmp, &mut files)?;
         files.sort();
@@ -188,7 +380,8 @@ impl OutputDir {
                 .with_context(|| format!("cannot rename into {}", self.dest.display()))?;
         }
         self.done = true;
-        Ok(self.dest.clone())
+        let lock = std::mem::replace(&mut self._lock, OutputLock::none());
+        Ok((self.dest.clone(), lock))
     }
 }
 

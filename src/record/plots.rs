@@ -727,6 +727,8 @@ fn write_path(dir: &Path, runs: &[PlotRun], written: &mut Vec<PathBuf>) -> Resul
 /// round-off would absorb is widened to a millionth of the value (at least 1 s in x, 1e-6 in
 /// y), so that an axis of huge but constant values still has ticks to draw (an empty span made
 /// the tick search of the plotting library run for ever).
+/// Values are clamped to ±[`PLOT_LIMIT`] first, so every span and its padding stay finite
+/// (values near `f64::MAX` overflowed `x1 - x0` to infinity, and the tick search never ended).
 fn bounds<'a>(points: impl Iterator<Item = &'a (f64, f64)>) -> (f64, f64, f64, f64) {
     let (mut x0, mut x1, mut y0, mut y1) = (
         f64::INFINITY,
@@ -735,6 +737,7 @@ fn bounds<'a>(points: impl Iterator<Item = &'a (f64, f64)>) -> (f64, f64, f64, f
         f64::NEG_INFINITY,
     );
     for &(x, y) in points {
+        let (x, y) = (plotted(x), plotted(y));
         x0 = x0.min(x);
         x1 = x1.max(x);
         y0 = y0.min(y);
@@ -751,6 +754,15 @@ fn bounds<'a>(points: impl Iterator<Item = &'a (f64, f64)>) -> (f64, f64, f64, f
         }
     };
     (x0, span(x0, x1, 1.0), y0, span(y0, y1, 1e-6))
+}
+
+/// The largest magnitude a figure's axis reaches (beyond any physical value a run or a sweep
+/// produces; larger values are drawn at it).
+const PLOT_LIMIT: f64 = 1e15;
+
+/// `x` as drawn: clamped to ±[`PLOT_LIMIT`] (NaN stays NaN, and is skipped by `bounds`).
+fn plotted(x: f64) -> f64 {
+    x.clamp(-PLOT_LIMIT, PLOT_LIMIT)
 }
 
 /// A scatter figure: one colour per named point set.
@@ -786,7 +798,11 @@ pub fn scatter(
     for (i, (name, p)) in sets.iter().enumerate() {
         let c = PALETTE[i % PALETTE.len()];
         chart
-            .draw_series(p.iter().map(|&(x, y)| Circle::new((x, y), 3, c.filled())))
+            .draw_series(
+                p.iter()
+                    .filter(|(x, y)| x.is_finite() && y.is_finite())
+                    .map(|&(x, y)| Circle::new((plotted(x), plotted(y)), 3, c.filled())),
+            )
             .map_err(|e| err(&e))?
             .label(name)
             .legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));

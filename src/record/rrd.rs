@@ -39,8 +39,12 @@ impl Default for RrdSettings {
 pub const TIMELINE: &str = "sim_time";
 
 /// An `.rrd` file being written: one recording, one or more runs under their own roots.
+///
+/// Dropped unfinished (a failed run), it removes its temporary file: only a kill leaves one,
+/// which the next run writing the same destination removes.
 pub struct RrdFile {
-    stream: RecordingStream,
+    /// `None` once finished (dropped before the rename).
+    stream: Option<RecordingStream>,
     tmp: PathBuf,
     dest: PathBuf,
     roots: Vec<String>,
@@ -79,7 +83,7 @@ impl RrdFile {
             },
         )?;
         Ok(Self {
-            stream,
+            stream: Some(stream),
             tmp,
             dest: dest.to_path_buf(),
             roots: roots.to_vec(),
@@ -88,17 +92,33 @@ impl RrdFile {
 
     /// The stream, for [`RrdRecorder::new`].
     pub fn stream(&self) -> &RecordingStream {
-        &self.stream
+        self.stream
+            .as_ref()
+            .expect("an unfinished file has its stream")
     }
 
     /// Flushes everything and renames the file into place.
-    pub fn finish(self) -> Result<PathBuf> {
-        self.stream
+    pub fn finish(mut self) -> Result<PathBuf> {
+        let stream = self.stream.take().expect("finished once");
+        let flushed = stream
             .flush_blocking()
-            .with_context(|| format!("cannot write {}", self.tmp.display()))?;
-        drop(self.stream);
-        super::rename_into_place(&self.tmp, &self.dest)?;
-        Ok(self.dest)
+            .with_context(|| format!("cannot write {}", self.tmp.display()));
+        drop(stream);
+        let done = flushed.and_then(|_| super::rename_into_place(&self.tmp, &self.dest));
+        if done.is_err() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+        done.map(|_| self.dest.clone())
+    }
+}
+
+impl Drop for RrdFile {
+    fn drop(&mut self) {
+        if let Some(stream) = self.stream.take() {
+            // Not finished: close the stream (its sink holds the file), then remove the file.
+            drop(stream);
+            let _ = std::fs::remove_file(&self.tmp);
+        }
     }
 }
 
