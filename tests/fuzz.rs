@@ -17,7 +17,8 @@
 //! - time-series CSVs of every size up to past `[limits] max_series_rows`, with bad rows and
 //!   long column names, load or are refused quoting at most an excerpt.
 //!
-//! CI runs `CI_CASES` cases (about a minute in the dev profile). The long run:
+//! CI runs `CI_CASES` cases in two halves side by side (about 25 s in the dev profile on two
+//! cores). The long run:
 //! `UOSL_FUZZ_CASES=100000 cargo test --release --test fuzz -- --ignored --nocapture`.
 
 use std::path::{Path, PathBuf};
@@ -875,11 +876,20 @@ fn fuzz(cases: u32, name: &str) {
     eprintln!("fuzz: 0 panics, 0 hangs, 0 completed runs with a non-finite value, 0 NaN in an output, 0 outputs that disagree with their manifest");
 }
 
+/// The CI-sized run, in two halves of [`CI_CASES`] / 2 cases that the test harness runs side by
+/// side, one per core (each half draws its own cases from a fresh random seed, as the whole did).
 #[test]
-fn fuzz_ci_sized() {
+fn fuzz_ci_sized_first_half() {
     // Panics are caught and reported as failures; silence the default hook's noise.
     std::panic::set_hook(Box::new(|_| {}));
-    fuzz(CI_CASES, "fuzz-ci");
+    fuzz(CI_CASES / 2, "fuzz-ci-1");
+}
+
+/// The other half of the CI-sized run.
+#[test]
+fn fuzz_ci_sized_second_half() {
+    std::panic::set_hook(Box::new(|_| {}));
+    fuzz(CI_CASES - CI_CASES / 2, "fuzz-ci-2");
 }
 
 #[test]
