@@ -356,11 +356,12 @@ pub fn identity(sweep: &Sweep, shard: Option<Shard>) -> Result<String> {
     };
     let mut h = Sha256::new();
     let settings = Sweep {
+        file: PathBuf::new(),
         scenario: PathBuf::new(),
         ..sweep.clone()
     };
     h.update(format!("uosl sweep identity 2\n{settings:?}\n").as_bytes());
-    h.update(described(Scenario::load(&sweep.scenario)?).as_bytes());
+    h.update(described(base_scenario(sweep)?).as_bytes());
     let mut strings = 0;
     for v in &sweep.vary {
         if let VaryKind::Values(values) = &v.kind {
@@ -387,6 +388,21 @@ pub fn identity(sweep: &Sweep, shard: Option<Shard>) -> Result<String> {
         let _ = write!(hex, "{b:02x}");
     }
     Ok(hex)
+}
+
+/// The sweep's base scenario, loaded, and checked against the sweep: a sweep that names
+/// controllers needs a closed-loop scenario (an open-loop one would ignore them and give every
+/// controller the same rows).
+pub fn base_scenario(sweep: &Sweep) -> Result<Scenario> {
+    let sc = Scenario::load(&sweep.scenario)?;
+    if !sweep.controllers.is_empty() && sc.closed_loop().is_none() {
+        bail!(
+            "{}: field `controllers`: the sweep names controllers, but its scenario {} is open loop (it has no [controller]); remove `controllers` or sweep a closed-loop scenario",
+            sweep.file.display(),
+            sweep.scenario.display()
+        );
+    }
+    Ok(sc)
 }
 
 /// Most string-valued varied values loaded for a sweep's [`identity`].
@@ -554,7 +570,7 @@ pub fn run(
     progress: &(dyn Fn() + Sync),
 ) -> Result<(Vec<Row>, SweepTiming)> {
     // Fail early, with the file's own error, if the base scenario does not load.
-    Scenario::load(&sweep.scenario)?;
+    base_scenario(sweep)?;
     let n_runs = points(sweep).map_err(|e| anyhow::anyhow!("{}", e))?;
     let total = n_runs * sweep.controllers.len().max(1) as u64;
     let done: std::collections::BTreeSet<(usize, String)> = journal

@@ -390,13 +390,27 @@ fn kind_at(p: &Path) -> Option<String> {
 }
 
 /// Output targets: `--out` and `--rrd` at nothing, an empty directory, a complete output, a
-/// foreign directory, a regular file, a symbolic link, a FIFO, and at each other. A refused
+/// foreign directory, a regular file, a symbolic link, a FIFO, a device node, and at each
+/// other. A refused
 /// target is left as it was; an accepted one ends as a complete directory whose manifest agrees
 /// with its files.
 fn exercise_targets(c: &Case, dir: &Path, tally: &Tally) {
     let out = dir.join("out");
     let pick = |k: usize| c.mutations[k % c.mutations.len()].pick;
-    let make = |p: &Path, how: usize| match how % 8 {
+    let make = |p: &Path, how: usize| match how % 9 {
+        8 => {
+            // A character device (/dev/null's numbers), as root; a FIFO where that is refused.
+            let made = std::process::Command::new("mknod")
+                .arg(p)
+                .args(["c", "1", "3"])
+                .stderr(std::process::Stdio::null())
+                .status()
+                .is_ok_and(|s| s.success());
+            if !made {
+                let st = std::process::Command::new("mkfifo").arg(p).status().unwrap();
+                assert!(st.success());
+            }
+        }
         0 => {}
         1 => std::fs::create_dir_all(p).unwrap(),
         2 => {

@@ -1094,7 +1094,7 @@ fn rust_batch_rate(
 #[pyfunction]
 fn sweep_jobs(path: PathBuf) -> PyResult<u64> {
     let sweep = uosl::config::Sweep::load(&path).map_err(config_error)?;
-    Scenario::load(&sweep.scenario).map_err(config_error)?;
+    uosl::sweep::base_scenario(&sweep).map_err(|e| ConfigError::new_err(format!("{e:#}")))?;
     let runs = uosl::sweep::points(&sweep)
         .map_err(|e| ConfigError::new_err(format!("{}: {e}", path.display())))?;
     Ok(runs * sweep.controllers.len().max(1) as u64)

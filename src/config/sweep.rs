@@ -50,6 +50,8 @@ pub struct Vary {
 /// A validated sweep file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sweep {
+    /// The file it came from (for messages).
+    pub file: PathBuf,
     /// Name for reports and the default output directory.
     pub name: String,
     /// The base scenario file (resolved against the sweep file's directory).
@@ -210,6 +212,7 @@ impl Sweep {
             }
         }
         Ok(Self {
+            file: file.to_path_buf(),
             name: s.name,
             scenario: file.parent().unwrap_or(Path::new(".")).join(&s.scenario),
             mode: s.mode,
