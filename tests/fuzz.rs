@@ -407,7 +407,10 @@ fn exercise_targets(c: &Case, dir: &Path, tally: &Tally) {
                 .status()
                 .is_ok_and(|s| s.success());
             if !made {
-                let st = std::process::Command::new("mkfifo").arg(p).status().unwrap();
+                let st = std::process::Command::new("mkfifo")
+                    .arg(p)
+                    .status()
+                    .unwrap();
                 assert!(st.success());
             }
         }

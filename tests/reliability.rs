@@ -601,3 +601,21 @@ fn the_rope_goes_slack_when_it_stops_pulling() {
         "rapier {rapier} s against analytic {analytic} s"
     );
 }
+
+/// A sweep that names controllers over an open-loop scenario is refused by name (the scenario
+/// would ignore them and give every controller the same rows).
+#[test]
+fn a_sweep_of_controllers_needs_a_closed_loop_scenario() {
+    let dir = tmpdir("openloop");
+    let f = sweep_file(
+        &dir,
+        "sweep.toml",
+        &root().join("assets/scenarios/hover_trim.toml"),
+        2,
+    );
+    refused(
+        &uosl(&["sweep", s(&f), "--out", s(&dir.join("o")), "-q"]),
+        "field `controllers`: the sweep names controllers, but its scenario",
+    );
+    assert!(!dir.join("o").exists());
+}
