@@ -161,6 +161,7 @@ pub fn downwash_stage(sc: &Scenario) -> Vec<BenchRow> {
             s.disturbances.ground = over_ground.then_some(Ground {
                 height: load.z + 0.5,
                 ground_effect: true,
+                ..Ground::default()
             });
             s
         })

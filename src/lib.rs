@@ -11,6 +11,7 @@
 pub mod assemble;
 pub mod bench;
 pub mod config;
+pub mod contact;
 pub mod drive;
 pub mod environment;
 pub mod episode;

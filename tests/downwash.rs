@@ -402,6 +402,7 @@ fn over_a_ground_the_wake_turns_into_a_wall_jet() {
     let ground = Ground {
         height: 1.5,
         ground_effect: true,
+        ..Ground::default()
     };
     let d = downwash(DownwashSettings::default(), Some(ground));
     let h = hover([0.0, 0.0], trimmed());

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 /// Layers, bottom first: a module may use modules of lower layers only.
 const LAYERS: &[&[&str]] = &[
+    &["contact"],
     &["model"],
     &["plant"],
     &["environment"],

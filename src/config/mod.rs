@@ -71,6 +71,11 @@ pub struct Scenario {
     pub seed: u64,
     /// Initial state.
     pub initial: State,
+    /// Where the load starts when not at the cable's end (`[initial] load_position`, NED [m]):
+    /// the cable starts slack (docs/contact.md 2).
+    pub initial_load_position: Option<Vector3<f64>>,
+    /// The surfaces the bodies can touch (`[ground]`, `[[obstacles]]`; docs/contact.md).
+    pub terrain: crate::contact::Terrain,
     /// The plant and its step.
     pub plant: PlantSettings,
     /// Sample period of the recorded trajectory [s], a whole multiple of the step.

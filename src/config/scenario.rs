@@ -23,6 +23,7 @@ use crate::environment::{
     DownwashSettings, ForceFrame, Ground, Push, PushTarget, RecordedForce, SensorChannel,
     SensorSettings, TimeSeries, WakeModel,
 };
+use crate::contact::{GearPart, LoadShape, Surface, Terrain};
 use crate::model::{Params, State, Vector8};
 use crate::sim::sample_ratio;
 
@@ -318,6 +319,7 @@ impl Scenario {
         let downwash = downwash_on(&spec);
         let downwash_settings = downwash_settings(&c, &spec)?;
         let ground = ground(&c, &spec, &params, &initial)?;
+        let (terrain, initial_load_position) = terrain(&c, &spec, &params, &initial)?;
         let sensors = sensor_settings(&c, &spec.sensors)?;
         let tau = c.finite(
             "actuators.motor_time_constant_s",
@@ -378,6 +380,8 @@ impl Scenario {
             duration: spec.duration,
             seed: spec.seed,
             initial,
+            initial_load_position,
+            terrain,
             plant: PlantSettings {
                 kind: spec.plant.kind,
                 dt,
@@ -522,17 +526,19 @@ fn ground(
     c.within("ground.height", g.height, -1e5, 1e5, "m")?;
     let load = crate::model::kinematics::Kinematics::new(params, initial).load_position;
     for (what, z) in [("UAV", initial.q[2]), ("load", load.z)] {
-        if g.clearance(z) <= 0.0 {
+        if g.clearance(z) <= 0.0 && spec.initial.load_position.is_none() {
             return Err(c.fail(
                 "ground.height",
                 format!(
                     "the {what} starts at z = {z:.4} m, not above the ground at z = {} m (NED: \
-                     up is -z); the ground holds nothing up yet (docs/disturbances.md 4.4)",
+                     up is -z)",
                     g.height
                 ),
             ));
         }
     }
+    c.within("ground.friction", g.friction, 0.0, 10.0, "")?;
+    c.within("ground.restitution", g.restitution, 0.0, 1.0, "")?;
     if downwash_on(spec) && spec.downwash.is_some_and(|d| d.model == WakeModel::TopHat) {
         return Err(c.fail(
             "downwash.model",
@@ -540,6 +546,203 @@ fn ground(
         ));
     }
     Ok(Some(g))
+}
+
+/// The surfaces (`[ground]`, `[[obstacles]]`) and where the load starts when `[initial]
+/// load_position` places it (docs/contact.md 2), checked: positive sizes, μ in [0, 10], e in
+/// [0, 1]; no body starting inside the ground or an obstacle; the load within the cable's reach
+/// of the hook; a cable long enough for the load to hang clear of the UAV's gear.
+fn terrain(
+    c: &Checker,
+    spec: &ScenarioFile,
+    params: &Params,
+    initial: &State,
+) -> Result<(Terrain, Option<Vector3<f64>>), ConfigError> {
+    let mut terrain = Terrain {
+        ground: spec.ground.map(|g| {
+            (
+                g.height,
+                Surface {
+                    friction: g.friction,
+                    restitution: g.restitution,
+                },
+            )
+        }),
+        obstacles: Vec::with_capacity(spec.obstacles.len()),
+    };
+    if spec.obstacles.len() > MAX_OBSTACLES {
+        return Err(c.fail(
+            "obstacles",
+            format!("{} boxes; at most {MAX_OBSTACLES}", spec.obstacles.len()),
+        ));
+    }
+    for (i, o) in spec.obstacles.iter().enumerate() {
+        let f = |name: &str| format!("obstacles[{i}].{name}");
+        c.bounded_all(&f("center"), &o.center, 1e5, "m")?;
+        for (k, v) in o.size.iter().enumerate() {
+            c.positive(&format!("obstacles[{i}].size[{k}]"), *v)?;
+            c.within(&format!("obstacles[{i}].size[{k}]"), *v, 0.0, 1e4, "m")?;
+        }
+        c.within(&f("friction"), o.friction, 0.0, 10.0, "")?;
+        c.within(&f("restitution"), o.restitution, 0.0, 1.0, "")?;
+        terrain.obstacles.push(*o);
+    }
+    let shapes = params.shapes;
+    let k = crate::model::kinematics::Kinematics::new(params, initial);
+    let hook = k.suspension_point;
+    let half = shapes.load.half_height();
+    let load = match &spec.initial.load_position {
+        None => None,
+        Some(v) => {
+            let field = "initial.load_position";
+            for (i, x) in v.iter().enumerate() {
+                c.within(&format!("{field}[{i}]"), *x, -1e5, 1e5, "m")?;
+            }
+            Some(match v.as_slice() {
+                &[x, y] => {
+                    let at = Vector3::new(x, y, f64::NEG_INFINITY);
+                    let Some(s) = terrain.support_below(&at, f64::NEG_INFINITY, 0.0) else {
+                        return Err(c.fail(
+                            field,
+                            "[x, y] rests the load on the surface under it, and there is none: \
+                             give [x, y, z] or a [ground]",
+                        ));
+                    };
+                    Vector3::new(x, y, s.height - half)
+                }
+                &[x, y, z] => Vector3::new(x, y, z),
+                _ => {
+                    return Err(c.fail(
+                        field,
+                        format!("{} numbers: give [x, y] (resting) or [x, y, z]", v.len()),
+                    ))
+                }
+            })
+        }
+    };
+    if let Some(p) = load {
+        let d = (p - hook).norm();
+        if d > params.cable_length * (1.0 + 1e-9) {
+            return Err(c.fail(
+                "initial.load_position",
+                format!(
+                    "the load is {d:.4} m from the hook, farther than the cable's {} m",
+                    params.cable_length
+                ),
+            ));
+        }
+    }
+    if terrain.is_empty() {
+        return Ok((terrain, load));
+    }
+    let load_at = load.unwrap_or(k.load_position);
+    // Nothing starts inside a surface (resting on one, within a micrometre, is fine).
+    const TOUCH: f64 = 1e-6;
+    let load_box = load_half_extents(&shapes.load);
+    if let Some((height, _)) = terrain.ground {
+        if load_at.z + half > height + TOUCH {
+            return Err(c.fail(
+                "ground.height",
+                format!(
+                    "the load's shape reaches z = {:.4} m, into the ground at z = {height} m \
+                     (NED: up is -z)",
+                    load_at.z + half
+                ),
+            ));
+        }
+    }
+    let uav_points = uav_points(params, &k.rotation, &initial.uav_position());
+    for (what, p, r) in &uav_points {
+        if let Some((height, _)) = terrain.ground {
+            if p.z + r > height + TOUCH {
+                return Err(c.fail(
+                    "ground.height",
+                    format!(
+                        "the UAV's {what} reaches z = {:.4} m, into the ground at z = {height} m",
+                        p.z + r
+                    ),
+                ));
+            }
+        }
+    }
+    for (i, o) in terrain.obstacles.iter().enumerate() {
+        let overlap = (load_at - Vector3::from(o.center)).abs() - o.half_extents() - load_box;
+        if overlap.max() < -TOUCH {
+            return Err(c.fail(
+                format!("obstacles[{i}]"),
+                format!("the load starts inside this box (centre {load_at:?} m)"),
+            ));
+        }
+        for (what, p, r) in &uav_points {
+            if o.signed_distance(p) < r - TOUCH {
+                return Err(c.fail(
+                    format!("obstacles[{i}]"),
+                    format!("the UAV's {what} starts inside this box"),
+                ));
+            }
+        }
+    }
+    // Hanging plumb below the hook of the level UAV, the load's top clears the gear and frame.
+    let lowest = shapes
+        .gear
+        .height
+        .max(0.5 * crate::contact::FRAME_THICKNESS_M);
+    let top = params.suspension_point.z + params.cable_length - half;
+    if top <= lowest {
+        return Err(c.fail(
+            "load.cable_length",
+            format!(
+                "the cable ({} m, from the hook at z = {} m in the body) is too short for the \
+                 load to hang free: its top would be {top:.3} m below the CoM, not below the \
+                 landing gear's {lowest:.3} m (vehicle file or [vehicle_overrides])",
+                params.cable_length, params.suspension_point.z
+            ),
+        ));
+    }
+    Ok((terrain, load))
+}
+
+/// Most `[[obstacles]]` of a scenario (each is a collider and a surface to search per step).
+pub(crate) const MAX_OBSTACLES: usize = 256;
+
+/// Half-extents of the load shape's axis-aligned box [m].
+fn load_half_extents(s: &LoadShape) -> Vector3<f64> {
+    match *s {
+        LoadShape::Sphere { radius } => Vector3::repeat(radius),
+        LoadShape::Box { size } => Vector3::from(size) * 0.5,
+        LoadShape::Cylinder { radius, height } => Vector3::new(radius, radius, 0.5 * height),
+    }
+}
+
+/// The UAV's touching points in the world, with their radii: the gear's parts (a skid by its
+/// two ends) and the frame box's eight corners.
+fn uav_points(
+    p: &Params,
+    rotation: &nalgebra::Matrix3<f64>,
+    position: &Vector3<f64>,
+) -> Vec<(&'static str, Vector3<f64>, f64)> {
+    let mut out = Vec::new();
+    for part in p.shapes.gear.parts() {
+        match part {
+            GearPart::Foot(c, r) => out.push(("landing gear", position + rotation * c, r)),
+            GearPart::Skid(c, half, r) => {
+                for s in [-1.0, 1.0] {
+                    let end = c + Vector3::x() * (s * half);
+                    out.push(("landing gear", position + rotation * end, r));
+                }
+            }
+        }
+    }
+    let h = crate::contact::frame_half_extents(p.arm_length, p.aero.rotor_radius);
+    for sx in [-1.0, 1.0] {
+        for sy in [-1.0, 1.0] {
+            for sz in [-1.0, 1.0] {
+                let corner = Vector3::new(sx * h.x, sy * h.y, sz * h.z);
+                out.push(("frame", position + rotation * corner, 0.0));
+            }
+        }
+    }
+    out
 }
 
 fn sensor_settings(c: &Checker, se: &SensorSpec) -> Result<SensorSettings, ConfigError> {

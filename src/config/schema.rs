@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use serde::Deserialize;
 
+use crate::contact::Obstacle;
 use crate::drive::ControllerKind;
 use crate::environment::{ActuatorSettings, DownwashSettings, Ground, PushTarget, WindSettings};
 use crate::metrics::MetricDef;
@@ -64,8 +65,11 @@ pub(crate) struct ScenarioFile {
     pub disturbances: DisturbanceSpec,
     /// The rotor wake's model and turbulence (with `disturbances.downwash`).
     pub downwash: Option<DownwashSettings>,
-    /// A ground plane (ground effect, the wake along it).
+    /// A ground plane (ground effect, the wake along it, contact).
     pub ground: Option<Ground>,
+    /// Boxes the bodies can touch: platforms, tables, walls.
+    #[serde(default)]
+    pub obstacles: Vec<Obstacle>,
     /// What the controller's sensors add (noise, bias, rates, delays).
     #[serde(default)]
     pub sensors: SensorSpec,
@@ -372,6 +376,9 @@ pub(crate) struct InitialSpec {
     pub attitude_rates_deg_s: [f64; 3],
     pub swing_deg: [f64; 2],
     pub swing_rates_deg_s: [f64; 2],
+    /// The load's centre [m], NED, when it does not hang at the cable's end: `[x, y]` rests it
+    /// on the surface under that point, `[x, y, z]` puts it there (the cable then starts slack).
+    pub load_position: Option<Vec<f64>>,
 }
 
 /// `[plant]`.

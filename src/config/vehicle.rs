@@ -6,6 +6,7 @@ use nalgebra::Vector3;
 use serde::Deserialize;
 
 use super::error::{read_toml, Checker, ConfigError};
+use crate::contact::{LandingGear, LoadShape, VehicleShapes};
 use crate::model::{Aero, Params};
 
 /// Plausible UAV mass [kg].
@@ -58,6 +59,9 @@ struct UavSpec {
     pub torque_ratio: f64,
     /// Per-rotor thrust limit [N].
     pub max_rotor_thrust: f64,
+    /// What the UAV stands on (docs/contact.md 1).
+    #[serde(default)]
+    pub landing_gear: LandingGear,
 }
 
 /// Load and cable parameters.
@@ -73,6 +77,9 @@ struct LoadSpec {
     /// Isotropic inertia of the load body in the rapier plant [kg·m²] (point mass: tiny).
     #[serde(default = "default_load_inertia")]
     pub inertia: f64,
+    /// Collision shape (docs/contact.md 1).
+    #[serde(default)]
+    pub shape: LoadShape,
 }
 
 fn default_load_inertia() -> f64 {
@@ -80,6 +87,32 @@ fn default_load_inertia() -> f64 {
 }
 
 impl VehicleFile {
+    /// `[load.shape]` and `[uav.landing_gear]`, checked: every length positive and at most
+    /// 100 m, the gear's radius within its height.
+    fn shapes(&self, c: &Checker) -> Result<VehicleShapes, ConfigError> {
+        for (name, v) in self.load.shape.sizes() {
+            let field = format!("load.shape.{name}");
+            c.positive(&field, v)?;
+            c.within(&field, v, 0.0, 100.0, "m")?;
+        }
+        let g = &self.uav.landing_gear;
+        for (name, v) in g.sizes() {
+            let field = format!("uav.landing_gear.{name}");
+            c.positive(&field, v)?;
+            c.within(&field, v, 0.0, 100.0, "m")?;
+        }
+        if g.radius > g.height {
+            return Err(c.fail(
+                "uav.landing_gear.radius",
+                format!("{} m is more than the gear's height {} m below the CoM", g.radius, g.height),
+            ));
+        }
+        Ok(VehicleShapes {
+            load: self.load.shape,
+            gear: *g,
+        })
+    }
+
     /// Validates and converts to model parameters.
     fn to_params(&self, file: &Path) -> Result<Params, ConfigError> {
         let c = Checker { file };
@@ -153,7 +186,9 @@ impl VehicleFile {
                 format!("|L| = {} m is implausibly large", l.norm()),
             ));
         }
+        let shapes = self.shapes(&c)?;
         Ok(Params {
+            shapes,
             gravity: self.gravity,
             uav_mass: self.uav.mass,
             uav_inertia: Vector3::from(self.uav.inertia),

@@ -1,7 +1,8 @@
-//! The ground (`[ground]`, docs/disturbances.md 4.4): a level plane at a given height. Today it
-//! acts on the air only, through the rotors' ground effect and the wake spreading along it;
-//! the bodies do not touch it, so a run whose UAV or load goes below it stops with an error
-//! rather than fly through it.
+//! The ground (`[ground]`, docs/disturbances.md 4.4, docs/contact.md): a level plane at a given
+//! height. It acts on the air, through the rotors' ground effect and the wake spreading along
+//! it, and on the bodies through contact (`crate::contact`) with its friction and restitution,
+//! in the plants whose cable can go slack; with a rigid cable the bodies do not touch it, and a
+//! run whose UAV or load goes below it stops with an error rather than fly through it.
 
 use serde::{Deserialize, Serialize};
 
@@ -14,6 +15,10 @@ pub struct Ground {
     pub height: f64,
     /// Raise each rotor's thrust in ground effect (Cheeseman and Bennett).
     pub ground_effect: bool,
+    /// Coulomb friction coefficient μ of the ground (static and kinetic).
+    pub friction: f64,
+    /// Coefficient of restitution e of an impact on the ground, in [0, 1].
+    pub restitution: f64,
 }
 
 impl Default for Ground {
@@ -21,6 +26,8 @@ impl Default for Ground {
         Self {
             height: 0.0,
             ground_effect: true,
+            friction: crate::contact::default_friction(),
+            restitution: crate::contact::default_restitution(),
         }
     }
 }

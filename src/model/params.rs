@@ -4,6 +4,8 @@
 use nalgebra::Vector3;
 use uosl_controllers::{Mixer, VehicleModel};
 
+use crate::contact::VehicleShapes;
+
 /// Everything the model and the plants need to know about the vehicle and its load.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Params {
@@ -29,6 +31,9 @@ pub struct Params {
     pub suspension_point: Vector3<f64>,
     /// Aerodynamics for drag and downwash (not part of the paper's model).
     pub aero: Aero,
+    /// What of the vehicle can touch the ground and the obstacles (not part of the paper's
+    /// model; docs/contact.md 1).
+    pub shapes: VehicleShapes,
 }
 
 /// Aerodynamic constants (vehicle file `[aero]`; docs/parameters.md 5.4).

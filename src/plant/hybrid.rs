@@ -18,10 +18,16 @@
 //! In slack the reported swing angles are the direction of hook → load and their rates the
 //! direction's, and [`Plant::cable`] gives the mode and the distance.
 
+mod surface;
+
+pub use surface::{OnSurface, BOUNCE_MIN_SPEED_M_S};
+
 use nalgebra::{Matrix3, Vector2, Vector3};
 
 use super::analytic::rk4;
 use super::{CableReport, EnergyBalance, Plant, PlantError, PlantInput};
+use crate::contact::{ContactReport, LoadContact, Support, Terrain};
+use surface::{After, Impulses, SurfaceEvent};
 use crate::model::kinematics::{
     body_to_inertial, cable_direction, euler_rate_matrix, euler_rate_matrix_dot,
     swing_from_direction, swing_jacobian,
@@ -32,6 +38,9 @@ use uosl_controllers::kinematics::euler_rates_from_body_rates;
 /// Most mode changes within one step (a cable that jerks taut and at once goes slack again
 /// changes twice); beyond it the step ends in the mode it is in.
 const MAX_EVENTS_PER_STEP: usize = 8;
+/// Most mode changes within one step with contact: a touchdown, its cable jerk, a slip and a
+/// stop can all fall in one step.
+const MAX_EVENTS_PER_STEP_WITH_CONTACT: usize = 16;
 /// Bisection steps of an event time: `dt · 2⁻⁴⁸`, far below any physical time.
 const BISECTIONS: usize = 48;
 
@@ -56,6 +65,8 @@ enum Mode {
     Taut(State, ModelAt),
     /// Free bodies.
     Slack(Free),
+    /// The load on a surface (`surface`), the cable taut or slack.
+    Surface(OnSurface),
 }
 
 /// One finished jerk: when, the impulse and the energy it took.
@@ -80,6 +91,12 @@ pub struct HybridPlant {
     steps: u64,
     jerks: Vec<Jerk>,
     slack_since: Vec<(f64, Option<f64>)>,
+    /// The surfaces, when the plant has contact ([`HybridPlant::with_contact`]).
+    terrain: Option<Terrain>,
+    /// The load's contact after the last step.
+    contact: ContactReport,
+    /// Every touchdown: time [s] and the load's downward speed [m/s].
+    touchdowns: Vec<(f64, f64)>,
 }
 
 impl Free {
@@ -111,7 +128,7 @@ impl Free {
 
     /// The state both plants report: the UAV's coordinates, and the direction of hook → load
     /// and its rates as the swing angles.
-    fn reported(&self, p: &Params) -> State {
+    pub(crate) fn reported(&self, p: &Params) -> State {
         let (h, hv) = self.hook(p);
         let d = self.load - h;
         let dist = d.norm().max(1e-12);
@@ -165,12 +182,12 @@ fn free_of(s: &State, at: &ModelAt) -> Free {
     }
 }
 
+/// The free bodies' derivative: `(q̇, q̈)` of the UAV's six coordinates, the load's velocity
+/// and acceleration, and the input power.
+pub(crate) type FreeDerivative = ([f64; 6], [f64; 6], Vector3<f64>, Vector3<f64>, f64);
+
 /// Derivative of the free bodies and the input power.
-fn free_derivative(
-    p: &Params,
-    f: &Free,
-    input: &PlantInput,
-) -> ([f64; 6], [f64; 6], Vector3<f64>, Vector3<f64>, f64) {
+pub(crate) fn free_derivative(p: &Params, f: &Free, input: &PlantInput) -> FreeDerivative {
     let (_, eta, v, eta_dot) = f.uav_state();
     let wrench = p.mixer().wrench(&input.rotor_thrusts);
     let r = body_to_inertial(&eta);
@@ -201,7 +218,17 @@ fn free_derivative(
 
 /// One RK4 step of `h` of the free bodies: the new state and the input work.
 fn free_rk4(p: &Params, f0: &Free, input: &PlantInput, h: f64) -> (Free, f64) {
-    let add = |f: &Free, d: &([f64; 6], [f64; 6], Vector3<f64>, Vector3<f64>, f64), k: f64| {
+    rk4_free(f0, h, |f| free_derivative(p, f, input))
+}
+
+/// One RK4 step of `h` of bodies in the coordinates of [`Free`] with the derivative
+/// `derivative`: the new state and the input work.
+pub(crate) fn rk4_free(
+    f0: &Free,
+    h: f64,
+    derivative: impl Fn(&Free) -> FreeDerivative,
+) -> (Free, f64) {
+    let add = |f: &Free, d: &FreeDerivative, k: f64| {
         let mut g = *f;
         for i in 0..6 {
             g.uav_q[i] += d.0[i] * k;
@@ -211,10 +238,10 @@ fn free_rk4(p: &Params, f0: &Free, input: &PlantInput, h: f64) -> (Free, f64) {
         g.load_velocity += d.3 * k;
         g
     };
-    let k1 = free_derivative(p, f0, input);
-    let k2 = free_derivative(p, &add(f0, &k1, 0.5 * h), input);
-    let k3 = free_derivative(p, &add(f0, &k2, 0.5 * h), input);
-    let k4 = free_derivative(p, &add(f0, &k3, h), input);
+    let k1 = derivative(f0);
+    let k2 = derivative(&add(f0, &k1, 0.5 * h));
+    let k3 = derivative(&add(f0, &k2, 0.5 * h));
+    let k4 = derivative(&add(f0, &k3, h));
     let mut f = *f0;
     let h6 = h / 6.0;
     for i in 0..6 {
@@ -313,7 +340,208 @@ impl HybridPlant {
             steps: 0,
             jerks: Vec::new(),
             slack_since: Vec::new(),
+            terrain: None,
+            contact: ContactReport::default(),
+            touchdowns: Vec::new(),
         }
+    }
+
+    /// Adds the load's contact with the surfaces of `terrain` (docs/contact.md 4): the load rests,
+    /// slides and bounces on the ground and on the obstacles' tops. The UAV's own contact is not
+    /// modelled: a step that takes its gear into a surface fails with a named error, as does one
+    /// that takes the load into an obstacle's side.
+    pub fn with_contact(mut self, terrain: Terrain) -> Self {
+        if !terrain.is_empty() {
+            self.terrain = Some(terrain);
+            self.contact = self.contact_now(0.0);
+        }
+        self
+    }
+
+    /// Puts the load's centre at `position` [m], NED, at rest, instead of at the cable's end:
+    /// on a surface (with contact) when its bottom is there, else in the air; the cable taut if
+    /// the load is at its length, slack if closer.
+    pub fn with_load_at(mut self, position: Vector3<f64>) -> Self {
+        let p = &self.params;
+        let mut free = match &self.mode {
+            Mode::Taut(s, at) => free_of(s, at),
+            Mode::Slack(f) => *f,
+            Mode::Surface(o) => o.free,
+        };
+        free.load = position;
+        free.load_velocity = Vector3::zeros();
+        let half = p.shapes.load.half_height();
+        let support = self
+            .terrain
+            .as_ref()
+            .and_then(|t| t.support_below(&position, position.z + half, 1e-6))
+            .filter(|s| (position.z + half - s.height).abs() <= 1e-6);
+        self.mode = match support {
+            Some(s) => {
+                free.load.z = s.height - half;
+                Mode::Surface(surface::resting(p, free, s))
+            }
+            None if free.distance(p) >= p.cable_length * (1.0 - 1e-9) => {
+                let st = free.reported(p);
+                let at = ModelAt::new(p, &st);
+                Mode::Taut(st, at)
+            }
+            None => Mode::Slack(free),
+        };
+        if matches!(self.mode, Mode::Slack(_)) {
+            self.slack_since.push((0.0, None));
+        }
+        self.tension = Vector3::zeros();
+        self.contact = self.contact_now(0.0);
+        self
+    }
+
+    /// Every touchdown of the load on a surface: time [s] and downward speed [m/s].
+    pub fn touchdowns(&self) -> &[(f64, f64)] {
+        &self.touchdowns
+    }
+
+    /// The contact report of the current mode, with a normal force [N].
+    fn contact_now(&self, normal_force: f64) -> ContactReport {
+        ContactReport {
+            state: match &self.mode {
+                Mode::Surface(o) if o.sliding => LoadContact::Sliding,
+                Mode::Surface(_) => LoadContact::Resting,
+                _ => LoadContact::Airborne,
+            },
+            normal_force,
+            penetration: 0.0,
+        }
+    }
+
+    /// The surface under the load now, where its bottom would land (contact only).
+    fn support_under(&self, load: &Vector3<f64>) -> Option<Support> {
+        let half = self.params.shapes.load.half_height();
+        self.terrain
+            .as_ref()
+            .and_then(|t| t.support_below(load, load.z + half, 1e-6))
+    }
+
+    /// The mode after an impact or a jerk on a surface, with its bookkeeping at `time`.
+    fn enter(&mut self, after: After, imp: Impulses, time: f64) {
+        if let Some((impulse, energy_lost)) = imp.jerk {
+            self.jerks.push(Jerk {
+                time,
+                impulse,
+                energy_lost,
+            });
+        }
+        let was_slack = matches!(self.mode, Mode::Slack(_))
+            || matches!(self.mode, Mode::Surface(o) if !o.taut);
+        let now_slack = match &after {
+            After::Surface(o) => !o.taut,
+            After::Slack(_) => true,
+            After::Taut(_) => false,
+        };
+        if was_slack && !now_slack {
+            if let Some(last) = self.slack_since.last_mut() {
+                last.1.get_or_insert(time);
+            }
+        } else if !was_slack && now_slack {
+            self.slack_since.push((time, None));
+        }
+        self.mode = match after {
+            After::Surface(o) => Mode::Surface(o),
+            After::Slack(f) => Mode::Slack(f),
+            After::Taut(s) => {
+                let at = ModelAt::new(&self.params, &s);
+                Mode::Taut(s, at)
+            }
+        };
+    }
+
+    /// Leaves the surface mode `o` by `event` at `time`.
+    fn surface_transition(
+        &mut self,
+        o: &OnSurface,
+        event: SurfaceEvent,
+        input: &PlantInput,
+        time: f64,
+        ground: &mut Vector3<f64>,
+    ) {
+        let p = self.params.clone();
+        match event {
+            SurfaceEvent::Slack => {
+                self.mode = Mode::Surface(OnSurface { taut: false, ..*o });
+                self.slack_since.push((time, None));
+            }
+            SurfaceEvent::Taut => {
+                let (after, imp) = surface::surface_jerk(&p, &o.free, o.support);
+                *ground += imp.ground;
+                self.enter(after, imp, time);
+            }
+            SurfaceEvent::LiftOff | SurfaceEvent::Edge => {
+                let after = surface::leave(&p, o);
+                self.enter(after, Impulses::default(), time);
+            }
+            SurfaceEvent::Slip => {
+                let t = surface::surface_terms(&p, o, input);
+                let n = t.demand.norm();
+                let slide = if n > 0.0 { t.demand / n } else { Vector3::x() };
+                self.mode = Mode::Surface(OnSurface {
+                    sliding: true,
+                    slide,
+                    ..*o
+                });
+            }
+            SurfaceEvent::Stop => {
+                let mut free = o.free;
+                free.load_velocity = Vector3::zeros();
+                self.mode = Mode::Surface(OnSurface {
+                    free,
+                    sliding: false,
+                    slide: Vector3::zeros(),
+                    ..*o
+                });
+            }
+        }
+    }
+
+    /// The checks of a step's end that only contact has: the load not in an obstacle's side, the
+    /// UAV's gear not in a surface (the analytic plant does not model the UAV's contact).
+    fn check_contact(&self, time: f64) -> Result<(), PlantError> {
+        let Some(t) = &self.terrain else {
+            return Ok(());
+        };
+        let out = |reason: String| PlantError::OutOfDomain {
+            plant: "analytic",
+            time,
+            reason,
+        };
+        let p = &self.params;
+        let (load, _) = self.load_motion();
+        if let Some(i) = t.side_overlap(&load, p.shapes.load.half_height()) {
+            return Err(out(format!(
+                "the load struck the side of obstacles[{i}]: the analytic plant models the \
+                 obstacles' tops only (docs/contact.md 4); run it on rapier"
+            )));
+        }
+        let s = self.state();
+        let r = crate::model::kinematics::body_to_inertial(&s.attitude());
+        let x = s.uav_position();
+        for part in p.shapes.gear.parts() {
+            let (c, radius) = match part {
+                crate::contact::GearPart::Foot(c, r) => (c, r),
+                crate::contact::GearPart::Skid(c, _, r) => (c, r),
+            };
+            let at = x + r * c;
+            if let Some(sup) = t.support_below(&at, f64::NEG_INFINITY, 0.0) {
+                if at.z + radius > sup.height {
+                    return Err(out(format!(
+                        "the UAV's landing gear reached the surface at z = {} m: the analytic \
+                         plant does not model the UAV's own contact (its landing; \
+                         docs/contact.md 4); run it on rapier",
+                        sup.height
+                    )));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Every jerk so far.
@@ -330,6 +558,7 @@ impl HybridPlant {
         match &self.mode {
             Mode::Taut(_, at) => (at.load_position(), at.load_velocity()),
             Mode::Slack(f) => (f.load, f.load_velocity),
+            Mode::Surface(o) => (o.free.load, o.free.load_velocity),
         }
     }
 }
@@ -343,6 +572,7 @@ impl Plant for HybridPlant {
         match &self.mode {
             Mode::Taut(s, _) => *s,
             Mode::Slack(f) => f.reported(&self.params),
+            Mode::Surface(o) => o.free.reported(&self.params),
         }
     }
 
@@ -355,7 +585,21 @@ impl Plant for HybridPlant {
         let diverged = |_| PlantError::Diverged { plant, time };
         let p = self.params.clone();
         let previous = self.state();
-        let (_, v_load0) = self.load_motion();
+        let (load0, v_load0) = self.load_motion();
+        // The surface the load would land on this step (contact only), and its depth there.
+        let support = self.support_under(&load0);
+        let half = p.shapes.load.half_height();
+        let depth = |load: &Vector3<f64>| match support {
+            Some(s) => load.z + half - s.height,
+            None => f64::NEG_INFINITY,
+        };
+        let max_events = if self.terrain.is_some() {
+            MAX_EVENTS_PER_STEP_WITH_CONTACT
+        } else {
+            MAX_EVENTS_PER_STEP
+        };
+        // The surfaces' impulse on the load over the step [N s].
+        let mut ground = Vector3::zeros();
         let mut left = dt;
         let mut events = 0;
         while left > 0.0 {
@@ -364,7 +608,7 @@ impl Plant for HybridPlant {
                 Mode::Taut(s0, here) => {
                     // Pushes from the start: the cable goes slack at once.
                     let t0 = tension_at(&p, &s0, input).map_err(diverged)?;
-                    if t0 >= 0.0 && events < MAX_EVENTS_PER_STEP {
+                    if t0 >= 0.0 && events < max_events {
                         self.mode = Mode::Slack(free_of(&s0, &here));
                         self.slack_since.push((now, None));
                         events += 1;
@@ -372,7 +616,8 @@ impl Plant for HybridPlant {
                     }
                     let (s1, at1, w) = rk4(&p, &s0, &here, input, left, true).map_err(diverged)?;
                     let t1 = tension_at(&p, &s1, input).map_err(diverged)?;
-                    if t1 < 0.0 || events >= MAX_EVENTS_PER_STEP {
+                    let d1 = depth(&at1.load_position());
+                    if (t1 < 0.0 && d1 < 0.0) || events >= max_events {
                         self.input_work += w;
                         self.mode = Mode::Taut(s1, at1);
                         left = 0.0;
@@ -381,31 +626,56 @@ impl Plant for HybridPlant {
                     let tau = locate(left, |h| {
                         rk4(&p, &s0, &here, input, h, true)
                             .ok()
-                            .and_then(|(s, _, _)| tension_at(&p, &s, input).ok())
+                            .and_then(|(s, at, _)| {
+                                let t = tension_at(&p, &s, input).ok()?;
+                                Some(t.max(depth(&at.load_position())))
+                            })
                             .unwrap_or(f64::INFINITY)
                     });
                     let (s, at, w) = rk4(&p, &s0, &here, input, tau, true).map_err(diverged)?;
                     self.input_work += w;
-                    self.mode = Mode::Slack(free_of(&s, &at));
-                    self.slack_since.push((now + tau, None));
                     left -= tau;
                     events += 1;
+                    let t = tension_at(&p, &s, input).map_err(diverged)?;
+                    match support {
+                        Some(sup) if t < 0.0 => {
+                            let f = free_of(&s, &at);
+                            let (after, imp) = surface::touchdown(&p, &f, sup, half, true);
+                            self.touchdowns.push((now + tau, f.load_velocity.z));
+                            ground += imp.ground;
+                            self.enter(after, imp, now + tau);
+                        }
+                        _ => {
+                            self.mode = Mode::Slack(free_of(&s, &at));
+                            self.slack_since.push((now + tau, None));
+                        }
+                    }
                 }
                 Mode::Slack(f0) => {
                     let l = p.cable_length;
                     let (f1, w) = free_rk4(&p, &f0, input, left);
-                    if f1.distance(&p) < l || events >= MAX_EVENTS_PER_STEP {
+                    if (f1.distance(&p) < l && depth(&f1.load) < 0.0) || events >= max_events {
                         self.input_work += w;
                         self.mode = Mode::Slack(f1);
                         left = 0.0;
                         continue;
                     }
-                    let tau = locate(left, |h| free_rk4(&p, &f0, input, h).0.distance(&p) - l);
+                    let tau = locate(left, |h| {
+                        let f = free_rk4(&p, &f0, input, h).0;
+                        (f.distance(&p) - l).max(depth(&f.load))
+                    });
                     let (f, w) = free_rk4(&p, &f0, input, tau);
                     self.input_work += w;
                     left -= tau;
                     events += 1;
                     let t_event = now + tau;
+                    if let Some(sup) = support.filter(|_| f.distance(&p) < l) {
+                        let (after, imp) = surface::touchdown(&p, &f, sup, half, false);
+                        self.touchdowns.push((t_event, f.load_velocity.z));
+                        ground += imp.ground;
+                        self.enter(after, imp, t_event);
+                        continue;
+                    }
                     match jerk(&p, &f) {
                         Some((s, impulse, energy_lost)) => {
                             self.jerks.push(Jerk {
@@ -422,13 +692,63 @@ impl Plant for HybridPlant {
                         None => self.mode = Mode::Slack(f),
                     }
                 }
+                Mode::Surface(mut o0) => {
+                    // A slide's direction is its velocity's at the start of each stretch.
+                    let vh = Vector3::new(o0.free.load_velocity.x, o0.free.load_velocity.y, 0.0);
+                    if o0.sliding && vh.norm() > 0.0 {
+                        o0.slide = vh.normalize();
+                    }
+                    let terrain = self.terrain.clone().unwrap_or_default();
+                    let event = |o: &OnSurface, at_start: bool| {
+                        surface::surface_event(&p, o, input, &terrain, at_start)
+                    };
+                    let (e0, g0) = event(&o0, true);
+                    if g0 >= 0.0 && events < max_events {
+                        events += 1;
+                        self.surface_transition(&o0, e0, input, now, &mut ground);
+                        continue;
+                    }
+                    let terms0 = surface::surface_terms(&p, &o0, input);
+                    let (f1, w) = surface::surface_rk4(&p, &o0, input, left);
+                    let o1 = OnSurface { free: f1, ..o0 };
+                    let located = event(&o1, false).1 >= 0.0 && events < max_events;
+                    let h = if located {
+                        locate(left, |h| {
+                            let f = surface::surface_rk4(&p, &o0, input, h).0;
+                            event(&OnSurface { free: f, ..o0 }, false).1
+                        })
+                    } else {
+                        left
+                    };
+                    let (o, w) = if h == left {
+                        (o1, w)
+                    } else {
+                        let (f, w) = surface::surface_rk4(&p, &o0, input, h);
+                        (OnSurface { free: f, ..o0 }, w)
+                    };
+                    let terms = surface::surface_terms(&p, &o, input);
+                    ground += (terms0.ground_force(&o0) + terms.ground_force(&o)) * (0.5 * h);
+                    self.input_work += w;
+                    self.mode = Mode::Surface(o);
+                    left -= h;
+                    if located {
+                        events += 1;
+                        let (e, _) = event(&o, false);
+                        self.surface_transition(&o, e, input, now + h, &mut ground);
+                    }
+                }
             }
         }
         let (_, v_load1) = self.load_motion();
-        // Mean cable force over the step, by the load's momentum balance (as the other plants).
+        // Mean cable force over the step, by the load's momentum balance (as the other plants),
+        // less what the surfaces did.
         self.tension = (v_load1 - v_load0) * (p.load_mass / dt)
             - Vector3::z() * (p.load_mass * p.gravity)
             - input.external.load_force;
+        if self.terrain.is_some() {
+            self.tension -= ground / dt;
+            self.contact = self.contact_now(-ground.z / dt);
+        }
         self.steps += 1;
         self.time = self.steps as f64 * dt;
         let state = self.state();
@@ -441,7 +761,8 @@ impl Plant for HybridPlant {
             &v_load1,
             self.input_work,
             None,
-        )
+        )?;
+        self.check_contact(self.time)
     }
 
     fn cable_tension(&self) -> Vector3<f64> {
@@ -460,6 +781,7 @@ impl Plant for HybridPlant {
         let energy = match &self.mode {
             Mode::Taut(s, _) => model::energy(&self.params, &Kinematics::new(&self.params, s), s),
             Mode::Slack(f) => f.energy(&self.params),
+            Mode::Surface(o) => o.free.energy(&self.params),
         };
         EnergyBalance {
             energy,
@@ -477,6 +799,14 @@ impl Plant for HybridPlant {
                 taut: false,
                 distance: f.distance(&self.params),
             },
+            Mode::Surface(o) => CableReport {
+                taut: o.taut,
+                distance: o.free.distance(&self.params),
+            },
         })
+    }
+
+    fn contact(&self) -> Option<ContactReport> {
+        self.terrain.as_ref().map(|_| self.contact)
     }
 }

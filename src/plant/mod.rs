@@ -192,6 +192,11 @@ pub trait Plant: Send {
     fn cable(&self) -> Option<CableReport> {
         None
     }
+    /// The load's contact with the surfaces (docs/contact.md), for a plant that has contact;
+    /// `None` for one in free air.
+    fn contact(&self) -> Option<crate::contact::ContactReport> {
+        None
+    }
     /// The plant as a rapier plant, for a batch that steps many rapier plants' engines
     /// together (`crate::episode`); `None` for any other plant.
     fn rapier_mut(&mut self) -> Option<&mut RapierPlant> {

@@ -12,7 +12,12 @@ use rapier3d_f64::prelude::{
 };
 use serde::{Deserialize, Serialize};
 
+mod contact;
+
+pub use contact::SLIDE_SPEED_M_S;
+
 use super::{CableReport, EnergyBalance, Plant, PlantError, PlantInput};
+use crate::contact::{ContactReport, Terrain};
 use crate::model::kinematics::{euler_from_rotation, swing_from_direction};
 use crate::model::{self, Energy, Kinematics, Params, State, Vector8};
 use uosl_controllers::kinematics::{euler_rates_from_body_rates, swing_jacobian, wrap_angle};
@@ -124,6 +129,8 @@ pub struct RapierPlant {
     held: Option<[RigidBody; 2]>,
     /// A step begun and not yet finished (see [`RapierPlant::begin_step`]).
     in_step: Option<StepInProgress>,
+    /// The colliders, when the plant has contact ([`RapierPlant::with_contact`]).
+    colliders: Option<contact::Colliders>,
 }
 
 /// What builds a rapier world of this plant, and whether it may step in a shared world.
@@ -589,6 +596,7 @@ impl RapierPlant {
             engine,
             held: None,
             in_step: None,
+            colliders: None,
         };
         plant.reported = plant.read_state();
         plant
@@ -609,6 +617,51 @@ impl RapierPlant {
             .contacts_enabled(false);
         world.impulse_joints.insert(ground, uav, joint, true);
         self.engine.plain = false;
+        self.reported = self.read_state();
+        self
+    }
+
+    /// Adds contact (docs/contact.md 3): parry3d colliders for the surfaces of `terrain`, the
+    /// load's shape and the UAV's gear and frame, with the load's rotations locked. Needs the
+    /// rope cable (a rigid link cannot rest a load on the ground); nothing changes when the
+    /// terrain is empty.
+    pub fn with_contact(mut self, terrain: &Terrain) -> Self {
+        if terrain.is_empty() {
+            return self;
+        }
+        debug_assert_eq!(self.options.cable, CableKind::Rope, "contact needs the rope");
+        self.engine.plain = false;
+        let (uav, load, cable) = (self.uav, self.load, self.cable);
+        let params = self.params.clone();
+        let world = self.own_world();
+        let colliders = contact::Colliders::insert(world, &params, terrain, uav, load);
+        // A few primitive colliders: no clustering of manifolds, and every contact determined
+        // afresh each step, so the contact data read back (depth, impulses) is this step's.
+        world.integration_parameters.contact_clustering = false;
+        world.integration_parameters.contact_recycling = false;
+        world.integration_parameters.friction_model = rapier3d_f64::prelude::FrictionModel::Coulomb;
+        // The load may strike the frame.
+        if let Some(j) = world.impulse_joints.get_mut(cable, false) {
+            j.data.set_contacts_enabled(true);
+        }
+        self.colliders = Some(colliders);
+        self.reported = self.read_state();
+        self
+    }
+
+    /// Puts the load's centre at `position` [m], NED, at rest, instead of at the cable's end
+    /// (the rope then starts slack: docs/contact.md 2). Needs the rope cable.
+    pub fn with_load_at(mut self, position: Vector3<f64>) -> Self {
+        debug_assert_eq!(self.options.cable, CableKind::Rope, "a placed load needs the rope");
+        self.engine.plain = false;
+        let load = self.load;
+        let world = self.own_world();
+        let body = &mut world.bodies[load];
+        body.set_position(Pose::from_parts(to_glam(&position), DQuat::IDENTITY), true);
+        body.set_linvel(DVec3::ZERO, true);
+        body.set_angvel(DVec3::ZERO, true);
+        // At rest on a slack cable: no pull yet.
+        self.tension = Vector3::zeros();
         self.reported = self.read_state();
         self
     }
@@ -1056,6 +1109,12 @@ impl RapierPlant {
         let v1 = self.after_engine_step(&s.engine, s.load_force);
         let dt = s.dt;
         let (mass, gravity) = (self.params.load_mass, self.params.gravity);
+        // The surfaces' force on the load, with contact (so neither the rope's pull nor the
+        // tension counts it).
+        let contact_force = self.colliders.as_mut().map(|c| {
+            c.update(&self.world, self.engine_dt, v1.load_lin);
+            c.force
+        });
         if self.options.cable == CableKind::Rope && self.attach_at.is_none() {
             // The engine's own (half-step) velocities change over an engine step by exactly
             // the step's impulses: gravity, the external force and the rope's. The reported
@@ -1063,13 +1122,17 @@ impl RapierPlant {
             // two steps; the raw ones do not.
             let h = self.engine_dt;
             let raw1 = self.raw_velocities();
-            let impulse = to_na(raw1.load_lin - s.engine.raw0.load_lin) * mass
+            let mut impulse = to_na(raw1.load_lin - s.engine.raw0.load_lin) * mass
                 - (Vector3::z() * (mass * gravity) + to_na(s.load_force)) * h;
+            if let Some(f) = contact_force {
+                impulse -= f * h;
+            }
             let towards_hook = self.hook().0 - to_na(self.load_body().translation());
             self.rope_pull =
                 impulse.dot(&towards_hook) / (towards_hook.norm().max(f64::MIN_POSITIVE) * h);
         }
-        // Mean cable force on the load over the step, from its momentum balance.
+        // Mean cable force on the load over the step, from its momentum balance (less the
+        // surfaces' force, with contact).
         self.tension = match self.attach_at {
             Some(_) => Vector3::zeros(), // not hung yet
             None => {
@@ -1078,6 +1141,9 @@ impl RapierPlant {
                     - to_na(s.load_force)
             }
         };
+        if let Some(f) = contact_force {
+            self.tension -= f;
+        }
         self.steps += 1;
         self.time = self.steps as f64 * dt;
 
@@ -1149,6 +1215,10 @@ impl Plant for RapierPlant {
             None => to_na(self.velocities().load_lin),
             Some(_) => self.hook().1,
         }
+    }
+
+    fn contact(&self) -> Option<ContactReport> {
+        self.colliders.as_ref().map(|c| c.report)
     }
 
     fn cable(&self) -> Option<CableReport> {
