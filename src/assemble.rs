@@ -20,7 +20,9 @@ use crate::episode::{
     VehicleFacts,
 };
 use crate::model::hover_trim;
-use crate::plant::{AnalyticCable, AnalyticPlant, HybridPlant, Plant, PlantKind, RapierPlant};
+use crate::plant::{
+    AnalyticCable, AnalyticPlant, CableKind, HybridPlant, Plant, PlantKind, RapierPlant,
+};
 use crate::record::rrd::RrdSettings;
 use crate::sim::{sample_ratio, Run, RunTiming};
 use uosl_controllers::VehicleModel;
@@ -168,6 +170,30 @@ fn plant_with(
             "plant.load_attached_at",
             "the analytic model carries its load from t = 0: run it with --plant rapier",
         )),
+        PlantKind::Analytic
+            if sc
+                .closed_loop()
+                .and_then(|c| c.ground_phase)
+                .is_some_and(|g| g.land_at.is_some()) =>
+        {
+            Err(fail(
+                "ground_phase.land_at",
+                "the analytic plant does not model the UAV's own contact, so it cannot land: run \
+                 it with --plant rapier (docs/contact.md 4)",
+            ))
+        }
+        PlantKind::Analytic if p.analytic.cable == AnalyticCable::Rigid && needs_slack(sc) => {
+            Err(fail(
+                "plant.analytic.cable",
+                "a load placed off the cable's end or a scenario with [[obstacles]] needs a cable that \
+                 can go slack: set [plant.analytic] cable = \"hybrid\" (docs/contact.md 2)",
+            ))
+        }
+        PlantKind::Rapier if p.rapier.cable == CableKind::Spherical && needs_slack(sc) => Err(fail(
+            "plant.rapier.cable",
+            "a load placed off the cable's end or a scenario with [[obstacles]] needs a cable that can \
+             go slack: set [plant.rapier] cable = \"rope\" (docs/contact.md 2)",
+        )),
         PlantKind::Analytic => Ok(match p.analytic.cable {
             AnalyticCable::Rigid => {
                 let a = AnalyticPlant::new(sc.params.clone(), sc.initial);
@@ -177,11 +203,24 @@ fn plant_with(
                     a.without_input_work()
                 })
             }
-            AnalyticCable::Hybrid => Box::new(HybridPlant::new(sc.params.clone(), sc.initial)),
+            AnalyticCable::Hybrid => {
+                let mut h = HybridPlant::new(sc.params.clone(), sc.initial)
+                    .with_contact(sc.terrain.clone());
+                if let Some(at) = sc.initial_load_position {
+                    h = h.with_load_at(at);
+                }
+                Box::new(h)
+            }
         }),
         PlantKind::Rapier => {
             let mut r = RapierPlant::new(sc.params.clone(), sc.initial, p.rapier)
                 .with_load_attached_at(p.load_attached_at);
+            if p.rapier.cable == CableKind::Rope {
+                r = r.with_contact(&sc.terrain);
+                if let Some(at) = sc.initial_load_position {
+                    r = r.with_load_at(at);
+                }
+            }
             if p.roll_bench {
                 r = r.with_roll_bench();
             }
@@ -191,6 +230,18 @@ fn plant_with(
             Ok(Box::new(r))
         }
     }
+}
+
+/// Whether `sc` can only run with a cable that can go slack: its load starts off the cable's end,
+/// or it has obstacles (a rigid link has no contact, and would carry the load through them).
+fn needs_slack(sc: &Scenario) -> bool {
+    sc.initial_load_position.is_some() || !sc.terrain.obstacles.is_empty()
+}
+
+/// Whether runs of `sc` on `kind` have contact (docs/contact.md): a ground or obstacles, and a
+/// cable that can go slack (with a rigid link the bodies do not touch the ground).
+pub fn has_contact(sc: &Scenario, kind: PlantKind) -> bool {
+    !sc.terrain.is_empty() && slack_cable(sc, kind)
 }
 
 /// True when the cable of `sc` on `kind` can go slack: the hybrid analytic model or rapier's
@@ -210,6 +261,7 @@ pub fn run_kind(sc: &Scenario, kind: PlantKind) -> crate::record::columns::RunKi
         position_reference: sc.closed_loop().is_some_and(|c| c.position_reference()),
         slack_cable: slack_cable(sc, kind),
         downwash: sc.disturbances.downwash,
+        contact: has_contact(sc, kind),
     }
 }
 
@@ -278,13 +330,26 @@ pub fn controller(
         gains: cl.gains_of(kind),
         position_loop: cl.position_reference(),
     };
-    kind.build(&setup).map_err(|reason| {
+    let built = kind.build(&setup).map_err(|reason| {
         AssembleError::Config(ConfigError::Invalid {
             file: sc.file.clone(),
             field: format!("controller.gains.{kind}"),
             reason,
         })
-    })
+    })?;
+    Ok(with_ground_phases(cl, sc, built))
+}
+
+/// `c` inside the scenario's ground phases, when it has them (docs/contact.md 5).
+fn with_ground_phases(
+    cl: &crate::config::ClosedLoop,
+    sc: &Scenario,
+    c: Box<dyn uosl_controllers::Controller>,
+) -> Box<dyn uosl_controllers::Controller> {
+    match cl.ground_phase {
+        Some(g) => Box::new(crate::drive::GroundPhases::new(c, controller_model(sc), g)),
+        None => c,
+    }
 }
 
 /// The scenario's controllers (with the switch, if any), or `kind` alone for the whole run when

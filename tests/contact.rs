@@ -48,6 +48,7 @@ fn uav_alone(p: &Params, height: f64) -> (State, PlantInput) {
 fn rope() -> RapierOptions {
     RapierOptions {
         cable: CableKind::Rope,
+        staggered_velocities: std::env::var("NOSTAGGER").is_err(),
         ..Default::default()
     }
 }
@@ -161,5 +162,56 @@ fn a_sliding_load_decelerates_at_mu_g() {
         assert!((c.normal_force / (p.load_mass * g) - 1.0).abs() < 1e-3, "{name}");
         assert!(plant.cable_tension().norm() < 1e-3 * p.load_mass * g, "{name}");
         assert!(c.penetration < 1e-3, "{name}: {} m deep", c.penetration);
+    }
+}
+
+/// The load rests on the ground under the hook with the cable just taut; the thrust rises by
+/// k = m_p g / 0.5 s from the UAV's own weight. Tethered by a hook under its CoM, the UAV stays put and the cable's
+/// pull is the excess thrust, so the ground's normal force m_p g − T_z reaches 0, and the load
+/// lifts off, when the excess reaches the load's weight: at t = m_p g / k = 0.5 s (closed
+/// form). With the thrust held over each 1 ms step the hybrid plant lifts at the first step
+/// whose thrust reaches it (the event at the step's start), within one step of the closed form;
+/// rapier within two (its rope and contact are solved together, with the rope's stretch of a
+/// few µm). At lift-off the cable's vertical pull is the load's weight within 1 %.
+#[test]
+fn in_a_slow_climb_the_load_lifts_off_when_the_pull_reaches_its_weight() {
+    // The hook under the CoM: a vertical pull then has no moment, and the tethered UAV stays
+    // level (an offset hook pitches it, and the pull is no longer the excess thrust).
+    let mut p = params(1.0);
+    p.suspension_point = Vector3::new(0.0, 0.0, 0.05);
+    let r = 0.04;
+    let height = p.cable_length + r + p.suspension_point.z; // hook l + r above the ground
+    let (s, input) = uav_alone(&p, height);
+    let dt = 1e-3;
+    let k = p.load_mass * p.gravity / 0.5;
+    let under_hook = Vector3::new(p.suspension_point.x, p.suspension_point.y, -r);
+    for mut plant in plants(&p, s, &ground(0.5, 0.0), under_hook) {
+        let name = plant.name();
+        assert_eq!(plant.contact().unwrap().state, LoadContact::Resting, "{name}");
+        assert!(plant.cable().unwrap().taut, "{name}");
+        let mut lift = None;
+        for n in 0..1000 {
+            let t = n as f64 * dt;
+            let mut ramp = input;
+            ramp.rotor_thrusts = [(p.uav_mass * p.gravity + k * t) / 4.0; 4];
+            plant.step(&ramp, dt).unwrap();
+            if lift.is_none() && !plant.contact().unwrap().state.on_surface() {
+                lift = Some((t, -plant.cable_tension().z));
+            }
+            if lift.is_some_and(|(t0, _)| t > t0 + 0.1) {
+                break;
+            }
+        }
+        let (t, pull) = lift.unwrap_or_else(|| panic!("{name}: no lift-off"));
+        let weight = p.load_mass * p.gravity;
+        println!(
+            "{name}: lift-off at {t:.4} s (closed form 0.5 s), cable pull {pull:.5} N \
+             (weight {weight:.5} N); 0.1 s later the load is {:.4} m up",
+            -plant.load_position().z - r
+        );
+        let steps = if name == "rapier" { 2.0 } else { 1.0 };
+        assert!((t - 0.5).abs() <= steps * dt + 1e-9, "{name}: lift-off at {t}");
+        assert!((pull / weight - 1.0).abs() < 1e-2, "{name}: pull {pull}");
+        assert!(-plant.load_position().z - r > 1e-4, "{name}: the load did not rise");
     }
 }

@@ -203,6 +203,8 @@ pub struct ClosedLoop {
     pub gains: Vec<(ControllerKind, NamedGains)>,
     /// What the controllers believe of the vehicle (`[controller.model]`).
     pub model: BelievedModel,
+    /// The pick-up and set-down phases around the controller (`[ground_phase]`).
+    pub ground_phase: Option<crate::drive::GroundPhaseSettings>,
 }
 
 impl ClosedLoop {

@@ -24,6 +24,7 @@ use crate::environment::{
     SensorSettings, TimeSeries, WakeModel,
 };
 use crate::contact::{GearPart, LoadShape, Surface, Terrain};
+use crate::drive::GroundPhaseSettings;
 use crate::model::{Params, State, Vector8};
 use crate::sim::sample_ratio;
 
@@ -349,6 +350,9 @@ impl Scenario {
                 if spec.trajectory.is_some() {
                     return Err(c.fail("trajectory", "a trajectory needs a [controller]"));
                 }
+                if spec.ground_phase.is_some() {
+                    return Err(c.fail("ground_phase", "the ground phases need a [controller]"));
+                }
                 Drive::OpenLoop(input_schedule(&c, &spec.inputs, spec.duration)?)
             }
             Some(ctrl) => {
@@ -358,7 +362,7 @@ impl Scenario {
                         "give either open-loop [[inputs]] or a [controller], not both",
                     ));
                 }
-                let cl = closed_loop(
+                let mut cl = closed_loop(
                     &c,
                     ctrl,
                     &spec.reference,
@@ -367,6 +371,11 @@ impl Scenario {
                     &params,
                     spec.limits.max_series_rows,
                 )?;
+                cl.ground_phase = spec
+                    .ground_phase
+                    .as_ref()
+                    .map(|g| ground_phase(&c, g))
+                    .transpose()?;
                 sample_ratio(1.0 / cl.rate_hz, dt)
                     .map_err(|e| c.fail("controller.rate_hz", format!("controller period: {e}")))?;
                 Drive::ClosedLoop(cl)
@@ -1148,7 +1157,45 @@ fn closed_loop(
         trajectory,
         gains,
         model,
+        ground_phase: None,
     })
+}
+
+/// `[ground_phase]`, checked (docs/contact.md 5): speeds, lengths and times positive and
+/// bounded.
+fn ground_phase(
+    c: &Checker,
+    g: &GroundPhaseSettings,
+) -> Result<GroundPhaseSettings, ConfigError> {
+    let f = |name: &str| format!("ground_phase.{name}");
+    for (name, v, hi, unit) in [
+        ("climb_speed_m_s", g.climb_speed_m_s, 10.0, "m/s"),
+        ("handover_speed_m_s", g.handover_speed_m_s, 10.0, "m/s"),
+        ("slow_down_m", g.slow_down_m, 100.0, "m"),
+        ("taut_tolerance_m", g.taut_tolerance_m, 1.0, "m"),
+        ("slack_distance_m", g.slack_distance_m, 10.0, "m"),
+        ("hold_gain", g.hold_gain, 100.0, "1/s"),
+        ("descent_speed_m_s", g.descent_speed_m_s, 10.0, "m/s"),
+    ] {
+        c.positive(&f(name), v)?;
+        c.within(&f(name), v, 0.0, hi, unit)?;
+    }
+    for (name, v) in [("min_carry_s", g.min_carry_s), ("land_after_s", g.land_after_s)] {
+        c.within(&f(name), v, 0.0, 1e6, "s")?;
+    }
+    if g.handover_speed_m_s > g.climb_speed_m_s {
+        return Err(c.fail(
+            f("handover_speed_m_s"),
+            format!(
+                "{} m/s is faster than climb_speed_m_s = {} m/s: the climb slows to it",
+                g.handover_speed_m_s, g.climb_speed_m_s
+            ),
+        ));
+    }
+    if let Some(at) = &g.land_at {
+        c.bounded_all(&f("land_at"), at, 1e5, "m")?;
+    }
+    Ok(*g)
 }
 
 /// A gain value: a number or an array of numbers.

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use serde::Deserialize;
 
 use crate::contact::Obstacle;
-use crate::drive::ControllerKind;
+use crate::drive::{ControllerKind, GroundPhaseSettings};
 use crate::environment::{ActuatorSettings, DownwashSettings, Ground, PushTarget, WindSettings};
 use crate::metrics::MetricDef;
 use crate::plant::{AnalyticOptions, PlantKind, RapierOptions};
@@ -70,6 +70,8 @@ pub(crate) struct ScenarioFile {
     /// Boxes the bodies can touch: platforms, tables, walls.
     #[serde(default)]
     pub obstacles: Vec<Obstacle>,
+    /// What flies the UAV while the load is on the ground (pick-up, set-down, landing).
+    pub ground_phase: Option<GroundPhaseSettings>,
     /// What the controller's sensors add (noise, bias, rates, delays).
     #[serde(default)]
     pub sensors: SensorSpec,

@@ -3,6 +3,7 @@
 //! The controller registry (name → constructor) is here too.
 
 mod agent;
+mod ground_phase;
 mod position;
 mod reference;
 mod registry;
@@ -10,6 +11,7 @@ mod schedule;
 mod trajectory;
 
 pub use agent::{wrap_angle, ActionKind, AgentDriver};
+pub use ground_phase::{GroundPhaseSettings, GroundPhases, Phase};
 pub use position::PositionTracking;
 pub use reference::{ReferenceProfile, ReferenceSegment};
 pub use registry::{ControllerKind, ControllerSetup, NamedGains};

@@ -646,7 +646,17 @@ impl RapierPlant {
         }
         self.colliders = Some(colliders);
         self.reported = self.read_state();
+        self.initial_contact();
         self
+    }
+
+    /// The contact report before any step (see `contact::Colliders::before_any_step`).
+    fn initial_contact(&mut self) {
+        let load = self.load_position();
+        if let Some(c) = self.colliders.as_mut() {
+            let terrain = c.terrain.clone();
+            c.before_any_step(&self.params, &terrain, load);
+        }
     }
 
     /// Puts the load's centre at `position` [m], NED, at rest, instead of at the cable's end
@@ -663,6 +673,7 @@ impl RapierPlant {
         // At rest on a slack cable: no pull yet.
         self.tension = Vector3::zeros();
         self.reported = self.read_state();
+        self.initial_contact();
         self
     }
 

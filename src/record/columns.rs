@@ -304,6 +304,21 @@ pub const DOWNWASH: &[Column] = &[
     )),
 ];
 
+/// Columns of a run with contact (docs/contact.md 6): the load's contact state (0 airborne,
+/// 1 resting, 2 sliding), the surfaces' normal force on it [N] (mean over the last step) and
+/// how deep its shape is in the surface [m].
+pub const CONTACT: &[Column] = &[
+    col!("load_contact", "plots/contact/state", |s| s
+        .contact
+        .map(|c| f64::from(c.state.code()))),
+    col!("ground_normal_force", "plots/contact/normal_force", |s| s
+        .contact
+        .map(|c| c.normal_force)),
+    col!("load_penetration", "plots/contact/penetration", |s| s
+        .contact
+        .map(|c| c.penetration)),
+];
+
 /// What a run records, for choosing its columns.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct RunKind {
@@ -315,12 +330,14 @@ pub struct RunKind {
     pub slack_cable: bool,
     /// The rotor wake reaches its load.
     pub downwash: bool,
+    /// Its load can touch a surface.
+    pub contact: bool,
 }
 
 /// The columns of a run: those of [`COLUMNS`] that apply (an open-loop run has no controller
 /// internals or reference, so those are left out rather than written empty), then
 /// [`POSITION_REFERENCE`] when the reference is a load position, then [`SLACK_CABLE`] when the
-/// cable can go slack, then [`DOWNWASH`] with downwash.
+/// cable can go slack, then [`DOWNWASH`] with downwash, then [`CONTACT`] with contact.
 pub fn for_run(kind: RunKind) -> Vec<&'static Column> {
     let pick = |on: bool, cols: &'static [Column]| if on { cols } else { &[] };
     COLUMNS
@@ -329,5 +346,6 @@ pub fn for_run(kind: RunKind) -> Vec<&'static Column> {
         .chain(pick(kind.position_reference, POSITION_REFERENCE).iter())
         .chain(pick(kind.slack_cable, SLACK_CABLE).iter())
         .chain(pick(kind.downwash, DOWNWASH).iter())
+        .chain(pick(kind.contact, CONTACT).iter())
         .collect()
 }

@@ -2,6 +2,7 @@
 
 use nalgebra::Vector3;
 
+use crate::contact::ContactReport;
 use crate::environment::Air;
 use crate::model::{Energy, ExternalWrench, State};
 use crate::plant::CableReport;
@@ -43,6 +44,8 @@ pub struct Sample {
     pub reference: Option<Reference>,
     /// The cable's mode and hook-load distance, for a cable that can go slack.
     pub cable: Option<CableReport>,
+    /// The load's contact with the surfaces, for a plant with contact.
+    pub contact: Option<ContactReport>,
 }
 
 impl Sample {

@@ -203,6 +203,7 @@ impl<D: Driver + ?Sized> Run<D> {
             command,
             reference: self.driver.reference(t),
             cable: plant.cable(),
+            contact: plant.contact(),
         }
     }
 

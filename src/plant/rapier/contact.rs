@@ -39,6 +39,8 @@ pub(super) struct Colliders {
     load: ColliderHandle,
     /// The surfaces' colliders (ground first, then the obstacles in order).
     surfaces: Vec<ColliderHandle>,
+    /// The surfaces.
+    pub terrain: Terrain,
     /// The load's contact after the last step.
     pub report: ContactReport,
     /// The surfaces' force on the load over the last engine step [N], world (NED): normal and
@@ -134,9 +136,27 @@ impl Colliders {
         Self {
             load: load_collider,
             surfaces,
+            terrain: terrain.clone(),
             report: ContactReport::default(),
             force: Vector3::zeros(),
         }
+    }
+
+    /// The load's contact before any step, from the geometry alone: resting when its shape's
+    /// bottom at `load` is on a surface of `terrain` (within 1 µm), with no force known yet.
+    pub fn before_any_step(&mut self, params: &Params, terrain: &Terrain, load: Vector3<f64>) {
+        let half = params.shapes.load.half_height();
+        let on = terrain
+            .support_below(&load, load.z + half, 1e-6)
+            .is_some_and(|s| (load.z + half - s.height).abs() <= 1e-6);
+        self.report = ContactReport {
+            state: if on {
+                LoadContact::Resting
+            } else {
+                LoadContact::Airborne
+            },
+            ..ContactReport::default()
+        };
     }
 
     /// The load's contact after a step of `engine_dt` [s] (the narrow phase's last step): the
