@@ -8,6 +8,7 @@ use serde::Serialize;
 
 use crate::assemble::{self, label, RunOptions};
 use crate::config::Scenario;
+use crate::metrics::contact::ContactLog;
 use crate::metrics::{run_metrics, RunMetrics};
 use crate::plant::PlantKind;
 use crate::record::plots::PlotRun;
@@ -64,9 +65,13 @@ pub fn run_recorded(
         RrdRecorder::with_columns(r.file, &r.root, &sc.params, r.settings, columns)
             .with_wake(assemble::downwash(sc), &sc.params)
     });
+    let mut contact_log = assemble::has_contact(sc, o.plant).then(ContactLog::default);
     let mut recorders: Vec<&mut dyn Recorder> = vec![&mut csv, &mut traj];
     if let Some(r) = rrd_rec.as_mut() {
         recorders.push(r);
+    }
+    if let Some(c) = contact_log.as_mut() {
+        recorders.push(c);
     }
     let mut tee = Tee(recorders);
     let label = label(sc, o.controller);
@@ -85,6 +90,7 @@ pub fn run_recorded(
     }
     let mut metrics = run_metrics(&traj.samples, &sc.metrics, &label, o.plant.name());
     metrics.controller_model = assemble::model_record(sc);
+    metrics.contact = contact_log.map(|c| c.metrics());
     metrics.columns = std::iter::once("t")
         .chain(columns_written.iter().map(|c| c.csv))
         .map(str::to_string)

@@ -1,6 +1,7 @@
 //! The paper's metrics: settling time, overshoot, RMSE, mean, std, max oscillation about the
 //! mean, tension-estimate error. Computed from recorded samples over time windows.
 
+pub mod contact;
 pub mod spectrum;
 
 use std::collections::BTreeMap;
@@ -244,6 +245,9 @@ pub struct RunMetrics {
     /// something else (`[controller.model]`); absent otherwise.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub controller_model: Option<ModelRecord>,
+    /// The load's lift-off, set-down and contacts, for a run with contact (absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contact: Option<contact::ContactMetrics>,
 }
 
 /// The vehicle values a controller may be told wrong (SI units).
@@ -328,5 +332,6 @@ pub fn run_metrics(
         columns: Vec::new(),
         slack_time_s: slack_time(samples),
         controller_model: None,
+        contact: None,
     }
 }

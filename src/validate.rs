@@ -10,8 +10,9 @@ use serde::Serialize;
 
 use crate::assemble::{self, RunOptions};
 use crate::config::{Drive, Scenario};
+use crate::metrics::contact::{ContactLog, ContactMetrics};
 use crate::plant::{PlantKind, RapierOptions};
-use crate::record::{Sample, Trajectory};
+use crate::record::{Recorder, Sample, Tee, Trajectory};
 
 /// Max and RMS of a difference over the compared samples.
 #[derive(Clone, Copy, Debug, Default, Serialize, PartialEq)]
@@ -207,6 +208,8 @@ pub fn energy_drift(t: &Trajectory) -> EnergyDrift {
 pub struct TimedRun {
     /// The samples.
     pub trajectory: Trajectory,
+    /// Its contact metrics, for a run with contact (every step's contact, not only the grid's).
+    pub contact: Option<ContactMetrics>,
     /// Wall time per step [µs].
     pub us_per_step: f64,
 }
@@ -223,17 +226,24 @@ pub fn run_plant(scenario: &Scenario, kind: PlantKind, dt: f64, sample: f64) -> 
     };
     let mut run = assemble::run(scenario, &o)?;
     let mut traj = Trajectory::default();
+    let mut log = assemble::has_contact(scenario, kind).then(ContactLog::default);
     let start = Instant::now();
-    run.run(&mut traj, &mut |_, _| {}).with_context(|| {
-        format!(
-            "{} on the {} plant at dt = {dt} s",
-            scenario.file.display(),
-            kind.name()
-        )
-    })?;
+    let mut recorders: Vec<&mut dyn Recorder> = vec![&mut traj];
+    if let Some(l) = log.as_mut() {
+        recorders.push(l);
+    }
+    run.run(&mut Tee(recorders), &mut |_, _| {})
+        .with_context(|| {
+            format!(
+                "{} on the {} plant at dt = {dt} s",
+                scenario.file.display(),
+                kind.name()
+            )
+        })?;
     let elapsed = start.elapsed().as_secs_f64();
     Ok(TimedRun {
         trajectory: traj,
+        contact: log.map(|l| l.metrics()),
         us_per_step: elapsed * 1e6 / run.timing.steps.max(1) as f64,
     })
 }
@@ -390,8 +400,10 @@ pub struct SlackComparison {
     /// the first re-tension, after it, and over the whole run [m].
     pub load_position_m: [f64; 4],
     /// The same for the rigid-link analytic model against the hybrid one: what ignoring slack
-    /// costs [m].
-    pub rigid_load_position_m: [f64; 4],
+    /// costs [m]. Absent for a scenario with surfaces, which a rigid link cannot fly (it has no
+    /// contact, docs/contact.md 2).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rigid_load_position_m: Option<[f64; 4]>,
     /// Largest hook-load distance beyond the cable length in rapier [m] (the rope's stretch).
     pub rapier_max_stretch_m: f64,
 }
@@ -406,7 +418,11 @@ fn slack_comparison(
     let (a, r) = (&analytic.trajectory, &rapier.trajectory);
     let mut rigid_sc = scenario.clone();
     rigid_sc.plant.analytic.cable = crate::plant::AnalyticCable::Rigid;
-    let rigid = run_plant(&rigid_sc, PlantKind::Analytic, dt, sample)?;
+    let rigid = if scenario.terrain.is_empty() && scenario.initial_load_position.is_none() {
+        Some(run_plant(&rigid_sc, PlantKind::Analytic, dt, sample)?)
+    } else {
+        None
+    };
     let (ia, ir) = (slack_intervals(a), slack_intervals(r));
     let first = ia.first().map(|i| i.start_s).unwrap_or(scenario.duration);
     let back = ia
@@ -439,13 +455,51 @@ fn slack_comparison(
         analytic_jerks: jerks(a, &scenario.params),
         rapier_jerks: jerks(r, &scenario.params),
         load_position_m: windows(r, a),
-        rigid_load_position_m: windows(&rigid.trajectory, a),
+        rigid_load_position_m: rigid.map(|r| windows(&r.trajectory, a)),
         rapier_max_stretch_m: r
             .samples
             .iter()
             .filter_map(|s| s.cable)
             .map(|c| c.distance - l)
             .fold(0.0, f64::max),
+    })
+}
+
+/// Contact on both plants (docs/contact.md 7): when the load lifted off and was set down on
+/// each, and how far apart their loads were while carried.
+#[derive(Clone, Debug, Serialize)]
+pub struct ContactComparison {
+    /// The hybrid analytic plant's contact metrics.
+    pub analytic: ContactMetrics,
+    /// rapier's.
+    pub rapier: ContactMetrics,
+    /// rapier minus analytic, lift-off [ms] (absent unless both lifted off).
+    pub lift_off_ms: Option<f64>,
+    /// rapier minus analytic, set-down [ms] (absent unless both set the load down).
+    pub set_down_ms: Option<f64>,
+    /// Largest load-position difference while carried, from the later lift-off to the earlier
+    /// set-down (or the run's end) [m].
+    pub carry_load_position_m: Option<f64>,
+}
+
+fn contact_comparison(a: &TimedRun, r: &TimedRun, duration: f64) -> Option<ContactComparison> {
+    let (ca, cr) = (a.contact.clone()?, r.contact.clone()?);
+    let diff = |x: Option<f64>, y: Option<f64>| x.zip(y).map(|(x, y)| (y - x) * 1e3);
+    let carry = ca.lift_off_time_s.zip(cr.lift_off_time_s).map(|(x, y)| {
+        let from = x.max(y);
+        let to = match (ca.set_down_time_s, cr.set_down_time_s) {
+            (Some(p), Some(q)) => p.min(q),
+            (Some(p), None) | (None, Some(p)) => p,
+            (None, None) => duration + 1.0,
+        };
+        load_difference(&a.trajectory, &r.trajectory, from, to)
+    });
+    Some(ContactComparison {
+        lift_off_ms: diff(ca.lift_off_time_s, cr.lift_off_time_s),
+        set_down_ms: diff(ca.set_down_time_s, cr.set_down_time_s),
+        carry_load_position_m: carry,
+        analytic: ca,
+        rapier: cr,
     })
 }
 
@@ -486,6 +540,9 @@ pub struct ValidationReport {
     /// The slack cable on both plants, when both can go slack (hybrid analytic, rapier rope).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub slack: Option<SlackComparison>,
+    /// Contact on both plants, when both have it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contact: Option<ContactComparison>,
 }
 
 /// Runs the whole validation of a scenario: both plants on the same inputs, or flying the same
@@ -543,6 +600,7 @@ pub fn validate(scenario: &Scenario, progress: &mut dyn FnMut(&str)) -> Result<V
         rapier_energy: energy_drift(&rapier.trajectory),
         analytic_us_per_step: analytic.us_per_step,
         rapier_us_per_step: rapier.us_per_step,
+        contact: contact_comparison(&analytic, &rapier, scenario.duration),
         slack,
     })
 }
@@ -718,11 +776,60 @@ impl ValidationReport {
             let row =
                 |v: &[f64; 4]| format!("{:.2e} | {:.2e} | {:.2e} | {:.2e}", v[0], v[1], v[2], v[3]);
             let _ = writeln!(s, "| rapier rope vs hybrid | {} |", row(&c.load_position_m));
+            if let Some(rigid) = &c.rigid_load_position_m {
+                let _ = writeln!(s, "| rigid link vs hybrid | {} |", row(rigid));
+            }
+        }
+        if let Some(c) = &self.contact {
             let _ = writeln!(
                 s,
-                "| rigid link vs hybrid | {} |",
-                row(&c.rigid_load_position_m)
+                "\n## Contact: the hybrid analytic plant's modes vs rapier's colliders\n"
             );
+            let _ = writeln!(
+                s,
+                "| event | analytic | rapier | rapier − analytic |\n|---|---|---|---|"
+            );
+            let t = |x: Option<f64>| x.map_or("none".into(), |x| format!("{x:.3} s"));
+            let ms = |x: Option<f64>| x.map_or("—".into(), |x| format!("{x:+.1} ms"));
+            let _ = writeln!(
+                s,
+                "| lift-off | {} | {} | {} |",
+                t(c.analytic.lift_off_time_s),
+                t(c.rapier.lift_off_time_s),
+                ms(c.lift_off_ms)
+            );
+            let _ = writeln!(
+                s,
+                "| set-down | {} | {} | {} |",
+                t(c.analytic.set_down_time_s),
+                t(c.rapier.set_down_time_s),
+                ms(c.set_down_ms)
+            );
+            let v =
+                |x: Option<f64>, unit: &str| x.map_or("—".into(), |x| format!("{x:.4} {unit}"));
+            let _ = writeln!(
+                s,
+                "| peak pull around the lift | {} | {} | |",
+                v(c.analytic.peak_lift_tension_n, "N"),
+                v(c.rapier.peak_lift_tension_n, "N")
+            );
+            let _ = writeln!(
+                s,
+                "| touchdown speed | {} | {} | |",
+                v(c.analytic.touchdown_speed_m_s, "m/s"),
+                v(c.rapier.touchdown_speed_m_s, "m/s")
+            );
+            let _ = writeln!(
+                s,
+                "| deepest penetration | {:.2e} m | {:.2e} m | |",
+                c.analytic.max_penetration_m, c.rapier.max_penetration_m
+            );
+            if let Some(d) = c.carry_load_position_m {
+                let _ = writeln!(
+                    s,
+                    "\nLoad position while carried (lift-off to set-down), largest difference: {d:.2e} m."
+                );
+            }
         }
         let Some(r) = &self.reference else {
             return s;

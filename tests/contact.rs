@@ -60,7 +60,11 @@ fn plants(p: &Params, s: State, terrain: &Terrain, load: Vector3<f64>) -> Vec<Bo
                 .with_contact(terrain)
                 .with_load_at(load),
         ),
-        Box::new(HybridPlant::new(p.clone(), s).with_contact(terrain.clone()).with_load_at(load)),
+        Box::new(
+            HybridPlant::new(p.clone(), s)
+                .with_contact(terrain.clone())
+                .with_load_at(load),
+        ),
     ]
 }
 
@@ -98,7 +102,11 @@ fn a_dropped_load_rebounds_to_e_squared_of_its_height() {
         let rise = -apex;
         let tol = if i == 0 { 0.02 * h } else { 1e-6 };
         println!("{}: rise {rise:.5} m, e² h {:.5}", plant.name(), e * e * h);
-        assert!((rise - e * e * h).abs() < tol, "{}: rise {rise}", plant.name());
+        assert!(
+            (rise - e * e * h).abs() < tol,
+            "{}: rise {rise}",
+            plant.name()
+        );
     }
 }
 
@@ -123,7 +131,11 @@ fn a_sliding_load_decelerates_at_mu_g() {
             plant.step(&push, dt).unwrap();
         }
         let (x0, v0) = (plant.load_position().x, plant.load_velocity().x);
-        assert_eq!(plant.contact().unwrap().state, LoadContact::Sliding, "{name}");
+        assert_eq!(
+            plant.contact().unwrap().state,
+            LoadContact::Sliding,
+            "{name}"
+        );
         let mut t = 0.0;
         let mut decel = Vec::new();
         while plant.contact().unwrap().state == LoadContact::Sliding {
@@ -154,13 +166,28 @@ fn a_sliding_load_decelerates_at_mu_g() {
             c.penetration,
             plant.cable_tension().norm(),
         );
-        assert!((mean / (mu * g) - 1.0).abs() < if rapier { 1e-2 } else { 1e-9 }, "{name}");
+        assert!(
+            (mean / (mu * g) - 1.0).abs() < if rapier { 1e-2 } else { 1e-9 },
+            "{name}"
+        );
         let steps = if rapier { 2.0 } else { 1.0 };
-        assert!((t - t_stop).abs() <= steps * dt + 1e-9, "{name}: stop at {t}");
-        assert!((distance / d_stop - 1.0).abs() < if rapier { 1e-2 } else { 1e-6 }, "{name}");
+        assert!(
+            (t - t_stop).abs() <= steps * dt + 1e-9,
+            "{name}: stop at {t}"
+        );
+        assert!(
+            (distance / d_stop - 1.0).abs() < if rapier { 1e-2 } else { 1e-6 },
+            "{name}"
+        );
         // At rest: the ground carries the weight, the slack cable nothing.
-        assert!((c.normal_force / (p.load_mass * g) - 1.0).abs() < 1e-3, "{name}");
-        assert!(plant.cable_tension().norm() < 1e-3 * p.load_mass * g, "{name}");
+        assert!(
+            (c.normal_force / (p.load_mass * g) - 1.0).abs() < 1e-3,
+            "{name}"
+        );
+        assert!(
+            plant.cable_tension().norm() < 1e-3 * p.load_mass * g,
+            "{name}"
+        );
         assert!(c.penetration < 1e-3, "{name}: {} m deep", c.penetration);
     }
 }
@@ -187,7 +214,11 @@ fn in_a_slow_climb_the_load_lifts_off_when_the_pull_reaches_its_weight() {
     let under_hook = Vector3::new(p.suspension_point.x, p.suspension_point.y, -r);
     for mut plant in plants(&p, s, &ground(0.5, 0.0), under_hook) {
         let name = plant.name();
-        assert_eq!(plant.contact().unwrap().state, LoadContact::Resting, "{name}");
+        assert_eq!(
+            plant.contact().unwrap().state,
+            LoadContact::Resting,
+            "{name}"
+        );
         assert!(plant.cable().unwrap().taut, "{name}");
         let mut lift = None;
         for n in 0..1000 {
@@ -210,8 +241,14 @@ fn in_a_slow_climb_the_load_lifts_off_when_the_pull_reaches_its_weight() {
             -plant.load_position().z - r
         );
         let steps = if name == "rapier" { 2.0 } else { 1.0 };
-        assert!((t - 0.5).abs() <= steps * dt + 1e-9, "{name}: lift-off at {t}");
+        assert!(
+            (t - 0.5).abs() <= steps * dt + 1e-9,
+            "{name}: lift-off at {t}"
+        );
         assert!((pull / weight - 1.0).abs() < 1e-2, "{name}: pull {pull}");
-        assert!(-plant.load_position().z - r > 1e-4, "{name}: the load did not rise");
+        assert!(
+            -plant.load_position().z - r > 1e-4,
+            "{name}: the load did not rise"
+        );
     }
 }

@@ -16,6 +16,8 @@ use super::{
     set_path, BelievedModel, ClosedLoop, ControllerSwitch, DisturbanceSettings, Drive,
     OpenLoopInput, OpenLoopSegment, PlantSettings, RecordSettings, Scenario,
 };
+use crate::contact::{GearPart, LoadShape, Surface, Terrain};
+use crate::drive::GroundPhaseSettings;
 use crate::drive::{
     ControllerKind, LoadPathSettings, NamedGains, PathKind, PathRow, ReferenceSegment,
 };
@@ -23,8 +25,6 @@ use crate::environment::{
     DownwashSettings, ForceFrame, Ground, Push, PushTarget, RecordedForce, SensorChannel,
     SensorSettings, TimeSeries, WakeModel,
 };
-use crate::contact::{GearPart, LoadShape, Surface, Terrain};
-use crate::drive::GroundPhaseSettings;
 use crate::model::{Params, State, Vector8};
 use crate::sim::sample_ratio;
 
@@ -1163,10 +1163,7 @@ fn closed_loop(
 
 /// `[ground_phase]`, checked (docs/contact.md 5): speeds, lengths and times positive and
 /// bounded.
-fn ground_phase(
-    c: &Checker,
-    g: &GroundPhaseSettings,
-) -> Result<GroundPhaseSettings, ConfigError> {
+fn ground_phase(c: &Checker, g: &GroundPhaseSettings) -> Result<GroundPhaseSettings, ConfigError> {
     let f = |name: &str| format!("ground_phase.{name}");
     for (name, v, hi, unit) in [
         ("climb_speed_m_s", g.climb_speed_m_s, 10.0, "m/s"),
@@ -1180,7 +1177,10 @@ fn ground_phase(
         c.positive(&f(name), v)?;
         c.within(&f(name), v, 0.0, hi, unit)?;
     }
-    for (name, v) in [("min_carry_s", g.min_carry_s), ("land_after_s", g.land_after_s)] {
+    for (name, v) in [
+        ("min_carry_s", g.min_carry_s),
+        ("land_after_s", g.land_after_s),
+    ] {
         c.within(&f(name), v, 0.0, 1e6, "s")?;
     }
     if g.handover_speed_m_s > g.climb_speed_m_s {

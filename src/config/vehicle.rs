@@ -104,7 +104,10 @@ impl VehicleFile {
         if g.radius > g.height {
             return Err(c.fail(
                 "uav.landing_gear.radius",
-                format!("{} m is more than the gear's height {} m below the CoM", g.radius, g.height),
+                format!(
+                    "{} m is more than the gear's height {} m below the CoM",
+                    g.radius, g.height
+                ),
             ));
         }
         Ok(VehicleShapes {

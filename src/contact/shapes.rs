@@ -51,7 +51,11 @@ impl LoadShape {
     pub fn sizes(&self) -> Vec<(&'static str, f64)> {
         match *self {
             LoadShape::Sphere { radius } => vec![("radius", radius)],
-            LoadShape::Box { size } => vec![("size[0]", size[0]), ("size[1]", size[1]), ("size[2]", size[2])],
+            LoadShape::Box { size } => vec![
+                ("size[0]", size[0]),
+                ("size[1]", size[1]),
+                ("size[2]", size[2]),
+            ],
             LoadShape::Cylinder { radius, height } => vec![("radius", radius), ("height", height)],
         }
     }

@@ -103,7 +103,11 @@ pub struct GroundPhases {
 impl GroundPhases {
     /// `inner` inside the phases, the position hold built for `model` (with no load: the
     /// cable carries nothing while it holds).
-    pub fn new(inner: Box<dyn Controller>, model: VehicleModel, settings: GroundPhaseSettings) -> Self {
+    pub fn new(
+        inner: Box<dyn Controller>,
+        model: VehicleModel,
+        settings: GroundPhaseSettings,
+    ) -> Self {
         let alone = VehicleModel {
             load_mass: 0.0,
             ..model
@@ -175,9 +179,7 @@ impl Controller for GroundPhases {
         match self.phase {
             Phase::PickUp(_) if distance >= l - s.taut_tolerance_m => self.enter(Phase::Carry),
             Phase::PickUp(None) => self.phase = Phase::PickUp(Some(e.uav_position.xy())),
-            Phase::Carry
-                if self.in_phase >= s.min_carry_s && distance < l - s.slack_distance_m =>
-            {
+            Phase::Carry if self.in_phase >= s.min_carry_s && distance < l - s.slack_distance_m => {
                 self.enter(Phase::Hold(e.uav_position))
             }
             Phase::Hold(at) if self.in_phase >= s.land_after_s => {

@@ -27,12 +27,12 @@ use nalgebra::{Matrix3, Vector2, Vector3};
 use super::analytic::rk4;
 use super::{CableReport, EnergyBalance, Plant, PlantError, PlantInput};
 use crate::contact::{ContactReport, LoadContact, Support, Terrain};
-use surface::{After, Impulses, SurfaceEvent};
 use crate::model::kinematics::{
     body_to_inertial, cable_direction, euler_rate_matrix, euler_rate_matrix_dot,
     swing_from_direction, swing_jacobian,
 };
 use crate::model::{self, Energy, Kinematics, ModelAt, Params, State, Vector8};
+use surface::{After, Impulses, SurfaceEvent};
 use uosl_controllers::kinematics::euler_rates_from_body_rates;
 
 /// Most mode changes within one step (a cable that jerks taut and at once goes slack again
@@ -401,12 +401,21 @@ impl HybridPlant {
         &self.touchdowns
     }
 
-    /// The contact report of the current mode, with a normal force [N].
+    /// The contact report of the current mode, with the mean normal force of the last step [N].
+    /// A load that touched a surface during the step and left it again (a bounce) counts as on
+    /// it, resting or sliding by its horizontal speed, as rapier's contact over a step does.
     fn contact_now(&self, normal_force: f64) -> ContactReport {
+        let (_, v) = self.load_motion();
+        let by_speed = if v.xy().norm() > crate::plant::rapier::SLIDE_SPEED_M_S {
+            LoadContact::Sliding
+        } else {
+            LoadContact::Resting
+        };
         ContactReport {
             state: match &self.mode {
                 Mode::Surface(o) if o.sliding => LoadContact::Sliding,
                 Mode::Surface(_) => LoadContact::Resting,
+                _ if normal_force > 0.0 => by_speed,
                 _ => LoadContact::Airborne,
             },
             normal_force,
@@ -431,8 +440,8 @@ impl HybridPlant {
                 energy_lost,
             });
         }
-        let was_slack = matches!(self.mode, Mode::Slack(_))
-            || matches!(self.mode, Mode::Surface(o) if !o.taut);
+        let was_slack =
+            matches!(self.mode, Mode::Slack(_)) || matches!(self.mode, Mode::Surface(o) if !o.taut);
         let now_slack = match &after {
             After::Surface(o) => !o.taut,
             After::Slack(_) => true,
@@ -747,7 +756,7 @@ impl Plant for HybridPlant {
             - input.external.load_force;
         if self.terrain.is_some() {
             self.tension -= ground / dt;
-            self.contact = self.contact_now(-ground.z / dt);
+            self.contact = self.contact_now((-ground.z / dt).max(0.0));
         }
         self.steps += 1;
         self.time = self.steps as f64 * dt;

@@ -629,7 +629,11 @@ impl RapierPlant {
         if terrain.is_empty() {
             return self;
         }
-        debug_assert_eq!(self.options.cable, CableKind::Rope, "contact needs the rope");
+        debug_assert_eq!(
+            self.options.cable,
+            CableKind::Rope,
+            "contact needs the rope"
+        );
         self.engine.plain = false;
         let (uav, load, cable) = (self.uav, self.load, self.cable);
         let params = self.params.clone();
@@ -662,7 +666,11 @@ impl RapierPlant {
     /// Puts the load's centre at `position` [m], NED, at rest, instead of at the cable's end
     /// (the rope then starts slack: docs/contact.md 2). Needs the rope cable.
     pub fn with_load_at(mut self, position: Vector3<f64>) -> Self {
-        debug_assert_eq!(self.options.cable, CableKind::Rope, "a placed load needs the rope");
+        debug_assert_eq!(
+            self.options.cable,
+            CableKind::Rope,
+            "a placed load needs the rope"
+        );
         self.engine.plain = false;
         let load = self.load;
         let world = self.own_world();

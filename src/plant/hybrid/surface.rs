@@ -192,10 +192,7 @@ pub fn surface_event(
     if s.taut {
         consider(SurfaceEvent::Slack, -t.pull - eps);
     } else {
-        consider(
-            SurfaceEvent::Taut,
-            s.free.distance(p) - p.cable_length,
-        );
+        consider(SurfaceEvent::Taut, s.free.distance(p) - p.cable_length);
     }
     let mu = s.support.surface.friction;
     if s.sliding {
@@ -323,7 +320,11 @@ pub fn touchdown(
     let vt = Vector3::new(f.load_velocity.x, f.load_velocity.y, 0.0);
     let speed = vt.norm();
     let stop = (s.friction * normal / p.load_mass).min(speed);
-    let vt = if speed > 0.0 { vt * (1.0 - stop / speed) } else { vt };
+    let vt = if speed > 0.0 {
+        vt * (1.0 - stop / speed)
+    } else {
+        vt
+    };
     g.load_velocity = Vector3::new(vt.x, vt.y, v_z);
     g.load.z = support.height - half_height;
     let on = |free: Free, taut: bool| {

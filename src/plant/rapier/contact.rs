@@ -90,13 +90,21 @@ impl Colliders {
             let b = ColliderBuilder::halfspace(Unit::new_unchecked(DVec3::NEG_Z))
                 .translation(DVec3::new(0.0, 0.0, height));
             let c = surface(b, s.friction, s.restitution).build();
-            surfaces.push(world.colliders.insert_with_parent(c, fixed, &mut world.bodies));
+            surfaces.push(
+                world
+                    .colliders
+                    .insert_with_parent(c, fixed, &mut world.bodies),
+            );
         }
         for o in &terrain.obstacles {
             let h = o.half_extents();
             let b = ColliderBuilder::cuboid(h.x, h.y, h.z).translation(to_glam(&o.center.into()));
             let c = surface(b, o.friction, o.restitution).build();
-            surfaces.push(world.colliders.insert_with_parent(c, fixed, &mut world.bodies));
+            surfaces.push(
+                world
+                    .colliders
+                    .insert_with_parent(c, fixed, &mut world.bodies),
+            );
         }
         let shape = match params.shapes.load {
             LoadShape::Sphere { radius } => ColliderBuilder::ball(radius),
@@ -104,11 +112,12 @@ impl Colliders {
                 ColliderBuilder::cuboid(0.5 * size[0], 0.5 * size[1], 0.5 * size[2])
             }
             // parry's cylinder runs along y: turned a quarter about x, its axis is z.
-            LoadShape::Cylinder { radius, height } => ColliderBuilder::cylinder(0.5 * height, radius)
-                .position(Pose::from_parts(
+            LoadShape::Cylinder { radius, height } => {
+                ColliderBuilder::cylinder(0.5 * height, radius).position(Pose::from_parts(
                     DVec3::ZERO,
                     DQuat::from_rotation_x(std::f64::consts::FRAC_PI_2),
-                )),
+                ))
+            }
         };
         let load_collider = world.colliders.insert_with_parent(
             body_collider(shape, LOAD, SURFACES | UAV).build(),
@@ -123,7 +132,9 @@ impl Colliders {
                 }
             };
             let c = body_collider(b, UAV, SURFACES | LOAD).build();
-            world.colliders.insert_with_parent(c, uav, &mut world.bodies);
+            world
+                .colliders
+                .insert_with_parent(c, uav, &mut world.bodies);
         }
         let h = frame_half_extents(params.arm_length, params.aero.rotor_radius);
         let frame = body_collider(ColliderBuilder::cuboid(h.x, h.y, h.z), UAV, SURFACES | LOAD);
@@ -167,7 +178,7 @@ impl Colliders {
         let mut depth: f64 = 0.0;
         let mut on_load = DVec3::ZERO;
         for pair in world.contact_pairs_with(self.load) {
-                let (other, sign) = if pair.collider1 == self.load {
+            let (other, sign) = if pair.collider1 == self.load {
                 (pair.collider2, -1.0)
             } else {
                 (pair.collider1, 1.0)
