@@ -252,3 +252,205 @@ fn in_a_slow_climb_the_load_lifts_off_when_the_pull_reaches_its_weight() {
         );
     }
 }
+
+/// rapier's UAV stands on its gear, takes off and lands again. On the ground with the motors off
+/// its CoM rests at the gear's height above the ground, within 1 mm (the contacts' depth); a
+/// thrust of 1.3 times its weight lifts it; with 0.9 times its weight it comes back down and
+/// rests on its gear again, level (its feet are symmetric about the CoM: within 0.5°).
+#[test]
+fn the_uav_sits_on_its_gear_takes_off_and_lands() {
+    // A 3 m cable: slack throughout (a taut one would pull the hook and pitch the UAV over).
+    let p = params(3.0);
+    let gear = p.shapes.gear.height;
+    let (s, _) = uav_alone(&p, gear);
+    let dt = 1e-3;
+    // The load beside the UAV on the ground, the cable slack.
+    let load = Vector3::new(0.5, 0.0, -0.04);
+    let mut plant = RapierPlant::new(p.clone(), s, rope())
+        .with_contact(&ground(0.5, 0.0))
+        .with_load_at(load);
+    let weight = p.uav_mass * p.gravity;
+    let thrust = |k: f64| PlantInput {
+        rotor_thrusts: [k * weight / 4.0; 4],
+        ..Default::default()
+    };
+    let height = |pl: &RapierPlant| -pl.state().q[2];
+    for _ in 0..500 {
+        plant.step(&thrust(0.0), dt).unwrap();
+    }
+    let rest = height(&plant);
+    println!("on its gear: CoM {rest:.5} m up (gear {gear} m)");
+    assert!((rest - gear).abs() < 1e-3, "rests at {rest}");
+    for _ in 0..500 {
+        plant.step(&thrust(1.3), dt).unwrap();
+    }
+    let up = height(&plant);
+    println!("after 0.5 s at 1.3 m g: {up:.4} m up");
+    assert!(up > gear + 0.1, "did not take off: {up}");
+    let mut landed_at = None;
+    for k in 0..4000 {
+        plant
+            .step(&thrust(if k < 2000 { 0.9 } else { 0.0 }), dt)
+            .unwrap();
+        if landed_at.is_none() && height(&plant) < gear + 1e-3 {
+            landed_at = Some(k);
+        }
+    }
+    let s = plant.state();
+    println!(
+        "landed after {:?} steps; rests {:.5} m up, φ {:.3}°, θ {:.3}°",
+        landed_at,
+        height(&plant),
+        s.q[3].to_degrees(),
+        s.q[4].to_degrees()
+    );
+    assert!(landed_at.is_some());
+    assert!((height(&plant) - gear).abs() < 1e-3);
+    assert!(s.q[3].abs().max(s.q[4].abs()) < 0.5f64.to_radians());
+    assert!(s.uav_velocity().norm() < 1e-3);
+}
+
+fn stderr(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Bad contact input is a named error (exit 1) that names the file and the field, and leaves no
+/// output directory: a negative friction, a restitution outside [0, 1], a non-positive size, a
+/// load or UAV starting inside the ground or an obstacle, a load beyond the cable's reach, a
+/// cable too short for the load to hang clear of the gear, a rigid cable with obstacles, a
+/// landing on the analytic plant.
+#[test]
+fn bad_contact_input_is_a_named_error() {
+    let dir = common::tmpdir("contact-bad");
+    let cases: &[(&str, &[&str], &str)] = &[
+        ("pickup", &["ground.friction=-0.1"], "ground.friction"),
+        ("pickup", &["ground.restitution=1.5"], "ground.restitution"),
+        (
+            "pickup",
+            &["obstacles.0.restitution=-1"],
+            "obstacles[0].restitution",
+        ),
+        (
+            "pickup",
+            &["obstacles.0.friction=nan"],
+            "obstacles[0].friction",
+        ),
+        (
+            "pickup",
+            &["obstacles.0.size=[1.0, 0.0, 0.5]"],
+            "obstacles[0].size[1]",
+        ),
+        (
+            "pickup",
+            &["initial.load_position=[-0.12, 0.0, -0.02]"],
+            "into the ground",
+        ),
+        (
+            "pickup",
+            &["initial.load_position=[-2.0, 0.0]"],
+            "farther than the cable",
+        ),
+        (
+            "pickup",
+            &["initial.load_position=[1.0]"],
+            "initial.load_position",
+        ),
+        (
+            "pickup",
+            &["initial.position=[0.0, 0.0, -0.1]"],
+            "the UAV's landing gear reaches",
+        ),
+        (
+            "pickup",
+            &[
+                "initial.position=[3.9, 0.0, -1.2]",
+                "initial.load_position=[3.88, 0.0, -0.3]",
+            ],
+            "the load starts inside this box",
+        ),
+        (
+            "pickup",
+            &[
+                "initial.position=[3.88, 0.0, -0.55]",
+                "initial.load_position=[3.5, 0.0]",
+            ],
+            "the UAV's landing gear starts inside this box",
+        ),
+        (
+            "landing",
+            &["vehicle_overrides.cable_length=0.2"],
+            "too short for the load to hang free",
+        ),
+        (
+            "pickup",
+            &["plant.rapier.cable=spherical"],
+            "plant.rapier.cable",
+        ),
+        (
+            "pickup",
+            &["ground_phase.climb_speed_m_s=0"],
+            "ground_phase.climb_speed_m_s",
+        ),
+        (
+            "pickup",
+            &["ground_phase.handover_speed_m_s=1"],
+            "faster than climb_speed_m_s",
+        ),
+        ("pickup", &["ground_phase.land_at=[1.0]"], "ground_phase"),
+        ("landing", &["plant.kind=analytic"], "cannot land"),
+    ];
+    for (scenario, sets, words) in cases {
+        let out = dir.join("out");
+        let file = format!("assets/scenarios/{scenario}.toml");
+        let mut args = vec![
+            "-q",
+            "simulate",
+            file.as_str(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        for s in sets.iter() {
+            args.extend(["--set", s]);
+        }
+        let o = common::uosl(&args);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{sets:?}: {e}");
+        assert!(
+            e.contains(&format!("{scenario}.toml")) && e.contains(words),
+            "{sets:?}: {e}"
+        );
+        assert!(!out.exists(), "{sets:?}: an output directory was left");
+    }
+    // A non-positive size of the load's shape or the gear is the vehicle file's error.
+    let vehicle = std::fs::read_to_string("assets/vehicles/paper_quad.toml").unwrap();
+    for (from, to, field) in [
+        ("radius = 0.04", "radius = 0.0", "load.shape.radius"),
+        ("height = 0.12", "height = -0.12", "uav.landing_gear.height"),
+        (
+            "kind = \"sphere\"",
+            "kind = \"cone\"",
+            "unknown variant `cone`",
+        ),
+    ] {
+        let v = dir.join("vehicle.toml");
+        std::fs::write(&v, vehicle.replacen(from, to, 1)).unwrap();
+        let sc = std::fs::read_to_string("assets/scenarios/pickup.toml")
+            .unwrap()
+            .replace("../vehicles/paper_quad.toml", v.to_str().unwrap());
+        let f = dir.join("pickup.toml");
+        std::fs::write(&f, sc).unwrap();
+        let o = common::uosl(&[
+            "-q",
+            "simulate",
+            f.to_str().unwrap(),
+            "--out",
+            dir.join("o").to_str().unwrap(),
+        ]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{field}: {e}");
+        assert!(
+            e.contains("vehicle.toml") && e.contains(field),
+            "{field}: {e}"
+        );
+    }
+}

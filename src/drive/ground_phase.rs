@@ -16,9 +16,11 @@
 //! 3. **Hold.** Once the load has been set down (the distance falls `slack_distance_m` short of
 //!    the cable's length after at least `min_carry_s` of carry), the position hold takes the UAV
 //!    back and holds it where it is.
-//! 4. **Landing** (with `land_at`). After `land_after_s` of hold the UAV flies level to `land_at`
-//!    and descends at `descent_speed_m_s`; once it stops descending (its gear on the ground),
-//!    the motors stop.
+//! 4. **Landing** (with `land_at`). After `land_after_s` of hold the UAV flies to `land_at` while
+//!    it descends at half `descent_speed_m_s` (at most `descent_speed_m_s` in all); once it is
+//!    over the point and has stopped descending for 0.5 s (its gear on the ground), the motors
+//!    stop. The landing point should be within the cable's length of the load, or the cable
+//!    comes taut again.
 //!
 //! A load that hangs at t = 0 starts in the carry phase.
 
@@ -50,7 +52,7 @@ pub struct GroundPhaseSettings {
     pub land_at: Option<[f64; 2]>,
     /// Hold before flying to `land_at` [s].
     pub land_after_s: f64,
-    /// Speed of the level flight to `land_at` and of the descent [m/s].
+    /// Largest speed of the flight to `land_at`; it descends at half of it [m/s].
     pub descent_speed_m_s: f64,
 }
 
@@ -202,19 +204,13 @@ impl Controller for GroundPhases {
             Phase::Carry => self.inner.update(e, r, dt),
             Phase::Hold(at) => self.hold_at(e, r, &at, Vector3::zeros(), s.climb_speed_m_s, dt),
             Phase::Landing(at) => {
+                // Towards the landing point and down at once (a level flight first could pull
+                // the slack cable taut again over the load).
                 let level = Vector2::new(at.x - e.uav_position.x, at.y - e.uav_position.y);
                 let over = level.norm() < 0.05;
-                let v_ff = if over {
-                    Vector3::z() * s.descent_speed_m_s
-                } else {
-                    Vector3::zeros()
-                };
-                let target = if over {
-                    Vector3::new(at.x, at.y, e.uav_position.z)
-                } else {
-                    at
-                };
-                if over && e.uav_velocity.z < 0.2 * s.descent_speed_m_s {
+                let target = Vector3::new(at.x, at.y, e.uav_position.z);
+                let descent = Vector3::z() * (0.5 * s.descent_speed_m_s);
+                if over && e.uav_velocity.z < 0.1 * s.descent_speed_m_s {
                     self.stalled += dt;
                 } else {
                     self.stalled = 0.0;
@@ -223,7 +219,7 @@ impl Controller for GroundPhases {
                     self.enter(Phase::Landed);
                     return Command::default();
                 }
-                self.hold_at(e, r, &target, v_ff, s.descent_speed_m_s, dt)
+                self.hold_at(e, r, &target, descent, s.descent_speed_m_s, dt)
             }
             Phase::Landed => Command::default(),
         }

@@ -35,8 +35,9 @@ pub struct ContactMetrics {
     /// Start of the first stretch off every surface that lasts at least [`MIN_PHASE_S`] and
     /// follows contact [s].
     pub lift_off_time_s: Option<f64>,
-    /// Start of the first stretch on a surface after the lift-off that lasts at least
-    /// [`MIN_PHASE_S`] (or to the run's end) [s].
+    /// First touch of the first stay on a surface after the lift-off (or from the start, for a
+    /// load that starts in the air) that lasts at least [`MIN_PHASE_S`], hops shorter than that
+    /// included (or to the run's end) [s].
     pub set_down_time_s: Option<f64>,
     /// Largest cable pull on the load from 0.5 s before the lift-off to 1 s after it [N].
     pub peak_lift_tension_n: Option<f64>,
@@ -113,10 +114,12 @@ impl ContactLog {
             .find(|(_, r)| !r.2 && long(r))
             .map(|(k, _)| k);
         let lift_off = lift.map(|k| runs[k].0);
-        // Set-down: the first contact after it from which the load leaves the surface only in
-        // hops shorter than MIN_PHASE_S until it has been on it for MIN_PHASE_S (or the run
-        // ends); it starts at the first touch, bounces included.
-        let set_down = lift.and_then(|k| {
+        // Set-down: the first contact after it (or from the start, for a load that starts in
+        // the air) from which the load leaves the surface only in hops shorter than MIN_PHASE_S
+        // until it has been on it for MIN_PHASE_S (or the run ends); it starts at the first
+        // touch, bounces included.
+        let from = lift.or_else(|| runs.first().filter(|r| !r.2).map(|_| 0));
+        let set_down = from.and_then(|k| {
             let mut first_touch = None;
             let mut on_since = 0.0;
             for r in &runs[k + 1..] {

@@ -41,6 +41,8 @@ const MAX_EVENTS_PER_STEP: usize = 8;
 /// Most mode changes within one step with contact: a touchdown, its cable jerk, a slip and a
 /// stop can all fall in one step.
 const MAX_EVENTS_PER_STEP_WITH_CONTACT: usize = 16;
+/// How far into a surface a load's bottom is when its touchdown is located [m].
+const TOUCHDOWN_DEPTH_M: f64 = 1e-9;
 /// Bisection steps of an event time: `dt · 2⁻⁴⁸`, far below any physical time.
 const BISECTIONS: usize = 48;
 
@@ -598,8 +600,10 @@ impl Plant for HybridPlant {
         // The surface the load would land on this step (contact only), and its depth there.
         let support = self.support_under(&load0);
         let half = p.shapes.load.half_height();
+        // A touchdown is a crossing of 1 nm into the surface: a load that has just left it (its
+        // 8-DOF state's load position rebuilt from the swing angles) may sit a round-off below.
         let depth = |load: &Vector3<f64>| match support {
-            Some(s) => load.z + half - s.height,
+            Some(s) => load.z + half - s.height - TOUCHDOWN_DEPTH_M,
             None => f64::NEG_INFINITY,
         };
         let max_events = if self.terrain.is_some() {
