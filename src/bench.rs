@@ -206,3 +206,71 @@ pub fn downwash_stage(sc: &Scenario) -> Vec<BenchRow> {
         })
         .collect()
 }
+
+/// Rounds of [`contact_cost`]: each variant's whole run is timed once per round, in turn.
+const CONTACT_ROUNDS: usize = 11;
+
+/// What contact costs a rapier step (docs/contact.md 8): `sc`'s whole loop on rapier as written
+/// (its ground, obstacles and the load's start on them) and the same mission in free air (the
+/// same controller, phases and path, no surfaces, the load hanging from the start on the same
+/// rope), their runs interleaved over 11 rounds, the median of each. Rows are labelled
+/// `contact: SCENARIO ...`; `vs_engine` of the first holds its cost over the second's.
+pub fn contact_cost(sc: &Scenario) -> Vec<BenchRow> {
+    let mut free = sc.clone();
+    free.terrain = crate::contact::Terrain::default();
+    free.initial_load_position = None;
+    free.disturbances.ground = None;
+    let o = RunOptions {
+        plant: PlantKind::Rapier,
+        input_work: false,
+        ..RunOptions::of(sc)
+    };
+    let steps = (sc.duration / sc.dt()).round() as u64;
+    let variants = [
+        (format!("contact: {} with its surfaces", sc.name), sc),
+        (format!("contact: {} in free air", sc.name), &free),
+    ];
+    let pass = |s: &Scenario| -> Result<f64, String> {
+        let mut run = assemble::run(s, &o).map_err(|e| format!("{e:#}"))?;
+        let t0 = std::time::Instant::now();
+        for _ in 0..steps {
+            run.step().map_err(|e| e.to_string())?;
+        }
+        Ok(t0.elapsed().as_secs_f64())
+    };
+    let mut times = vec![Vec::with_capacity(CONTACT_ROUNDS); variants.len()];
+    let mut skipped = None;
+    'rounds: for _ in 0..CONTACT_ROUNDS {
+        for ((_, s), t) in variants.iter().zip(&mut times) {
+            match pass(s) {
+                Ok(x) => t.push(x),
+                Err(e) => {
+                    skipped = Some(e);
+                    break 'rounds;
+                }
+            }
+        }
+    }
+    let mut rows: Vec<BenchRow> = variants
+        .iter()
+        .zip(times)
+        .map(|((name, _), mut t)| {
+            let mut row = BenchRow::new(name, "rapier", steps);
+            if let Some(why) = &skipped {
+                row.skipped = Some(why.clone());
+                return row;
+            }
+            t.sort_by(f64::total_cmp);
+            let wall = t[t.len() / 2];
+            row.passes = t.len();
+            row.steps_per_s = steps as f64 / wall;
+            row.us_per_step = wall * 1e6 / steps as f64;
+            row.real_time_factor = steps as f64 * sc.dt() / wall;
+            row
+        })
+        .collect();
+    if skipped.is_none() {
+        rows[0].vs_engine = Some(rows[0].us_per_step / rows[1].us_per_step);
+    }
+    rows
+}

@@ -653,12 +653,19 @@ fn bench_cmd(scenarios: Vec<PathBuf>, json: bool, quiet: bool) -> Result<()> {
         .find(|sc| sc.disturbances.downwash)
         .map(uosl::bench::downwash_stage)
         .unwrap_or_default();
+    // Contact against the same mission in free air, for the first scenario with surfaces.
+    let contact = scenarios
+        .iter()
+        .find(|sc| !sc.terrain.is_empty() && uosl::assemble::has_contact(sc, PlantKind::Rapier))
+        .map(uosl::bench::contact_cost)
+        .unwrap_or_default();
     bar.finish_and_clear();
     if json {
         let out = serde_json::json!({
             "engine_reference": engine,
             "runs": rows,
             "downwash_stage": stage,
+            "contact_cost": contact,
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
@@ -707,6 +714,26 @@ fn bench_cmd(scenarios: Vec<PathBuf>, json: bool, quiet: bool) -> Result<()> {
                 r.us_per_step,
                 r.us_per_step - none.us_per_step
             );
+        }
+    }
+    if let [with, free] = contact.as_slice() {
+        if with.skipped.is_none() {
+            println!(
+                "\nContact on rapier (colliders, contact solve and readout), the mission with its \
+                 surfaces against the same mission in free air, interleaved over {} rounds:\n",
+                with.passes
+            );
+            println!("| run | steps | µs/step | × free air |");
+            println!("|---|---|---|---|");
+            for r in [with, free] {
+                println!(
+                    "| {} | {} | {:.2} | {} |",
+                    r.scenario,
+                    r.steps,
+                    r.us_per_step,
+                    r.vs_engine.map_or("1".into(), |x| format!("{x:.2}"))
+                );
+            }
         }
     }
     Ok(())

@@ -454,3 +454,44 @@ fn bad_contact_input_is_a_named_error() {
         );
     }
 }
+
+/// `uosl validate` on the pick-up missions: the hybrid analytic plant's contact modes and
+/// rapier's colliders lift the load off and set it down within 5 ms of each other (events are
+/// logged every 1 ms step: a difference of a step or two is rapier's rope and contact solved
+/// within a step, where the model locates each event exactly), and carry it within 1 cm. On
+/// drag_start both plants slide the load before it lifts.
+#[test]
+fn validate_agrees_on_lift_off_set_down_and_the_carry() {
+    for name in ["pickup", "drag_start"] {
+        let sc = common::scenario(name);
+        let report = uosl::validate::validate(&sc, &mut |_| {}).unwrap();
+        let c = report.contact.expect("a contact comparison");
+        println!(
+            "{name}: lift-off {:?} / {:?} s ({:?} ms), set-down {:?} / {:?} s ({:?} ms), carry {:?} m",
+            c.analytic.lift_off_time_s,
+            c.rapier.lift_off_time_s,
+            c.lift_off_ms,
+            c.analytic.set_down_time_s,
+            c.rapier.set_down_time_s,
+            c.set_down_ms,
+            c.carry_load_position_m
+        );
+        assert!(c.lift_off_ms.expect("both lift off").abs() <= 5.0, "{name}");
+        if name == "pickup" {
+            assert!(c.set_down_ms.expect("both set down").abs() <= 5.0);
+        }
+        assert!(c.carry_load_position_m.unwrap() < 0.01, "{name}");
+        if name == "drag_start" {
+            for m in [&c.analytic, &c.rapier] {
+                let lift = m.lift_off_time_s.unwrap();
+                let slid: f64 = m
+                    .intervals
+                    .iter()
+                    .filter(|i| i.state == LoadContact::Sliding && i.end_s <= lift + 1e-9)
+                    .map(|i| i.end_s - i.start_s)
+                    .sum();
+                assert!(slid > 0.3, "slid {slid} s before the lift");
+            }
+        }
+    }
+}

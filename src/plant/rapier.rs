@@ -643,6 +643,7 @@ impl RapierPlant {
         // afresh each step, so the contact data read back (depth, impulses) is this step's.
         world.integration_parameters.contact_clustering = false;
         world.integration_parameters.contact_recycling = false;
+        // One Coulomb cone per contact point (the default approximates it per manifold).
         world.integration_parameters.friction_model = rapier3d_f64::prelude::FrictionModel::Coulomb;
         // The load may strike the frame.
         if let Some(j) = world.impulse_joints.get_mut(cable, false) {

@@ -13,7 +13,7 @@
 //! - **Orientation.** The load's rotations are locked, so its shape stays upright: it translates
 //!   as the point mass of the paper's model does, and cannot roll or tip over.
 
-use nalgebra::{Unit, Vector3};
+use nalgebra::Vector3;
 use rapier3d_f64::math::{Pose, Rotation as DQuat, Vector as DVec3};
 use rapier3d_f64::prelude::{
     CoefficientCombineRule, ColliderBuilder, ColliderHandle, Group, InteractionGroups,
@@ -31,6 +31,9 @@ use super::{to_glam, to_na};
 /// friction holds a resting body to within round-off of zero velocity, far below this; a load
 /// that slides at under 1 mm/s moves less than a millimetre a second.
 pub const SLIDE_SPEED_M_S: f64 = 1e-3;
+
+/// Half-extents of the ground's slab [m]: 10 km square, 1 m thick.
+pub const GROUND_SLAB_HALF_EXTENTS: [f64; 3] = [1e4, 1e4, 1.0];
 
 /// The colliders of a rapier plant with contact, and the load's contact after the last step.
 #[derive(Clone, Debug)]
@@ -86,9 +89,16 @@ impl Colliders {
         };
         let mut surfaces = Vec::new();
         if let Some((height, s)) = terrain.ground {
-            // NED: the ground's outward normal points up, −z.
-            let b = ColliderBuilder::halfspace(Unit::new_unchecked(DVec3::NEG_Z))
-                .translation(DVec3::new(0.0, 0.0, height));
+            // A slab, not a half-space: a half-space's bounding box is unbounded, so the broad
+            // phase would pair it with every collider at every height and the narrow phase test
+            // each pair every step; a slab's box pairs only what comes within the prediction
+            // distance of it. Its top is the ground (NED: +z is down into it).
+            let h = GROUND_SLAB_HALF_EXTENTS;
+            let b = ColliderBuilder::cuboid(h[0], h[1], h[2]).translation(DVec3::new(
+                0.0,
+                0.0,
+                height + h[2],
+            ));
             let c = surface(b, s.friction, s.restitution).build();
             surfaces.push(
                 world
