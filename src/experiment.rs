@@ -64,6 +64,7 @@ pub fn run_recorded(
     let mut rrd_rec = rrd.map(|r| {
         RrdRecorder::with_columns(r.file, &r.root, &sc.params, r.settings, columns)
             .with_wake(assemble::downwash(sc), &sc.params)
+            .with_contact(assemble::has_contact(sc, o.plant).then(|| sc.terrain.clone()))
     });
     let mut contact_log = assemble::has_contact(sc, o.plant).then(ContactLog::default);
     let mut recorders: Vec<&mut dyn Recorder> = vec![&mut csv, &mut traj];

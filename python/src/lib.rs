@@ -727,7 +727,11 @@ impl PyEpisode {
             assemble::rrd_settings(&self.scenario),
             columns,
         )
-        .with_wake(assemble::downwash(&self.scenario), &self.scenario.params);
+        .with_wake(assemble::downwash(&self.scenario), &self.scenario.params)
+        .with_contact(
+            assemble::has_contact(&self.scenario, self.plant)
+                .then(|| self.scenario.terrain.clone()),
+        );
         self.recording = Some(EpisodeRecording { file, recorder });
         Ok(())
     }

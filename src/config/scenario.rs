@@ -607,8 +607,8 @@ fn terrain(
             for (i, x) in v.iter().enumerate() {
                 c.within(&format!("{field}[{i}]"), *x, -1e5, 1e5, "m")?;
             }
-            Some(match v.as_slice() {
-                &[x, y] => {
+            Some(match *v.as_slice() {
+                [x, y] => {
                     let at = Vector3::new(x, y, f64::NEG_INFINITY);
                     let Some(s) = terrain.support_below(&at, f64::NEG_INFINITY, 0.0) else {
                         return Err(c.fail(
@@ -619,7 +619,7 @@ fn terrain(
                     };
                     Vector3::new(x, y, s.height - half)
                 }
-                &[x, y, z] => Vector3::new(x, y, z),
+                [x, y, z] => Vector3::new(x, y, z),
                 _ => {
                     return Err(c.fail(
                         field,

@@ -393,6 +393,28 @@ fn draw_stack<DB: DrawingBackend>(
                 None => shown.push(w.clone()),
             }
         }
+        // With contact: the stretches the (first) run's load spends on a surface, shaded.
+        for (k, &(a, b)) in contact_intervals(runs).iter().enumerate() {
+            let (a, b) = (a.max(t0), b.min(t1));
+            if b <= a {
+                continue;
+            }
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(a, y0 - pad), (b, y1 + pad)],
+                    RGBColor(170, 120, 50).mix(0.16).filled(),
+                )))
+                .map_err(|e| err(&e))?;
+            if k == 0 && pi == 0 {
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        "load on a surface",
+                        (a, y1 + pad),
+                        ("sans-serif", 11).into_font().color(&RGBColor(130, 90, 30)),
+                    )))
+                    .map_err(|e| err(&e))?;
+            }
+        }
         for w in &shown {
             let (a, b) = (w.t_start.max(t0), w.t_end.min(t1));
             if b <= a {
@@ -558,6 +580,30 @@ fn write_figure(
     super::rename_into_place(&tmp, &svg)?;
     written.push(svg);
     Ok(())
+}
+
+/// The stretches `[start, end]` [s] the first run's load spends on a surface (resting or
+/// sliding), for a run with contact; empty otherwise.
+fn contact_intervals(runs: &[PlotRun]) -> Vec<(f64, f64)> {
+    let Some(run) = runs.first() else {
+        return Vec::new();
+    };
+    let mut out: Vec<(f64, f64)> = Vec::new();
+    let mut open = false;
+    for s in run.samples {
+        let on = s.contact.is_some_and(|c| c.state.on_surface());
+        match (on, open) {
+            (true, false) => out.push((s.time, s.time)),
+            (true, true) | (false, true) => {
+                if let Some(last) = out.last_mut() {
+                    last.1 = s.time;
+                }
+            }
+            (false, false) => {}
+        }
+        open = on;
+    }
+    out
 }
 
 /// Writes the figures of one or more runs of a scenario into `dir` (PNG and SVG each): load

@@ -220,6 +220,12 @@ struct Writer {
     color: rerun::Color,
     /// Altitude of the local ground grid (NED z) [m], set at the first frame.
     grid_z: Option<f32>,
+    /// The surfaces, for a run with contact: then the ground, the obstacles, the load's shape
+    /// and the landing gear are drawn.
+    terrain: Option<crate::contact::Terrain>,
+    /// The horizontal extent of the UAV's and the load's path `[x_min, y_min, x_max, y_max]`
+    /// [m], for the size of the drawn ground.
+    extent: Option<[f32; 4]>,
 }
 
 /// What the recorder hands its writer thread, in batches (one wake-up per batch).
@@ -228,7 +234,12 @@ enum Msg {
     Scalars(Vec<(f64, Vec<Option<f64>>)>),
     /// Scene frames.
     Frames(Vec<Frame>),
+    /// The surfaces of a run with contact.
+    Contact(crate::contact::Terrain),
 }
+
+/// How far the drawn ground reaches beyond the path and the obstacles [m].
+const GROUND_MARGIN: f32 = 1.5;
 
 /// Rows per message to the writer thread.
 const BATCH: usize = 256;
@@ -306,6 +317,8 @@ impl RrdRecorder {
                 rerun::Color::from_rgb(c.0, c.1, c.2)
             },
             grid_z: settings.ground_height.map(|z| z as f32),
+            terrain: None,
+            extent: None,
         };
         let (tx, rx) = std::sync::mpsc::channel::<Msg>();
         let worker = std::thread::spawn(move || -> Result<()> {
@@ -321,6 +334,7 @@ impl RrdRecorder {
                             writer.push_frame(f)?;
                         }
                     }
+                    Msg::Contact(t) => writer.terrain = Some(t),
                 }
             }
             writer.finish()
@@ -339,6 +353,17 @@ impl RrdRecorder {
             wake: None,
             wake_depths: Vec::new(),
         }
+    }
+
+    /// Also draws what can touch, for a run with contact (`terrain`: its surfaces, `None` for a
+    /// run without): the ground as a translucent plane, the obstacles as boxes, the load as its
+    /// collision shape and the UAV's landing gear.
+    pub fn with_contact(self, terrain: Option<crate::contact::Terrain>) -> Self {
+        if let Some(t) = terrain {
+            // The writer is waiting for messages: this one cannot fail before the run.
+            let _ = self.send(Msg::Contact(t));
+        }
+        self
     }
 
     /// Also draws the rotor wake's column of `wake` (translucent rings at its half-width, every
@@ -444,6 +469,15 @@ impl Writer {
         f.trail_uav = self.recent.iter().map(|x| x.1).chain([f.uav]).collect();
         f.trail_load = self.recent.iter().map(|x| x.2).chain([f.load]).collect();
         self.grid_z.get_or_insert(f.load[2] + 0.5);
+        for p in [f.uav, f.load] {
+            let e = self.extent.get_or_insert([p[0], p[1], p[0], p[1]]);
+            *e = [
+                e[0].min(p[0]),
+                e[1].min(p[1]),
+                e[2].max(p[0]),
+                e[3].max(p[1]),
+            ];
+        }
         if let Some(p) = f.load_desired {
             self.trail_desired.push(p);
         }
@@ -465,6 +499,7 @@ impl Writer {
         let rec = &self.stream;
         rec.log_static(self.path("world").as_str(), &rerun::ViewCoordinates::FRD())?;
         self.log_static_geometry()?;
+        self.log_contact_geometry()?;
         for col in &self.columns {
             rec.log_static(
                 self.path(col.rrd),
@@ -628,16 +663,7 @@ impl Writer {
             rerun::LineStrips3D::new(strips.iter().flatten().cloned())
                 .columns(strips.iter().map(|s| s.len()))?,
         )?;
-        let r = 0.06f32;
-        rec.send_columns(
-            self.path("world/load"),
-            [times()],
-            rerun::Ellipsoids3D::from_centers_and_radii(
-                f.iter().map(|x| x.load),
-                std::iter::repeat_n(r, n),
-            )
-            .columns_of_unit_batches()?,
-        )?;
+        self.send_load(&f, &times)?;
         rec.send_columns(
             self.path("world/tension"),
             [times()],
@@ -742,6 +768,170 @@ impl Writer {
                     .columns_of_unit_batches()?,
             )?;
         }
+        Ok(())
+    }
+
+    /// The load in each frame: a 6 cm ball, or with contact its collision shape (upright: the
+    /// load translates only, docs/contact.md 1).
+    fn send_load(&self, f: &[Frame], times: &dyn Fn() -> TimeColumn) -> Result<()> {
+        use crate::contact::LoadShape;
+        let rec = &self.stream;
+        let n = f.len();
+        let path = self.path("world/load");
+        let centres = || f.iter().map(|x| x.load);
+        match self.terrain.as_ref().map(|_| self.params.shapes.load) {
+            None | Some(LoadShape::Sphere { .. }) => {
+                let r = match self.terrain.as_ref().map(|_| self.params.shapes.load) {
+                    Some(LoadShape::Sphere { radius }) => radius as f32,
+                    _ => 0.06,
+                };
+                rec.send_columns(
+                    path,
+                    [times()],
+                    rerun::Ellipsoids3D::from_centers_and_radii(
+                        centres(),
+                        std::iter::repeat_n(r, n),
+                    )
+                    .columns_of_unit_batches()?,
+                )?;
+            }
+            Some(LoadShape::Box { size }) => {
+                let h = [
+                    0.5 * size[0] as f32,
+                    0.5 * size[1] as f32,
+                    0.5 * size[2] as f32,
+                ];
+                rec.send_columns(
+                    path,
+                    [times()],
+                    rerun::Boxes3D::from_centers_and_half_sizes(
+                        centres(),
+                        std::iter::repeat_n(h, n),
+                    )
+                    .columns_of_unit_batches()?,
+                )?;
+            }
+            Some(LoadShape::Cylinder { radius, height }) => {
+                rec.send_columns(
+                    path,
+                    [times()],
+                    rerun::Cylinders3D::from_lengths_and_radii(
+                        std::iter::repeat_n(height as f32, n),
+                        std::iter::repeat_n(radius as f32, n),
+                    )
+                    .with_centers(centres())
+                    .columns_of_unit_batches()?,
+                )?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The ground (a translucent plane with the scene's grid on it), the obstacles and the
+    /// landing gear of a run with contact, static.
+    fn log_contact_geometry(&self) -> Result<()> {
+        let Some(t) = &self.terrain else {
+            return Ok(());
+        };
+        let rec = &self.stream;
+        let earth = rerun::Color::from_unmultiplied_rgba(120, 110, 90, 90);
+        if let Some((height, _)) = t.ground {
+            // Under the path and the obstacles, GROUND_MARGIN beyond them.
+            let mut e = self.extent.unwrap_or([0.0; 4]);
+            for o in &t.obstacles {
+                let (c, h) = (o.center, o.half_extents());
+                e[0] = e[0].min((c[0] - h.x) as f32);
+                e[1] = e[1].min((c[1] - h.y) as f32);
+                e[2] = e[2].max((c[0] + h.x) as f32);
+                e[3] = e[3].max((c[1] + h.y) as f32);
+            }
+            let m = GROUND_MARGIN;
+            rec.log_static(
+                self.path("world/surfaces/ground"),
+                &rerun::Boxes3D::from_centers_and_half_sizes(
+                    [[
+                        0.5 * (e[0] + e[2]),
+                        0.5 * (e[1] + e[3]),
+                        height as f32 + 0.005,
+                    ]],
+                    [[0.5 * (e[2] - e[0]) + m, 0.5 * (e[3] - e[1]) + m, 0.005]],
+                )
+                .with_colors([earth])
+                .with_fill_mode(rerun::FillMode::Solid),
+            )?;
+        }
+        if !t.obstacles.is_empty() {
+            rec.log_static(
+                self.path("world/surfaces/obstacles"),
+                &rerun::Boxes3D::from_centers_and_half_sizes(
+                    t.obstacles.iter().map(|o| o.center.map(|c| c as f32)),
+                    t.obstacles.iter().map(|o| f32s(&o.half_extents())),
+                )
+                .with_colors([rerun::Color::from_rgb(150, 140, 120)])
+                .with_fill_mode(rerun::FillMode::Solid),
+            )?;
+        }
+        let mut feet = (Vec::new(), Vec::new());
+        let mut skids = (Vec::new(), Vec::new(), Vec::new());
+        for part in self.params.shapes.gear.parts() {
+            match part {
+                crate::contact::GearPart::Foot(c, r) => {
+                    feet.0.push(f32s(&c));
+                    feet.1.push(r as f32);
+                }
+                crate::contact::GearPart::Skid(c, half, r) => {
+                    // A capsule runs along +z from its translation: turned a quarter about y,
+                    // along +x, from the skid's rear end.
+                    skids.0.push(f32s(&(c - nalgebra::Vector3::x() * half)));
+                    skids.1.push(2.0 * half as f32);
+                    skids.2.push(r as f32);
+                }
+            }
+        }
+        let grey = rerun::Color::from_rgb(60, 60, 60);
+        if !feet.0.is_empty() {
+            rec.log_static(
+                self.path("world/uav/gear"),
+                &rerun::Ellipsoids3D::from_centers_and_radii(feet.0, feet.1)
+                    .with_colors([grey])
+                    .with_fill_mode(rerun::FillMode::Solid),
+            )?;
+        }
+        if !skids.0.is_empty() {
+            let n = skids.0.len();
+            rec.log_static(
+                self.path("world/uav/gear"),
+                &rerun::Capsules3D::from_lengths_and_radii(skids.1, skids.2)
+                    .with_translations(skids.0)
+                    .with_rotation_axis_angles(std::iter::repeat_n(
+                        rerun::RotationAxisAngle::new(
+                            [0.0, 1.0, 0.0],
+                            rerun::Angle::from_degrees(90.0),
+                        ),
+                        n,
+                    ))
+                    .with_colors([grey]),
+            )?;
+        }
+        // The gear's legs: from the frame down to each foot or skid.
+        let legs: Vec<[[f32; 3]; 2]> = self
+            .params
+            .shapes
+            .gear
+            .parts()
+            .iter()
+            .map(|p| match *p {
+                crate::contact::GearPart::Foot(c, _) | crate::contact::GearPart::Skid(c, _, _) => {
+                    [[c.x as f32, c.y as f32, 0.0], f32s(&c)]
+                }
+            })
+            .collect();
+        rec.log_static(
+            self.path("world/uav/legs"),
+            &rerun::LineStrips3D::new(legs)
+                .with_colors([grey])
+                .with_radii([0.004]),
+        )?;
         Ok(())
     }
 
