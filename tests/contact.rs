@@ -495,3 +495,69 @@ fn validate_agrees_on_lift_off_set_down_and_the_carry() {
         }
     }
 }
+
+/// Every load shape rests with its bottom on the ground, and every gear stands the UAV at its
+/// height: a box (8 cm tall) and a cylinder (10 cm tall) load dropped 5 cm come to rest with their
+/// centres half their height up (rapier within 1 mm, the contacts' depth; the hybrid plant
+/// exactly), and the UAV on skids rests at the skids' height as on feet.
+#[test]
+fn every_shape_rests_on_its_bottom_and_every_gear_stands() {
+    use uosl::contact::{GearKind, LandingGear};
+    for shape in [
+        LoadShape::Box {
+            size: [0.1, 0.06, 0.08],
+        },
+        LoadShape::Cylinder {
+            radius: 0.05,
+            height: 0.1,
+        },
+    ] {
+        let mut p = params(3.0);
+        p.shapes.load = shape;
+        let half = shape.half_height();
+        let (s, input) = uav_alone(&p, 2.0);
+        for mut plant in plants(
+            &p,
+            s,
+            &ground(0.5, 0.3),
+            Vector3::new(0.0, 0.0, -half - 0.05),
+        ) {
+            for _ in 0..1000 {
+                plant.step(&input, 1e-3).unwrap();
+            }
+            let z = -plant.load_position().z;
+            let tol = if plant.name() == "rapier" {
+                1e-3
+            } else {
+                1e-12
+            };
+            println!(
+                "{shape:?} on {}: centre {z:.5} m up (half height {half})",
+                plant.name()
+            );
+            assert!((z - half).abs() < tol, "{}: {z}", plant.name());
+            assert_eq!(plant.contact().unwrap().state, LoadContact::Resting);
+        }
+    }
+    let mut p = params(3.0);
+    p.shapes.gear = LandingGear {
+        kind: GearKind::Skids,
+        ..LandingGear::default()
+    };
+    let gear = p.shapes.gear.height;
+    let (s, _) = uav_alone(&p, gear + 0.02);
+    let mut plant = RapierPlant::new(p.clone(), s, rope())
+        .with_contact(&ground(0.5, 0.0))
+        .with_load_at(Vector3::new(0.5, 0.0, -0.04));
+    for _ in 0..1000 {
+        plant.step(&PlantInput::default(), 1e-3).unwrap();
+    }
+    let st = plant.state();
+    println!(
+        "on skids: CoM {:.5} m up, tilt {:.4}°",
+        -st.q[2],
+        st.q[3].abs().max(st.q[4].abs()).to_degrees()
+    );
+    assert!((-st.q[2] - gear).abs() < 1e-3);
+    assert!(st.q[3].abs().max(st.q[4].abs()) < 0.5f64.to_radians());
+}
