@@ -37,6 +37,27 @@ pub struct RrdTarget<'a> {
     pub settings: RrdSettings,
 }
 
+/// Runs `run` (of `sc` on `plant`) to its end in memory: its samples and its metrics, labelled
+/// `label`, with the contact metrics of a run with contact (which listen to every step).
+pub fn run_in_memory(
+    sc: &Scenario,
+    plant: PlantKind,
+    run: &mut crate::sim::Run,
+    label: &str,
+) -> Result<(Trajectory, RunMetrics), crate::sim::SimError> {
+    let mut traj = Trajectory::default();
+    let mut contact_log = assemble::has_contact(sc, plant).then(ContactLog::default);
+    let mut recorders: Vec<&mut dyn Recorder> = vec![&mut traj];
+    if let Some(c) = contact_log.as_mut() {
+        recorders.push(c);
+    }
+    run.run(&mut Tee(recorders), &mut |_, _| {})?;
+    let mut metrics = run_metrics(&traj.samples, &sc.metrics, label, plant.name());
+    metrics.controller_model = assemble::model_record(sc);
+    metrics.contact = contact_log.map(|c| c.metrics());
+    Ok((traj, metrics))
+}
+
 /// Runs `sc` and writes `dir/trajectory.csv` and `dir/metrics.json`.
 pub fn run_to_dir(
     sc: &Scenario,

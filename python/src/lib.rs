@@ -25,7 +25,6 @@ use uosl::episode::{
 use uosl::plant::PlantKind;
 use uosl::record::columns::for_run;
 use uosl::record::rrd::{RrdFile, RrdRecorder};
-use uosl::record::Trajectory;
 use uosl::sim::Run;
 use uosl_controllers::{Command, Controller, Estimate, Reference};
 
@@ -288,13 +287,11 @@ fn simulate<'py>(
             ticks: 0,
         };
         let mut run = assemble::run_with_controller(sc, &o, Box::new(c)).map_err(assemble_error)?;
-        let mut t = Trajectory::default();
-        let result = run.run(&mut t, &mut |_, _| {});
+        let result = uosl::experiment::run_in_memory(sc, o.plant, &mut run, "python");
         if let Some(e) = error.lock().expect("not poisoned").take() {
             return Err(e);
         }
-        result.map_err(|e| SimulationError::new_err(e.to_string()))?;
-        let m = uosl::metrics::run_metrics(&t.samples, &sc.metrics, "python", o.plant.name());
+        let (t, m) = result.map_err(|e| SimulationError::new_err(e.to_string()))?;
         return columns_and_metrics(py, sc, o.plant, &t.samples, &m);
     }
     let (samples, metrics) = match out {
@@ -312,11 +309,9 @@ fn simulate<'py>(
         }
         None => {
             let mut run = assemble::run(sc, &o).map_err(assemble_error)?;
-            let mut t = Trajectory::default();
-            run.run(&mut t, &mut |_, _| {})
-                .map_err(|e| SimulationError::new_err(e.to_string()))?;
             let label = assemble::label(sc, o.controller);
-            let m = uosl::metrics::run_metrics(&t.samples, &sc.metrics, &label, o.plant.name());
+            let (t, m) = uosl::experiment::run_in_memory(sc, o.plant, &mut run, &label)
+                .map_err(|e| SimulationError::new_err(e.to_string()))?;
             (t.samples, m)
         }
     };

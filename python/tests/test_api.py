@@ -268,3 +268,19 @@ def test_downwash_runs_have_the_wake_columns_and_bad_settings_raise():
     assert r["wake_mean_z"].mean() > 3.0 and r["wake_turb_z"].std() > 0.3
     with pytest.raises(ValueError, match="downwash.length_scale"):
         uosl.load_scenario(SCENARIOS / "downwash_hover.toml", set={"downwash.length_scale": -1})
+
+
+def test_pickup_runs_report_contact_and_bad_contact_input_raises():
+    sc = uosl.load_scenario(SCENARIOS / "pickup.toml")
+    lift = {}
+    for plant in ("analytic", "rapier"):
+        r = uosl.simulate(sc, plant=plant)
+        c = r.metrics["contact"]
+        assert c["set_down_time_s"] > c["lift_off_time_s"] > 0.0
+        assert set(r.trajectory["load_contact"]) <= {0.0, 1.0, 2.0}
+        lift[plant] = c["lift_off_time_s"]
+    assert abs(lift["analytic"] - lift["rapier"]) <= 5e-3
+    with pytest.raises(uosl.ConfigError, match="ground.friction"):
+        uosl.load_scenario(SCENARIOS / "pickup.toml", set={"ground.friction": -0.1})
+    with pytest.raises(uosl.ConfigError, match="cannot land"):
+        uosl.simulate(uosl.load_scenario(SCENARIOS / "landing.toml"), plant="analytic")
