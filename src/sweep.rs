@@ -25,8 +25,7 @@ use serde::{Deserialize, Serialize};
 use crate::assemble::{self, RunOptions};
 use crate::config::{Scenario, Sweep, SweepMode, VaryKind};
 use crate::drive::ControllerKind;
-use crate::metrics::run_metrics;
-use crate::record::{write_atomic, Trajectory};
+use crate::record::write_atomic;
 
 /// One simulation of a sweep.
 #[derive(Clone, Debug, PartialEq)]
@@ -237,12 +236,10 @@ fn run_job(sweep: &Sweep, job: &Job, keep: Option<&Path>, stepping_ns: &AtomicU6
         None => assemble::run(&sc, &o)
             .map_err(anyhow::Error::from)
             .and_then(|mut run| {
-                let mut traj = Trajectory::default();
                 let t0 = std::time::Instant::now();
-                run.run(&mut traj, &mut |_, _| {})?;
+                let out = crate::experiment::run_in_memory(&sc, o.plant, &mut run, &label)?;
                 stepping_ns.fetch_add(t0.elapsed().as_nanos() as u64, Ordering::Relaxed);
-                let m = run_metrics(&traj.samples, &sc.metrics, &label, o.plant.name());
-                Ok((traj, m))
+                Ok(out)
             }),
     };
     let (traj, m) = match result {
@@ -278,6 +275,18 @@ fn run_job(sweep: &Sweep, job: &Job, keep: Option<&Path>, stepping_ns: &AtomicU6
                 format!("{}.{k}", mv.name.replace([' ', ','], "_")),
                 defined(*v),
             ));
+        }
+    }
+    // A run with contact: its events (docs/contact.md 6).
+    if let Some(c) = &m.contact {
+        for (k, v) in [
+            ("lift_off_time_s", c.lift_off_time_s),
+            ("set_down_time_s", c.set_down_time_s),
+            ("peak_lift_tension_n", c.peak_lift_tension_n),
+            ("touchdown_speed_m_s", c.touchdown_speed_m_s),
+            ("max_penetration_m", Some(c.max_penetration_m)),
+        ] {
+            metrics.push((format!("contact.{k}"), v.and_then(defined)));
         }
     }
     let (success, reason) = if max_swing > sweep.max_swing_deg {
