@@ -85,8 +85,10 @@ fn a_dropped_load_rebounds_to_e_squared_of_its_height() {
     {
         let mut bounced = false;
         let mut apex = f64::INFINITY;
+        let mut deepest: f64 = 0.0;
         for _ in 0..1500 {
             plant.step(&input, dt).unwrap();
+            deepest = deepest.max(plant.contact().unwrap().penetration);
             let z = plant.load_position().z + r;
             // Moving up: it has bounced.
             if plant.load_velocity().z < 0.0 {
@@ -101,12 +103,18 @@ fn a_dropped_load_rebounds_to_e_squared_of_its_height() {
         }
         let rise = -apex;
         let tol = if i == 0 { 0.02 * h } else { 1e-6 };
-        println!("{}: rise {rise:.5} m, e² h {:.5}", plant.name(), e * e * h);
+        println!(
+            "{}: rise {rise:.5} m, e² h {:.5}; deepest in the impact {deepest:.2e} m",
+            plant.name(),
+            e * e * h
+        );
         assert!(
             (rise - e * e * h).abs() < tol,
             "{}: rise {rise}",
             plant.name()
         );
+        // The impact at 3.1 m/s stays bounded at the 1 ms step: under 1 mm deep.
+        assert!(deepest < 1e-3, "{}: {deepest} m deep", plant.name());
     }
 }
 
