@@ -390,7 +390,12 @@ impl HybridPlant {
             }
             None => Mode::Slack(free),
         };
-        if matches!(self.mode, Mode::Slack(_)) {
+        let slack = match &self.mode {
+            Mode::Taut(..) => false,
+            Mode::Slack(_) => true,
+            Mode::Surface(o) => !o.taut,
+        };
+        if slack {
             self.slack_since.push((0.0, None));
         }
         self.tension = Vector3::zeros();
