@@ -16,7 +16,7 @@ use super::{
     set_path, BelievedModel, ClosedLoop, ControllerSwitch, DisturbanceSettings, Drive,
     OpenLoopInput, OpenLoopSegment, PlantSettings, RecordSettings, Scenario,
 };
-use crate::contact::{GearPart, LoadShape, Surface, Terrain};
+use crate::contact::{Surface, Terrain};
 use crate::drive::GroundPhaseSettings;
 use crate::drive::{
     ControllerKind, LoadPathSettings, NamedGains, PathKind, PathRow, ReferenceSegment,
@@ -647,7 +647,7 @@ fn terrain(
     let load_at = load.unwrap_or(k.load_position);
     // Nothing starts inside a surface (resting on one, within a micrometre, is fine).
     const TOUCH: f64 = 1e-6;
-    let load_box = load_half_extents(&shapes.load);
+    let load_box = shapes.load.half_extents();
     if let Some((height, _)) = terrain.ground {
         if load_at.z + half > height + TOUCH {
             return Err(c.fail(
@@ -714,15 +714,6 @@ fn terrain(
 /// Most `[[obstacles]]` of a scenario (each is a collider and a surface to search per step).
 pub(crate) const MAX_OBSTACLES: usize = 256;
 
-/// Half-extents of the load shape's axis-aligned box [m].
-fn load_half_extents(s: &LoadShape) -> Vector3<f64> {
-    match *s {
-        LoadShape::Sphere { radius } => Vector3::repeat(radius),
-        LoadShape::Box { size } => Vector3::from(size) * 0.5,
-        LoadShape::Cylinder { radius, height } => Vector3::new(radius, radius, 0.5 * height),
-    }
-}
-
 /// The UAV's touching points in the world, with their radii: the gear's parts (a skid by its
 /// two ends) and the frame box's eight corners.
 fn uav_points(
@@ -730,18 +721,13 @@ fn uav_points(
     rotation: &nalgebra::Matrix3<f64>,
     position: &Vector3<f64>,
 ) -> Vec<(&'static str, Vector3<f64>, f64)> {
-    let mut out = Vec::new();
-    for part in p.shapes.gear.parts() {
-        match part {
-            GearPart::Foot(c, r) => out.push(("landing gear", position + rotation * c, r)),
-            GearPart::Skid(c, half, r) => {
-                for s in [-1.0, 1.0] {
-                    let end = c + Vector3::x() * (s * half);
-                    out.push(("landing gear", position + rotation * end, r));
-                }
-            }
-        }
-    }
+    let mut out: Vec<_> = p
+        .shapes
+        .gear
+        .world_points(rotation, position)
+        .into_iter()
+        .map(|(at, r)| ("landing gear", at, r))
+        .collect();
     let h = crate::contact::frame_half_extents(p.arm_length, p.aero.rotor_radius);
     for sx in [-1.0, 1.0] {
         for sy in [-1.0, 1.0] {

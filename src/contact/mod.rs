@@ -129,6 +129,14 @@ impl Terrain {
         best
     }
 
+    /// The surface a body centred at `p` with half-height `half_height` rests on: its bottom on
+    /// the surface's top within [`RESTING_TOLERANCE_M`].
+    pub fn resting_on(&self, p: &Vector3<f64>, half_height: f64) -> Option<Support> {
+        let bottom = p.z + half_height;
+        self.support_below(p, bottom, RESTING_TOLERANCE_M)
+            .filter(|s| (bottom - s.height).abs() <= RESTING_TOLERANCE_M)
+    }
+
     /// The obstacle whose side a body at `p` (half-height `half_height`) overlaps, if any:
     /// inside its footprint, below its top and above its bottom.
     pub fn side_overlap(&self, p: &Vector3<f64>, half_height: f64) -> Option<usize> {
@@ -146,6 +154,15 @@ impl Terrain {
         self.ground.is_none() && self.obstacles.is_empty()
     }
 }
+
+/// Horizontal speed [m/s] below which a load on a surface counts as resting, not sliding, in a
+/// plant that does not know its friction state (rapier; the hybrid plant for a bounce within a
+/// step): rapier's friction holds a resting body to within round-off of zero velocity, far below
+/// this; a load that slides at under 1 mm/s moves less than a millimetre a second.
+pub const SLIDE_SPEED_M_S: f64 = 1e-3;
+
+/// A body's bottom within this of a surface's top rests on it [m].
+pub const RESTING_TOLERANCE_M: f64 = 1e-6;
 
 /// What the load is doing with respect to the surfaces.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]

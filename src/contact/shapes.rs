@@ -60,6 +60,15 @@ impl LoadShape {
         }
     }
 
+    /// Half-extents of the shape's axis-aligned box [m].
+    pub fn half_extents(&self) -> Vector3<f64> {
+        match *self {
+            LoadShape::Sphere { radius } => Vector3::repeat(radius),
+            LoadShape::Box { size } => Vector3::from(size) * 0.5,
+            LoadShape::Cylinder { radius, height } => Vector3::new(radius, radius, 0.5 * height),
+        }
+    }
+
     /// Largest horizontal distance of the shape from its centre [m] (its footprint's radius).
     pub fn horizontal_extent(&self) -> f64 {
         match *self {
@@ -133,6 +142,27 @@ impl LandingGear {
                 .map(|&b| GearPart::Skid(Vector3::new(0.0, b, z), x, self.radius))
                 .collect(),
         }
+    }
+
+    /// The points the gear touches with, in the world, for a UAV at `position` [m] turned by
+    /// `rotation` (body to world): each foot's centre and each skid's two ends, with their radius.
+    pub fn world_points(
+        &self,
+        rotation: &nalgebra::Matrix3<f64>,
+        position: &Vector3<f64>,
+    ) -> Vec<(Vector3<f64>, f64)> {
+        let mut out = Vec::new();
+        for part in self.parts() {
+            match part {
+                GearPart::Foot(c, r) => out.push((position + rotation * c, r)),
+                GearPart::Skid(c, half, r) => {
+                    for s in [-1.0, 1.0] {
+                        out.push((position + rotation * (c + Vector3::x() * (s * half)), r));
+                    }
+                }
+            }
+        }
+        out
     }
 
     /// Every length of the gear, named, for checks.

@@ -97,8 +97,6 @@ pub struct HybridPlant {
     terrain: Option<Terrain>,
     /// The load's contact after the last step.
     contact: ContactReport,
-    /// Every touchdown: time [s] and the load's downward speed [m/s].
-    touchdowns: Vec<(f64, f64)>,
 }
 
 impl Free {
@@ -344,7 +342,6 @@ impl HybridPlant {
             slack_since: Vec::new(),
             terrain: None,
             contact: ContactReport::default(),
-            touchdowns: Vec::new(),
         }
     }
 
@@ -376,8 +373,7 @@ impl HybridPlant {
         let support = self
             .terrain
             .as_ref()
-            .and_then(|t| t.support_below(&position, position.z + half, 1e-6))
-            .filter(|s| (position.z + half - s.height).abs() <= 1e-6);
+            .and_then(|t| t.resting_on(&position, half));
         self.mode = match support {
             Some(s) => {
                 free.load.z = s.height - half;
@@ -403,17 +399,12 @@ impl HybridPlant {
         self
     }
 
-    /// Every touchdown of the load on a surface: time [s] and downward speed [m/s].
-    pub fn touchdowns(&self) -> &[(f64, f64)] {
-        &self.touchdowns
-    }
-
     /// The contact report of the current mode, with the mean normal force of the last step [N].
     /// A load that touched a surface during the step and left it again (a bounce) counts as on
     /// it, resting or sliding by its horizontal speed, as rapier's contact over a step does.
     fn contact_now(&self, normal_force: f64) -> ContactReport {
         let (_, v) = self.load_motion();
-        let by_speed = if v.xy().norm() > crate::plant::rapier::SLIDE_SPEED_M_S {
+        let by_speed = if v.xy().norm() > crate::contact::SLIDE_SPEED_M_S {
             LoadContact::Sliding
         } else {
             LoadContact::Resting
@@ -540,12 +531,7 @@ impl HybridPlant {
         let s = self.state();
         let r = crate::model::kinematics::body_to_inertial(&s.attitude());
         let x = s.uav_position();
-        for part in p.shapes.gear.parts() {
-            let (c, radius) = match part {
-                crate::contact::GearPart::Foot(c, r) => (c, r),
-                crate::contact::GearPart::Skid(c, _, r) => (c, r),
-            };
-            let at = x + r * c;
+        for (at, radius) in p.shapes.gear.world_points(&r, &x) {
             if let Some(sup) = t.support_below(&at, f64::NEG_INFINITY, 0.0) {
                 if at.z + radius > sup.height {
                     return Err(out(format!(
@@ -659,7 +645,6 @@ impl Plant for HybridPlant {
                         Some(sup) if t < 0.0 => {
                             let f = free_of(&s, &at);
                             let (after, imp) = surface::touchdown(&p, &f, sup, half, true);
-                            self.touchdowns.push((now + tau, f.load_velocity.z));
                             ground += imp.ground;
                             self.enter(after, imp, now + tau);
                         }
@@ -689,7 +674,6 @@ impl Plant for HybridPlant {
                     let t_event = now + tau;
                     if let Some(sup) = support.filter(|_| f.distance(&p) < l) {
                         let (after, imp) = surface::touchdown(&p, &f, sup, half, false);
-                        self.touchdowns.push((t_event, f.load_velocity.z));
                         ground += imp.ground;
                         self.enter(after, imp, t_event);
                         continue;

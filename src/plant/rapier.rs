@@ -14,8 +14,6 @@ use serde::{Deserialize, Serialize};
 
 mod contact;
 
-pub use contact::SLIDE_SPEED_M_S;
-
 use super::{CableReport, EnergyBalance, Plant, PlantError, PlantInput};
 use crate::contact::{ContactReport, Terrain};
 use crate::model::kinematics::{euler_from_rotation, swing_from_direction};

@@ -393,46 +393,49 @@ fn draw_stack<DB: DrawingBackend>(
                 None => shown.push(w.clone()),
             }
         }
-        // With contact: the stretches the (first) run's load spends on a surface, shaded.
-        for (k, &(a, b)) in contact_intervals(runs).iter().enumerate() {
+        // A shaded span of the panel with its label at the top left (text colour `ink`).
+        let mut shade = |a: f64, b: f64, fill: RGBAColor, label: Option<String>, ink: RGBColor| {
             let (a, b) = (a.max(t0), b.min(t1));
             if b <= a {
-                continue;
+                return Ok(());
             }
             chart
                 .draw_series(std::iter::once(Rectangle::new(
                     [(a, y0 - pad), (b, y1 + pad)],
-                    RGBColor(170, 120, 50).mix(0.16).filled(),
+                    fill.filled(),
                 )))
                 .map_err(|e| err(&e))?;
-            if k == 0 && pi == 0 {
+            if let Some(l) = label {
                 chart
                     .draw_series(std::iter::once(Text::new(
-                        "load on a surface",
+                        l,
                         (a, y1 + pad),
-                        ("sans-serif", 11).into_font().color(&RGBColor(130, 90, 30)),
+                        ("sans-serif", 11).into_font().color(&ink),
                     )))
                     .map_err(|e| err(&e))?;
             }
+            Ok::<(), String>(())
+        };
+        // With contact: the stretches the (first) run's load spends on a surface, shaded.
+        for (k, &(a, b)) in contact_intervals(runs).iter().enumerate() {
+            let label = (k == 0 && pi == 0).then(|| "load on a surface".to_string());
+            shade(
+                a,
+                b,
+                RGBColor(170, 120, 50).mix(0.16),
+                label,
+                RGBColor(130, 90, 30),
+            )?;
         }
         for w in &shown {
-            let (a, b) = (w.t_start.max(t0), w.t_end.min(t1));
-            if b <= a {
-                continue;
-            }
-            chart
-                .draw_series(std::iter::once(Rectangle::new(
-                    [(a, y0 - pad), (b, y1 + pad)],
-                    RGBColor(120, 120, 120).mix(0.12).filled(),
-                )))
-                .map_err(|e| err(&e))?;
-            chart
-                .draw_series(std::iter::once(Text::new(
-                    w.label.clone(),
-                    (a, y1 + pad),
-                    ("sans-serif", 11).into_font().color(&RGBColor(80, 80, 80)),
-                )))
-                .map_err(|e| err(&e))?;
+            let fill = RGBColor(120, 120, 120).mix(0.12);
+            shade(
+                w.t_start,
+                w.t_end,
+                fill,
+                Some(w.label.clone()),
+                RGBColor(80, 80, 80),
+            )?;
         }
         for (ri, sig, pts) in &lines {
             let color = PALETTE[ri % PALETTE.len()];

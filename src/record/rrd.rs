@@ -780,8 +780,8 @@ impl Writer {
         let path = self.path("world/load");
         let centres = || f.iter().map(|x| x.load);
         match self.terrain.as_ref().map(|_| self.params.shapes.load) {
-            None | Some(LoadShape::Sphere { .. }) => {
-                let r = match self.terrain.as_ref().map(|_| self.params.shapes.load) {
+            shape @ (None | Some(LoadShape::Sphere { .. })) => {
+                let r = match shape {
                     Some(LoadShape::Sphere { radius }) => radius as f32,
                     _ => 0.06,
                 };

@@ -21,16 +21,11 @@ use rapier3d_f64::prelude::{
 };
 
 use crate::contact::{
-    frame_half_extents, ContactReport, GearPart, LoadContact, LoadShape, Terrain,
+    frame_half_extents, ContactReport, GearPart, LoadContact, LoadShape, Terrain, SLIDE_SPEED_M_S,
 };
 use crate::model::Params;
 
 use super::{to_glam, to_na};
-
-/// Horizontal speed [m/s] below which a load in contact counts as resting, not sliding: rapier's
-/// friction holds a resting body to within round-off of zero velocity, far below this; a load
-/// that slides at under 1 mm/s moves less than a millimetre a second.
-pub const SLIDE_SPEED_M_S: f64 = 1e-3;
 
 /// Half-extents of the ground's slab [m]: 10 km square, 1 m thick.
 pub const GROUND_SLAB_HALF_EXTENTS: [f64; 3] = [1e4, 1e4, 1.0];
@@ -166,10 +161,9 @@ impl Colliders {
     /// The load's contact before any step, from the geometry alone: resting when its shape's
     /// bottom at `load` is on a surface of `terrain` (within 1 µm), with no force known yet.
     pub fn before_any_step(&mut self, params: &Params, terrain: &Terrain, load: Vector3<f64>) {
-        let half = params.shapes.load.half_height();
         let on = terrain
-            .support_below(&load, load.z + half, 1e-6)
-            .is_some_and(|s| (load.z + half - s.height).abs() <= 1e-6);
+            .resting_on(&load, params.shapes.load.half_height())
+            .is_some();
         self.report = ContactReport {
             state: if on {
                 LoadContact::Resting
