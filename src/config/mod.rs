@@ -8,6 +8,7 @@
 //! (`crate::assemble`) turns a [`Scenario`] into a plant, a driver and an environment.
 
 mod error;
+mod form;
 mod scenario;
 mod schema;
 mod set;

@@ -94,14 +94,15 @@ impl Scenario {
         let vehicle_path = file.parent().unwrap_or(Path::new(".")).join(&spec.vehicle);
         // A vehicle file that cannot be read is the scenario's `vehicle` field's error; one
         // that is read but wrong names its own file and field.
-        let mut params = super::load_vehicle(&vehicle_path).map_err(|e| match e {
-            ConfigError::Read { .. } => ConfigError::Invalid {
-                file: file.to_path_buf(),
-                field: "vehicle".into(),
-                reason: e.to_string(),
-            },
-            other => other,
-        })?;
+        let (mut params, form) =
+            super::vehicle::load_vehicle_parts(&vehicle_path).map_err(|e| match e {
+                ConfigError::Read { .. } => ConfigError::Invalid {
+                    file: file.to_path_buf(),
+                    field: "vehicle".into(),
+                    reason: e.to_string(),
+                },
+                other => other,
+            })?;
         let c = Checker { file };
         let o = &spec.vehicle_overrides;
         if let Some(l) = o.suspension_point {
@@ -117,6 +118,30 @@ impl Scenario {
             c.positive("vehicle_overrides.cable_length", l)?;
             let (lo, hi) = super::vehicle::CABLE_RANGE;
             params.cable_length = c.within("vehicle_overrides.cable_length", l, lo, hi, "m")?;
+        }
+        if let Some(shape) = o.load_shape {
+            for (name, v) in shape.sizes() {
+                let field = format!("vehicle_overrides.load_shape.{name}");
+                c.positive(&field, v)?;
+                c.within(&field, v, 0.0, 100.0, "m")?;
+            }
+            params.shapes.load = shape;
+        }
+        // The form follows the load's mass, shape and cable as overridden.
+        if o.load_mass.is_some()
+            || o.cable_length.is_some()
+            || o.load_shape.is_some()
+            || o.load_rigid_body.is_some()
+            || o.cable.is_some()
+        {
+            params.form = form
+                .overridden(file, o.load_rigid_body, o.cable)
+                .model_form(
+                    &params.shapes.load,
+                    params.load_mass,
+                    params.cable_length,
+                    params.gravity,
+                )?;
         }
         if let Some(l) = o.suspension_point {
             let n = Vector3::from(l).norm();
@@ -163,6 +188,7 @@ impl Scenario {
                 "must be at most 1000",
             ));
         }
+        check_model_form(&c, &params, &spec.plant.rapier)?;
         let sample = c.positive("output.sample", spec.output.sample)?;
         sample_ratio(sample, dt).map_err(|e| c.fail("output.sample", e))?;
         if spec.limits.max_steps == 0 || spec.limits.max_samples == 0 {
@@ -1407,5 +1433,34 @@ fn load_path(
             "trajectory",
             "give either `file` (a CSV of t, x, y, z) or `waypoints` with `times`",
         )),
+    }
+}
+
+/// The rapier plant's segments for the vehicle's cable (docs/model_form.md 3): a cable with
+/// mass has 1 to `MAX_CABLE_SEGMENTS`, a massless one none.
+fn check_model_form(
+    c: &Checker,
+    params: &Params,
+    rapier: &crate::plant::RapierOptions,
+) -> Result<(), ConfigError> {
+    use crate::plant::rapier::MAX_CABLE_SEGMENTS;
+    let field = "plant.rapier.cable_segments";
+    match rapier.cable_segments {
+        Some(0) => Err(c.fail(
+            field,
+            "must be at least 1 (a cable with mass is one or more segments)",
+        )),
+        Some(n) if n > MAX_CABLE_SEGMENTS => Err(c.fail(
+            field,
+            format!(
+                "{n} is more than {MAX_CABLE_SEGMENTS}: each segment is a body, and the step's \
+                 cost grows with them (docs/model_form.md 3)"
+            ),
+        )),
+        Some(_) if params.form.cable.mass_per_length == 0.0 => Err(c.fail(
+            field,
+            "the cable is massless (no [load.cable] mass_per_length): it has no segments",
+        )),
+        _ => Ok(()),
     }
 }

@@ -366,6 +366,12 @@ pub(crate) struct VehicleOverrides {
     pub suspension_point: Option<[f64; 3]>,
     pub load_mass: Option<f64>,
     pub cable_length: Option<f64>,
+    /// The load's shape, in place of the vehicle's `[load.shape]`.
+    pub load_shape: Option<crate::contact::LoadShape>,
+    /// Fields of the vehicle's `[load.rigid_body]` (docs/model_form.md 1).
+    pub load_rigid_body: Option<super::form::RigidBodySpec>,
+    /// Fields of the vehicle's `[load.cable]` (docs/model_form.md 2).
+    pub cable: Option<super::form::CableSpec>,
 }
 
 /// `[initial]`, angles in degrees.

@@ -6,6 +6,7 @@ use nalgebra::Vector3;
 use serde::Deserialize;
 
 use super::error::{read_toml, Checker, ConfigError};
+use super::form::{CableSpec, FormSpec, RigidBodySpec};
 use crate::contact::{LandingGear, LoadShape, VehicleShapes};
 use crate::model::{Aero, Params};
 
@@ -18,8 +19,22 @@ pub(crate) const CABLE_RANGE: (f64, f64) = (1e-3, 1e3);
 
 /// Reads and validates a vehicle file (`assets/vehicles/*.toml`) into model parameters.
 pub fn load_vehicle(file: &Path) -> Result<Params, ConfigError> {
+    load_vehicle_parts(file).map(|(params, _)| params)
+}
+
+/// A vehicle file's parameters, and its `[load.rigid_body]` and `[load.cable]` as written, for
+/// a scenario whose overrides change them (`Params::form` is already the file's own).
+pub(crate) fn load_vehicle_parts(file: &Path) -> Result<(Params, FormSpec<'_>), ConfigError> {
     let v: VehicleFile = read_toml(file)?;
-    v.to_params(file)
+    let mut params = v.to_params(file)?;
+    let form = FormSpec::of_vehicle(file, v.load.rigid_body, v.load.cable);
+    params.form = form.model_form(
+        &params.shapes.load,
+        params.load_mass,
+        params.cable_length,
+        params.gravity,
+    )?;
+    Ok((params, form))
 }
 
 /// A vehicle file as written.
@@ -77,9 +92,13 @@ struct LoadSpec {
     /// Isotropic inertia of the load body in the rapier plant [kg·m²] (point mass: tiny).
     #[serde(default = "default_load_inertia")]
     pub inertia: f64,
-    /// Collision shape (docs/contact.md 1).
+    /// Collision shape (docs/contact.md 1), and the rigid load's shape.
     #[serde(default)]
     pub shape: LoadShape,
+    /// The load as a rigid body (docs/model_form.md 1); absent: the paper's point mass.
+    pub rigid_body: Option<RigidBodySpec>,
+    /// The cable's mass and stretch (docs/model_form.md 2); absent: the paper's cable.
+    pub cable: Option<CableSpec>,
 }
 
 fn default_load_inertia() -> f64 {
@@ -192,6 +211,7 @@ impl VehicleFile {
         let shapes = self.shapes(&c)?;
         Ok(Params {
             shapes,
+            form: Default::default(),
             gravity: self.gravity,
             uav_mass: self.uav.mass,
             uav_inertia: Vector3::from(self.uav.inertia),

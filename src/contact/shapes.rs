@@ -69,6 +69,42 @@ impl LoadShape {
         }
     }
 
+    /// Principal inertia of the solid shape of uniform density and mass `mass` [kg] about its
+    /// centre [kg·m²]: a ball `2/5 m r²`; a box `m (b² + c²)/12` about each edge direction; a
+    /// cylinder `m r²/2` about its axis (z) and `m (3r² + h²)/12` across it.
+    pub fn solid_inertia(&self, mass: f64) -> Vector3<f64> {
+        match *self {
+            LoadShape::Sphere { radius } => Vector3::repeat(0.4 * mass * radius * radius),
+            LoadShape::Box { size: [a, b, c] } => {
+                Vector3::new(b * b + c * c, a * a + c * c, a * a + b * b) * (mass / 12.0)
+            }
+            LoadShape::Cylinder { radius, height } => {
+                let across = mass * (3.0 * radius * radius + height * height) / 12.0;
+                Vector3::new(across, across, 0.5 * mass * radius * radius)
+            }
+        }
+    }
+
+    /// Distance of `point` (in the shape's frame, from its centre) [m] from the shape's
+    /// surface: 0 on it, positive outside, negative inside.
+    pub fn surface_distance(&self, point: &Vector3<f64>) -> f64 {
+        // The signed distance of a box of half-extents `h` (exact outside and inside).
+        let boxed = |p: Vector3<f64>, h: Vector3<f64>| {
+            let q = p.abs() - h;
+            q.map(|x| x.max(0.0)).norm() + q.max().min(0.0)
+        };
+        match *self {
+            LoadShape::Sphere { radius } => point.norm() - radius,
+            LoadShape::Box { size } => boxed(*point, Vector3::from(size) * 0.5),
+            LoadShape::Cylinder { radius, height } => {
+                let radial = point.xy().norm() - radius;
+                let axial = point.z.abs() - 0.5 * height;
+                let q = nalgebra::Vector2::new(radial, axial);
+                q.map(|x| x.max(0.0)).norm() + q.max().min(0.0)
+            }
+        }
+    }
+
     /// Largest horizontal distance of the shape from its centre [m] (its footprint's radius).
     pub fn horizontal_extent(&self) -> f64 {
         match *self {

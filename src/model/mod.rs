@@ -5,6 +5,7 @@
 
 pub mod dynamics;
 mod fast;
+pub mod form;
 pub mod kinematics;
 pub mod lanes;
 pub mod params;
@@ -17,6 +18,7 @@ pub use dynamics::{
 };
 pub(crate) use fast::pack;
 pub use fast::{accelerations, Forces, LoadMotion, ModelAt};
+pub use form::{CableProperties, ModelForm, RigidLoad};
 pub use kinematics::Kinematics;
 pub use params::{Aero, Params};
 pub use state::{State, Vector8};

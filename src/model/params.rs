@@ -4,6 +4,7 @@
 use nalgebra::Vector3;
 use uosl_controllers::{Mixer, VehicleModel};
 
+use super::form::ModelForm;
 use crate::contact::VehicleShapes;
 
 /// Everything the model and the plants need to know about the vehicle and its load.
@@ -34,6 +35,9 @@ pub struct Params {
     /// What of the vehicle can touch the ground and the obstacles (not part of the paper's
     /// model; docs/contact.md 1).
     pub shapes: VehicleShapes,
+    /// The load as a rigid body and the cable's mass and stretch, beyond the paper's model
+    /// (docs/model_form.md); the default is the paper's point load on an ideal cable.
+    pub form: ModelForm,
 }
 
 /// Aerodynamic constants (vehicle file `[aero]`; docs/parameters.md 5.4).
@@ -67,8 +71,20 @@ impl Params {
         Mixer::new(self.arm_length, self.torque_ratio)
     }
 
-    /// The vehicle as a controller knows it (here: exactly, no model error).
+    /// The vehicle as a controller knows it: the paper's model of it ([`Self::paper_model`];
+    /// for the paper's hardware, exactly the vehicle).
     pub fn controller_model(&self) -> VehicleModel {
+        let paper;
+        let this = if self.form.is_paper() {
+            self
+        } else {
+            paper = self.paper_model();
+            &paper
+        };
+        this.vehicle_model()
+    }
+
+    fn vehicle_model(&self) -> VehicleModel {
         VehicleModel {
             gravity: self.gravity,
             uav_mass: self.uav_mass,

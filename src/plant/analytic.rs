@@ -440,6 +440,7 @@ mod tests {
             suspension_point: Vector3::new(-0.12, 0.0, -0.05),
             aero: crate::model::Aero::default(),
             shapes: Default::default(),
+            form: Default::default(),
         };
         let hover = (p.uav_mass + p.load_mass) * p.gravity / 4.0;
         let mut alone: Vec<AnalyticPlant> = (0..3)

@@ -13,6 +13,7 @@ use rapier3d_f64::prelude::{
 use serde::{Deserialize, Serialize};
 
 mod contact;
+mod form;
 
 use super::{CableReport, EnergyBalance, Plant, PlantError, PlantInput};
 use crate::contact::{ContactReport, Terrain};
@@ -70,7 +71,16 @@ pub struct RapierOptions {
     /// constraints with the world inertia at the start of each engine step, an error of first
     /// order in the engine step that substeps do not remove; this does.
     pub engine_steps: usize,
+    /// Segments of a cable with mass (docs/model_form.md 3): `None` takes
+    /// [`DEFAULT_CABLE_SEGMENTS`]; a massless cable has none.
+    pub cable_segments: Option<usize>,
 }
+
+/// Segments of a cable with mass when the scenario does not say.
+pub const DEFAULT_CABLE_SEGMENTS: usize = 8;
+/// Most segments of a cable: the step's cost grows linearly with them (docs/model_form.md 3
+/// has the measured µs per step), and the recorded trajectory has three columns for each.
+pub const MAX_CABLE_SEGMENTS: usize = 64;
 
 impl Default for RapierOptions {
     fn default() -> Self {
@@ -83,6 +93,7 @@ impl Default for RapierOptions {
             staggered_velocities: true,
             midpoint_inertia: false,
             engine_steps: 1,
+            cable_segments: None,
         }
     }
 }
@@ -129,6 +140,9 @@ pub struct RapierPlant {
     in_step: Option<StepInProgress>,
     /// The colliders, when the plant has contact ([`RapierPlant::with_contact`]).
     colliders: Option<contact::Colliders>,
+    /// The rigid load's and the cable's bodies and joints beyond the paper's model
+    /// (docs/model_form.md 3), when the vehicle has them.
+    form: Option<form::FormBodies>,
 }
 
 /// What builds a rapier world of this plant, and whether it may step in a shared world.
@@ -213,23 +227,33 @@ struct BuiltWorld {
     cable: ImpulseJointHandle,
     /// The cable's anchor on the load, in the load's frame [m].
     load_anchor: Vector3<f64>,
+    /// The load and cable beyond the paper's, when the vehicle has them.
+    form: Option<form::FormBodies>,
 }
 
 /// Builds the world at `initial` (NED gravity, no colliders, nothing can sleep).
 fn build_world(params: &Params, initial: &State, options: &RapierOptions) -> BuiltWorld {
     let mut world = empty_world(params, options);
+    let (vehicle, form) = if params.form.is_paper() {
+        (insert_vehicle(&mut world, params, initial, options), None)
+    } else {
+        let segments = options.cable_segments.unwrap_or(DEFAULT_CABLE_SEGMENTS);
+        let (v, f) = form::insert(&mut world, params, initial, segments);
+        (v, Some(f))
+    };
     let Vehicle {
         uav,
         load,
         cable,
         load_anchor,
-    } = insert_vehicle(&mut world, params, initial, options);
+    } = vehicle;
     BuiltWorld {
         world,
         uav,
         load,
         cable,
         load_anchor,
+        form,
     }
 }
 
@@ -253,15 +277,9 @@ struct Vehicle {
     load_anchor: Vector3<f64>,
 }
 
-/// Adds the UAV, the load and the cable at `initial` to `world` (nothing can sleep).
-fn insert_vehicle(
-    world: &mut PhysicsWorld,
-    params: &Params,
-    initial: &State,
-    options: &RapierOptions,
-) -> Vehicle {
-    let k = Kinematics::new(params, initial);
-    let uav_body = RigidBodyBuilder::dynamic()
+/// The UAV's body at `initial` (`k` its kinematics): its mass and inertia, nothing can sleep.
+fn uav_body(params: &Params, initial: &State, k: &Kinematics) -> RigidBody {
+    let mut uav_body = RigidBodyBuilder::dynamic()
         .translation(to_glam(&initial.uav_position()))
         .linvel(to_glam(&initial.uav_velocity()))
         .angvel(to_glam(&(k.rotation * k.body_rate)))
@@ -274,8 +292,19 @@ fn insert_vehicle(
         .linear_damping(0.0)
         .angular_damping(0.0)
         .build();
-    let mut uav_body = uav_body;
     uav_body.set_rotation(rotation_to_quat(&k.rotation), true);
+    uav_body
+}
+
+/// Adds the UAV, the load and the cable at `initial` to `world` (nothing can sleep).
+fn insert_vehicle(
+    world: &mut PhysicsWorld,
+    params: &Params,
+    initial: &State,
+    options: &RapierOptions,
+) -> Vehicle {
+    let k = Kinematics::new(params, initial);
+    let uav_body = uav_body(params, initial, &k);
 
     // The load swings about the hook: its angular velocity is the cable's, n × ṅ.
     let n = k.cable_direction;
@@ -555,6 +584,7 @@ impl RapierPlant {
             load,
             cable,
             load_anchor,
+            form,
         } = build_world(&params, &initial, &options);
 
         // No step has happened yet: take the tension at t = 0 from the model at zero input.
@@ -568,7 +598,7 @@ impl RapierPlant {
         let engine = EngineUse {
             warmstart_joints: world.integration_parameters.warmstart_joints,
             per_thread: false,
-            plain: true,
+            plain: form.is_none(),
             primed: false,
             key: engine_key(&params, &options, &load_anchor),
             initial,
@@ -595,6 +625,7 @@ impl RapierPlant {
             held: None,
             in_step: None,
             colliders: None,
+            form,
         };
         plant.reported = plant.read_state();
         plant
@@ -903,6 +934,13 @@ impl RapierPlant {
             Self::set_user_wrench(&mut world.bodies, uav, force, torque);
             Self::set_user_wrench(&mut world.bodies, load, f_load, DVec3::ZERO);
         }
+        if self.form.is_some() {
+            let hook = self.hook().0;
+            let load = self.load;
+            if let Some(f) = self.form.as_mut() {
+                f.before_engine_step(&mut self.world, &hook, load);
+            }
+        }
         (force, torque)
     }
 
@@ -928,16 +966,67 @@ impl RapierPlant {
     fn stagger_initial_velocities(&mut self, input: &PlantInput, dt: f64) {
         let v0 = self.raw_velocities();
         let poses = (*self.uav_body().position(), *self.load_body().position());
+        // The beads of a cable with mass, likewise: their poses and velocities.
+        let beads: Vec<(RigidBodyHandle, Pose, DVec3)> = self
+            .form
+            .iter()
+            .flat_map(|f| f.beads.iter())
+            .map(|&b| {
+                let body = &self.world.bodies[b];
+                (b, *body.position(), body.linvel())
+            })
+            .collect();
         self.apply_forces(input, dt, v0.uav_ang);
         self.engine_step();
         let v1 = self.raw_velocities();
         let (uav, load) = (self.uav, self.load);
+        let k = 0.5 * self.substep(dt) / dt;
         let world = self.own_world();
         world.bodies[uav].set_position(poses.0, true);
         world.bodies[load].set_position(poses.1, true);
-        let k = 0.5 * self.substep(dt) / dt;
+        for (b, pose, v) in beads {
+            let body = &mut world.bodies[b];
+            let v1 = body.linvel();
+            body.set_position(pose, true);
+            body.set_linvel(v - (v1 - v) * k, true);
+        }
         let shifted = v0.map2(&v1, |a, b| a - (b - a) * k);
         self.set_raw_velocities(&shifted);
+    }
+
+    /// The beads' velocities at the current time [m/s] (staggered like the bodies', see
+    /// [`Self::velocities`]); empty without beads.
+    fn bead_velocities(&self) -> Vec<Vector3<f64>> {
+        let Some(f) = &self.form else {
+            return Vec::new();
+        };
+        let k = match (self.options.staggered_velocities, self.previous) {
+            (true, Some((_, dt))) => 0.5 * self.substep(dt) / dt,
+            _ => 0.0,
+        };
+        f.beads
+            .iter()
+            .zip(&f.previous_raw)
+            .map(|(&b, &p)| {
+                let u = self.world.bodies[b].linvel();
+                to_na(u + (u - p) * k)
+            })
+            .collect()
+    }
+
+    /// Holds the UAV still where it is (a fixed body: the rotors and the cable cannot move
+    /// it), for the closed forms of a load and cable hanging from a fixed hook
+    /// (docs/model_form.md 5), as the roll bench holds the UAV but for all six freedoms.
+    pub fn with_uav_held(mut self) -> Self {
+        let uav = self.uav;
+        self.engine.plain = false;
+        let world = self.own_world();
+        let body = &mut world.bodies[uav];
+        body.set_linvel(DVec3::ZERO, true);
+        body.set_angvel(DVec3::ZERO, true);
+        body.set_body_type(rapier3d_f64::prelude::RigidBodyType::Fixed, true);
+        self.reported = self.read_state();
+        self
     }
 
     /// The state in the model's coordinates, read from the bodies: ZYX Euler angles from the
@@ -1145,7 +1234,15 @@ impl RapierPlant {
             if let Some(f) = contact_force {
                 impulse -= f * h;
             }
-            let towards_hook = self.hook().0 - to_na(self.load_body().translation());
+            // Towards the cable's last node but one (the hook, or the last bead) from where
+            // it is tied (the load's centre, or its attachment).
+            let towards_hook = match &self.form {
+                None => self.hook().0 - to_na(self.load_body().translation()),
+                Some(f) => {
+                    let nodes = f.nodes(&self.world, self.load, &self.hook().0);
+                    nodes[nodes.len() - 2] - nodes[nodes.len() - 1]
+                }
+            };
             self.rope_pull =
                 impulse.dot(&towards_hook) / (towards_hook.norm().max(f64::MIN_POSITIVE) * h);
         }
@@ -1243,6 +1340,17 @@ impl Plant for RapierPlant {
         if self.options.cable != CableKind::Rope {
             return None;
         }
+        if let Some(f) = &self.form {
+            // The distance of the load's centre from the hook, and the last link's pull.
+            let distance = (self.load_position() - self.hook().0).norm();
+            let taut = if self.steps == 0 {
+                true
+            } else {
+                self.rope_pull > ROPE_TAUT_PULL * self.params.load_mass * self.params.gravity
+            };
+            let _ = f;
+            return Some(CableReport { taut, distance });
+        }
         // From the bodies, not the joint: the distance of the load's centre from the hook, and
         // the rope's pull on the load over the last engine step. Before any step there is no
         // pull to measure: a rope at its length then counts as taut.
@@ -1269,8 +1377,22 @@ impl Plant for RapierPlant {
             + m_load
                 * (0.5 * p.load_mass * to_na(vel.load_lin).norm_squared()
                     + 0.5 * p.load_inertia * wp.norm_squared());
-        let potential = -p.gravity
+        let mut potential = -p.gravity
             * (p.uav_mass * uav.translation().z + m_load * p.load_mass * load.translation().z);
+        let mut kinetic = kinetic;
+        if let Some(f) = &self.form {
+            // The load's own rotation with its full inertia (in its frame), the beads, and
+            // the springs (docs/model_form.md 3).
+            let r_load = quat_to_rotation(load.rotation());
+            let wb = r_load.transpose() * wp;
+            kinetic += 0.5 * wb.dot(&f.load_inertia.component_mul(&wb))
+                - 0.5 * p.load_inertia * wp.norm_squared();
+            for (&b, v) in f.beads.iter().zip(self.bead_velocities()) {
+                kinetic += 0.5 * f.bead_mass * v.norm_squared();
+                potential -= p.gravity * f.bead_mass * self.world.bodies[b].translation().z;
+            }
+            potential += f.spring_energy(&f.nodes(&self.world, self.load, &self.hook().0));
+        }
         EnergyBalance {
             energy: Energy { kinetic, potential },
             input_work: self.input_work,
