@@ -183,3 +183,179 @@ fn explore_chain() {
         );
     }
 }
+
+/// Frequency [rad/s] and damping ratio of a decaying oscillation `x(t)` about `end`: upward
+/// crossings for the period, the ratio of successive peaks for the logarithmic decrement.
+fn frequency_and_damping(t: &[f64], x: &[f64], end: f64) -> (f64, f64) {
+    let c = crossings(t, x, end);
+    let period = (c[c.len() - 1] - c[0]) / (c.len() - 1) as f64;
+    // Peaks: the largest excursion between successive upward crossings.
+    let peaks: Vec<f64> = c
+        .windows(2)
+        .map(|w| {
+            t.iter()
+                .zip(x)
+                .filter(|(ti, _)| **ti >= w[0] && **ti < w[1])
+                .map(|(_, xi)| (xi - end).abs())
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    let n = peaks.len() - 1;
+    let decrement = (peaks[0] / peaks[n]).ln() / n as f64;
+    let zeta = decrement / (4.0 * std::f64::consts::PI.powi(2) + decrement * decrement).sqrt();
+    (
+        2.0 * std::f64::consts::PI / period / (1.0 - zeta * zeta).sqrt(),
+        zeta,
+    )
+}
+
+#[test]
+fn explore_bounce() {
+    use uosl::plant::HybridPlant;
+    let mut p = common::paper_params();
+    p.suspension_point = Vector3::new(0.0, 0.0, 0.05);
+    let k = 400.0;
+    let mu_red = p.load_mass * p.uav_mass / (p.load_mass + p.uav_mass);
+    for (held, zeta) in [(true, 0.0), (true, 0.05), (false, 0.0), (false, 0.05)] {
+        let m = if held { p.load_mass } else { mu_red };
+        let c = 2.0 * zeta * (k * m).sqrt();
+        p.form.cable = CableProperties {
+            mass_per_length: 0.0,
+            stiffness: Some(k),
+            damping: c,
+        };
+        let omega = (k / m).sqrt();
+        let thrust = p.total_mass() * p.gravity / 4.0;
+        let input = PlantInput {
+            rotor_thrusts: [thrust; 4],
+            external: uosl::model::ExternalWrench {
+                load_force: Vector3::new(0.0, 0.0, 0.1),
+                ..Default::default()
+            },
+        };
+        let mut plants: Vec<Box<dyn Plant>> = vec![];
+        let r = RapierPlant::new(p.clone(), hanging(0.0), rope());
+        plants.push(Box::new(if held { r.with_uav_held() } else { r }));
+        if !held {
+            plants.push(Box::new(HybridPlant::new(p.clone(), hanging(0.0))));
+        }
+        for plant in plants.iter_mut() {
+            let (mut t, mut x) = (vec![], vec![]);
+            let dt = 1e-3;
+            for i in 0..3000 {
+                plant.step(&input, dt).unwrap();
+                t.push((i + 1) as f64 * dt);
+                x.push(plant.cable().unwrap().distance - p.cable_length);
+            }
+            let force = 0.1;
+            let end = if held {
+                (p.load_mass * p.gravity + force) / k
+            } else {
+                (p.load_mass * p.gravity + force * p.uav_mass / p.total_mass()) / k
+            };
+            let keep = 1000;
+            let (t, x) = (&t[..keep], &x[..keep]);
+            let (w, z) = frequency_and_damping(t, x, end);
+            println!(
+                "{} held {held} zeta {zeta}: omega {omega:.5} measured {w:.5} zeta {z:.5}",
+                plant.name()
+            );
+        }
+    }
+}
+
+#[test]
+fn explore_balances() {
+    let mut p = common::paper_params();
+    p.shapes.load = LoadShape::Box {
+        size: [0.1, 0.06, 0.08],
+    };
+    p.form.rigid_load = Some(RigidLoad {
+        inertia: p.shapes.load.solid_inertia(p.load_mass),
+        attachment: Vector3::new(0.02, 0.0, -0.04),
+    });
+    for (mu, k) in [
+        (0.0, None),
+        (0.05, None),
+        (0.05, Some(800.0)),
+        (0.0, Some(800.0)),
+    ] {
+        p.form.cable = CableProperties {
+            mass_per_length: mu,
+            stiffness: k,
+            damping: 0.0,
+        };
+        let mut s = hanging(0.5);
+        s.qdot[7] = 1.0;
+        s.qdot[3] = 0.5;
+        s.qdot[0] = 1.0;
+        let opts = RapierOptions {
+            cable_segments: if mu > 0.0 { Some(8) } else { None },
+            ..rope()
+        };
+        let mut plant = RapierPlant::new(p.clone(), s, opts);
+        let input = PlantInput::default();
+        let p0 = plant.linear_momentum();
+        let e0 = plant.energy_balance().energy;
+        let mass = p.total_mass() + mu * p.cable_length;
+        let dt = 1e-3;
+        let mut worst: f64 = 0.0;
+        for i in 0..1000 {
+            plant.step(&input, dt).unwrap();
+            let t = (i + 1) as f64 * dt;
+            let dp = plant.linear_momentum() - p0 - Vector3::z() * (mass * p.gravity * t);
+            worst = worst.max(dp.norm());
+        }
+        let e1 = plant.energy_balance().energy;
+        println!(
+            "mu {mu} k {k:?}: momentum error {worst:.3e}; energy {:.6} -> {:.6} ({:.3e})",
+            e0.kinetic + e0.potential,
+            e1.kinetic + e1.potential,
+            (e1.kinetic + e1.potential - e0.kinetic - e0.potential) / e0.kinetic
+        );
+    }
+}
+
+#[test]
+fn explore_convergence() {
+    let mut p = common::paper_params();
+    let s = hanging(0.35);
+    let (_, input) = uosl::plant::trimmed_hover(&p, 5.0);
+    let run = |p: &Params, n: Option<usize>| {
+        let sub: usize = std::env::var("SUB")
+            .map(|v| v.parse().unwrap())
+            .unwrap_or(4);
+        let pgs: usize = std::env::var("PGS")
+            .map(|v| v.parse().unwrap())
+            .unwrap_or(1);
+        let mut plant = RapierPlant::new(
+            p.clone(),
+            s,
+            RapierOptions {
+                cable_segments: n,
+                substeps: sub,
+                pgs_iterations: pgs,
+                ..rope()
+            },
+        );
+        let mut out = vec![];
+        for _ in 0..1000 {
+            if plant.step(&input, 1e-3).is_err() {
+                break;
+            }
+            out.push(plant.load_position());
+        }
+        out
+    };
+    let massless = run(&p, None);
+    for ratio in [1e-1, 1e-2, 1e-3, 1e-4] {
+        p.form.cable.mass_per_length = ratio * p.load_mass / p.cable_length;
+        let m = run(&p, Some(8));
+        let d = m
+            .iter()
+            .zip(&massless)
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, f64::max);
+        println!("ratio {ratio:e}: max load position difference {d:.3e} m");
+    }
+}

@@ -18,6 +18,7 @@
 //! In slack the reported swing angles are the direction of hook → load and their rates the
 //! direction's, and [`Plant::cable`] gives the mode and the distance.
 
+mod elastic;
 mod surface;
 
 pub use surface::{OnSurface, BOUNCE_MIN_SPEED_M_S};
@@ -69,6 +70,8 @@ enum Mode {
     Slack(Free),
     /// The load on a surface (`surface`), the cable taut or slack.
     Surface(OnSurface),
+    /// Free bodies on an elastic cable (`elastic`; docs/model_form.md 2).
+    Elastic(Free),
 }
 
 /// One finished jerk: when, the impulse and the energy it took.
@@ -331,9 +334,17 @@ impl HybridPlant {
     /// A plant at `initial`, taut (a cable that pushes at t = 0 goes slack in the first step).
     pub fn new(params: Params, initial: State) -> Self {
         let here = ModelAt::new(&params, &initial);
+        let mode = if params.form.cable.stiffness.is_some() {
+            // An elastic cable starts at its static stretch along the swing direction.
+            let f = free_of(&initial, &here);
+            let length = params.cable_length + params.static_stretch();
+            Mode::Elastic(elastic::at_length(&params, &f, length))
+        } else {
+            Mode::Taut(initial, here)
+        };
         Self {
             params,
-            mode: Mode::Taut(initial, here),
+            mode,
             input_work: 0.0,
             tension: Vector3::zeros(),
             time: 0.0,
@@ -364,7 +375,7 @@ impl HybridPlant {
         let p = &self.params;
         let mut free = match &self.mode {
             Mode::Taut(s, at) => free_of(s, at),
-            Mode::Slack(f) => *f,
+            Mode::Slack(f) | Mode::Elastic(f) => *f,
             Mode::Surface(o) => o.free,
         };
         free.load = position;
@@ -387,7 +398,7 @@ impl HybridPlant {
             None => Mode::Slack(free),
         };
         let slack = match &self.mode {
-            Mode::Taut(..) => false,
+            Mode::Taut(..) | Mode::Elastic(_) => false,
             Mode::Slack(_) => true,
             Mode::Surface(o) => !o.taut,
         };
@@ -438,8 +449,8 @@ impl HybridPlant {
                 energy_lost,
             });
         }
-        let was_slack =
-            matches!(self.mode, Mode::Slack(_)) || matches!(self.mode, Mode::Surface(o) if !o.taut);
+        let was_slack = matches!(self.mode, Mode::Slack(_) | Mode::Elastic(_))
+            || matches!(self.mode, Mode::Surface(o) if !o.taut);
         let now_slack = match &after {
             After::Surface(o) => !o.taut,
             After::Slack(_) => true,
@@ -559,7 +570,7 @@ impl HybridPlant {
     fn load_motion(&self) -> (Vector3<f64>, Vector3<f64>) {
         match &self.mode {
             Mode::Taut(_, at) => (at.load_position(), at.load_velocity()),
-            Mode::Slack(f) => (f.load, f.load_velocity),
+            Mode::Slack(f) | Mode::Elastic(f) => (f.load, f.load_velocity),
             Mode::Surface(o) => (o.free.load, o.free.load_velocity),
         }
     }
@@ -573,7 +584,7 @@ impl Plant for HybridPlant {
     fn state(&self) -> State {
         match &self.mode {
             Mode::Taut(s, _) => *s,
-            Mode::Slack(f) => f.reported(&self.params),
+            Mode::Slack(f) | Mode::Elastic(f) => f.reported(&self.params),
             Mode::Surface(o) => o.free.reported(&self.params),
         }
     }
@@ -694,6 +705,12 @@ impl Plant for HybridPlant {
                         None => self.mode = Mode::Slack(f),
                     }
                 }
+                Mode::Elastic(f0) => {
+                    let (f1, w) = elastic::step(&p, &f0, input, left);
+                    self.input_work += w;
+                    self.mode = Mode::Elastic(f1);
+                    left = 0.0;
+                }
                 Mode::Surface(mut o0) => {
                     // A slide's direction is its velocity's at the start of each stretch.
                     let vh = Vector3::new(o0.free.load_velocity.x, o0.free.load_velocity.y, 0.0);
@@ -784,6 +801,11 @@ impl Plant for HybridPlant {
             Mode::Taut(s, _) => model::energy(&self.params, &Kinematics::new(&self.params, s), s),
             Mode::Slack(f) => f.energy(&self.params),
             Mode::Surface(o) => o.free.energy(&self.params),
+            Mode::Elastic(f) => {
+                let mut e = f.energy(&self.params);
+                e.potential += elastic::spring_energy(&self.params, f);
+                e
+            }
         };
         EnergyBalance {
             energy,
@@ -804,6 +826,10 @@ impl Plant for HybridPlant {
             Mode::Surface(o) => CableReport {
                 taut: o.taut,
                 distance: o.free.distance(&self.params),
+            },
+            Mode::Elastic(f) => CableReport {
+                taut: elastic::stretch(&self.params, f).0 > 0.0,
+                distance: f.distance(&self.params),
             },
         })
     }

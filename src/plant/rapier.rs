@@ -879,7 +879,7 @@ impl RapierPlant {
     /// `a h/2`, with `a` the mean acceleration of the last step (see `staggered_velocities`).
     fn velocities(&self) -> BodyVelocities {
         let raw = self.raw_velocities();
-        match (self.options.staggered_velocities, self.previous) {
+        match (self.staggered(), self.previous) {
             (true, Some((prev, dt))) => {
                 let k = 0.5 * self.substep(dt) / dt;
                 raw.map2(&prev, |u, p| u + (u - p) * k)
@@ -994,13 +994,19 @@ impl RapierPlant {
         self.set_raw_velocities(&shifted);
     }
 
+    /// Whether the velocities are staggered (`RapierOptions::staggered_velocities`): not in a
+    /// multibody, whose bodies move in its joint coordinates, which the stagger does not reach.
+    fn staggered(&self) -> bool {
+        self.options.staggered_velocities && !self.form.as_ref().is_some_and(|f| f.multibody)
+    }
+
     /// The beads' velocities at the current time [m/s] (staggered like the bodies', see
     /// [`Self::velocities`]); empty without beads.
     fn bead_velocities(&self) -> Vec<Vector3<f64>> {
         let Some(f) = &self.form else {
             return Vec::new();
         };
-        let k = match (self.options.staggered_velocities, self.previous) {
+        let k = match (self.staggered(), self.previous) {
             (true, Some((_, dt))) => 0.5 * self.substep(dt) / dt,
             _ => 0.0,
         };
@@ -1012,6 +1018,28 @@ impl RapierPlant {
                 to_na(u + (u - p) * k)
             })
             .collect()
+    }
+
+    /// The total linear momentum of the bodies [kg·m/s]: UAV, load and the cable's beads (a
+    /// check of the joints, which only exchange momentum between the bodies).
+    pub fn linear_momentum(&self) -> Vector3<f64> {
+        let v = self.velocities();
+        let mut p =
+            to_na(v.uav_lin) * self.params.uav_mass + to_na(v.load_lin) * self.params.load_mass;
+        if let Some(f) = &self.form {
+            p += self.bead_velocities().iter().sum::<Vector3<f64>>() * f.bead_mass;
+        }
+        p
+    }
+
+    /// The cable's nodes [m], NED: the hook, each bead of a cable with mass, and the point
+    /// where the cable is tied to the load (its centre for a point load).
+    pub fn cable_nodes(&self) -> Vec<Vector3<f64>> {
+        let hook = self.hook().0;
+        match &self.form {
+            Some(f) => f.nodes(&self.world, self.load, &hook),
+            None => vec![hook, self.load_position()],
+        }
     }
 
     /// Holds the UAV still where it is (a fixed body: the rotors and the cable cannot move
@@ -1160,7 +1188,7 @@ impl RapierPlant {
         if self.attach_at.is_some_and(|t| self.time >= t - 1e-9) {
             self.attach_load();
         }
-        if self.steps == 0 && self.options.staggered_velocities {
+        if self.steps == 0 && self.staggered() {
             self.stagger_initial_velocities(input, h);
         }
         let load_force = to_glam(&input.external.load_force);

@@ -19,10 +19,10 @@
 //!   initial state, whose load is at the hook-to-centre-of-mass distance of a static hover.
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
-use rapier3d_f64::math::Vector as DVec3;
+use rapier3d_f64::math::{Pose, Vector as DVec3};
 use rapier3d_f64::prelude::{
     GenericJointBuilder, ImpulseJointHandle, JointAxesMask, JointAxis, MassProperties, MotorModel,
-    PhysicsWorld, RigidBodyBuilder, RigidBodyHandle, RopeJointBuilder,
+    PhysicsWorld, RigidBodyBuilder, RigidBodyHandle, RopeJointBuilder, SphericalJointBuilder,
 };
 
 use super::{rotation_to_quat, to_glam, to_na, Vehicle};
@@ -55,6 +55,9 @@ pub(crate) struct FormBodies {
     /// The beads' raw (engine) velocities before the last engine step, for the staggered
     /// velocities (`RapierOptions::staggered_velocities`).
     pub previous_raw: Vec<DVec3>,
+    /// The cable is a multibody of rods (an inextensible cable with mass): its bodies move in
+    /// the multibody's joint coordinates.
+    pub multibody: bool,
 }
 
 /// The links' rest lengths of a cable of `length` in `n` segments (module docs).
@@ -92,6 +95,9 @@ pub(super) fn insert(
     } else {
         0
     };
+    if beads_n > 0 && form.cable.stiffness.is_none() {
+        return insert_rods(world, params, &k, initial, beads_n, uav);
+    }
     let rest = link_lengths(params.cable_length, beads_n);
     let bead_mass = if beads_n > 0 {
         form.cable.mass(params.cable_length) / beads_n as f64
@@ -140,38 +146,9 @@ pub(super) fn insert(
     }
     distance += rest[beads_n] + stretch[beads_n];
 
-    // The load: tied at `attachment`, its centre of mass beyond it along the cable.
-    let (attachment, load_inertia, rotation) = match &form.rigid_load {
-        Some(r) => {
-            // Turn the body so that attachment → centre of mass points along the cable.
-            let down = -r.attachment.normalize();
-            let rot = Rotation3::rotation_between(&down, &n).unwrap_or_else(|| {
-                Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
-            });
-            (r.attachment, r.inertia, rot.into_inner())
-        }
-        None => (
-            Vector3::zeros(),
-            Vector3::repeat(params.load_inertia),
-            Matrix3::identity(),
-        ),
-    };
-    let (centre, centre_vel) = along(distance + attachment.norm());
-    let mut load_body = RigidBodyBuilder::dynamic()
-        .translation(to_glam(&centre))
-        .linvel(to_glam(&centre_vel))
-        .angvel(to_glam(&omega))
-        .additional_mass_properties(MassProperties::new(
-            DVec3::ZERO,
-            params.load_mass,
-            to_glam(&load_inertia),
-        ))
-        .can_sleep(false)
-        .linear_damping(0.0)
-        .angular_damping(0.0)
-        .build();
-    load_body.set_rotation(rotation_to_quat(&rotation), true);
-    let load = world.bodies.insert(load_body);
+    let (centre, centre_vel) = along(distance);
+    let (load, attachment, load_inertia) =
+        insert_load(world, params, &n, &omega, centre, centre_vel);
 
     // The links, hook → beads → attachment.
     let mut nodes: Vec<(RigidBodyHandle, DVec3)> = vec![(uav, to_glam(&params.suspension_point))];
@@ -217,11 +194,179 @@ pub(super) fn insert(
         bead_mass,
         load_inertia,
         links: links.clone(),
+        multibody: false,
     };
     let vehicle = Vehicle {
         uav,
         load,
         cable: *links.last().expect("a cable has a link"),
+        load_anchor: attachment,
+    };
+    (vehicle, bodies)
+}
+
+/// Adds the load tied to the cable's end at `end` (moving at `end_vel`, the cable along `n`
+/// turning at `omega`): its centre of mass beyond the attachment along the cable. Returns its
+/// handle, the attachment in its frame and its principal inertia.
+fn insert_load(
+    world: &mut PhysicsWorld,
+    params: &Params,
+    n: &Vector3<f64>,
+    omega: &Vector3<f64>,
+    end: Vector3<f64>,
+    end_vel: Vector3<f64>,
+) -> (RigidBodyHandle, Vector3<f64>, Vector3<f64>) {
+    let (attachment, load_inertia, rotation) = match &params.form.rigid_load {
+        Some(r) => {
+            // Turn the body so that attachment → centre of mass points along the cable.
+            let down = -r.attachment.normalize();
+            let rot = Rotation3::rotation_between(&down, n).unwrap_or_else(|| {
+                Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
+            });
+            (r.attachment, r.inertia, rot.into_inner())
+        }
+        None => (
+            Vector3::zeros(),
+            Vector3::repeat(params.load_inertia),
+            Matrix3::identity(),
+        ),
+    };
+    let arm = n * attachment.norm();
+    let mut body = RigidBodyBuilder::dynamic()
+        .translation(to_glam(&(end + arm)))
+        .linvel(to_glam(&(end_vel + omega.cross(&arm))))
+        .angvel(to_glam(omega))
+        .additional_mass_properties(MassProperties::new(
+            DVec3::ZERO,
+            params.load_mass,
+            to_glam(&load_inertia),
+        ))
+        .can_sleep(false)
+        .linear_damping(0.0)
+        .angular_damping(0.0)
+        .build();
+    body.set_rotation(rotation_to_quat(&rotation), true);
+    (world.bodies.insert(body), attachment, load_inertia)
+}
+
+/// An inextensible cable with mass as a multibody (docs/model_form.md 3): `n` rods of length
+/// `l/n` and mass `μ l/n` (inertia `m a²/12` about every axis: exact across the rod, and a
+/// spin about its own axis that no joint force can drive), joined end to end by spherical
+/// joints, the first to the hook, the last to the load's attachment, the UAV the root. The
+/// multibody solves the chain in its joint coordinates, so its links keep their lengths
+/// exactly at any mass ratio, where an impulse chain of light beads between a heavy UAV and
+/// load does not converge (docs/model_form.md 3 has the measurements).
+fn insert_rods(
+    world: &mut PhysicsWorld,
+    params: &Params,
+    k: &Kinematics,
+    initial: &State,
+    n_rods: usize,
+    uav: RigidBodyHandle,
+) -> (Vehicle, FormBodies) {
+    let n = k.cable_direction;
+    let n_dot = k.swing_jacobian * initial.swing_rates();
+    let omega = n.cross(&n_dot);
+    let (hook, hook_vel) = (k.suspension_point, k.suspension_point_velocity);
+    let along = |d: f64| (hook + n * d, hook_vel + omega.cross(&(n * d)));
+    let a = params.cable_length / n_rods as f64;
+    let rod_mass = params.form.cable.mass(params.cable_length) / n_rods as f64;
+    // The rods' frame: body z along the cable.
+    let rod_rot = Rotation3::rotation_between(&Vector3::z(), &n)
+        .unwrap_or_else(|| Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI))
+        .into_inner();
+    let mut rods = Vec::with_capacity(n_rods);
+    for j in 0..n_rods {
+        let (x, v) = along((j as f64 + 0.5) * a);
+        let mut body = RigidBodyBuilder::dynamic()
+            .translation(to_glam(&x))
+            .linvel(to_glam(&v))
+            .angvel(to_glam(&omega))
+            .additional_mass_properties(MassProperties::new(
+                DVec3::ZERO,
+                rod_mass,
+                DVec3::splat(rod_mass * a * a / 12.0),
+            ))
+            .can_sleep(false)
+            .linear_damping(0.0)
+            .angular_damping(0.0)
+            .build();
+        body.set_rotation(rotation_to_quat(&rod_rot), true);
+        rods.push(world.bodies.insert(body));
+    }
+    let (end, end_vel) = along(params.cable_length);
+    let (load, attachment, load_inertia) = insert_load(world, params, &n, &omega, end, end_vel);
+
+    // Joints: each one's first frame turned so that its zero coordinates are the bodies' poses
+    // now (a multibody places its links from its joint coordinates, not from their poses).
+    let half = DVec3::new(0.0, 0.0, 0.5 * a);
+    let mut parents = vec![uav];
+    parents.extend(rods.iter().copied());
+    let mut children = rods.clone();
+    children.push(load);
+    let mut links = Vec::with_capacity(children.len());
+    for (i, (&parent, &child)) in parents.iter().zip(&children).enumerate() {
+        let anchor1 = if i == 0 {
+            to_glam(&params.suspension_point)
+        } else {
+            half
+        };
+        let anchor2 = if i == n_rods {
+            to_glam(&attachment)
+        } else {
+            -half
+        };
+        let r1 = *world.bodies[parent].rotation();
+        let r2 = *world.bodies[child].rotation();
+        let frame1 = Pose::from_parts(anchor1, (r1.inverse() * r2).normalize());
+        let joint = SphericalJointBuilder::new()
+            .local_frame1(frame1)
+            .local_anchor2(anchor2)
+            .contacts_enabled(false);
+        let handle = world
+            .multibody_joints
+            .insert(parent, child, joint, true)
+            .expect("a chain is a tree");
+        links.push(handle);
+    }
+    // No joint damping (rapier gives spherical multibody joints 0.1 by default), and the
+    // bodies' velocities as joint velocities: the root's free joint takes the UAV's, the first
+    // rod turns relative to the UAV, the rest of the line moves rigidly with it.
+    let uav_ang = world.bodies[uav].angvel();
+    let uav_lin = world.bodies[uav].linvel();
+    let r_uav = *world.bodies[uav].rotation();
+    let frame1_rot = (r_uav.inverse() * *world.bodies[rods[0]].rotation()).normalize();
+    if let Some((mb, _)) = world.multibody_joints.get_mut(links[0]) {
+        mb.damping_mut().fill(0.0);
+        let mut v = mb.generalized_velocity_mut();
+        v.fill(0.0);
+        for i in 0..3 {
+            v[i] = uav_lin[i];
+            v[3 + i] = uav_ang[i];
+        }
+        // The first joint's angular velocity, in its first frame's axes.
+        let rel = (r_uav * frame1_rot).inverse() * (to_glam(&omega) - uav_ang);
+        for i in 0..3 {
+            v[6 + i] = rel[i];
+        }
+    }
+    let bodies = FormBodies {
+        previous_raw: vec![DVec3::ZERO; rods.len()],
+        beads: rods,
+        rest: vec![a; n_rods],
+        elastic: None,
+        stretched: Vec::new(),
+        attachment,
+        bead_mass: rod_mass,
+        load_inertia,
+        links: Vec::new(),
+        multibody: true,
+    };
+    let vehicle = Vehicle {
+        uav,
+        load,
+        // A multibody has no impulse joint: the handle is never read for it.
+        cable: ImpulseJointHandle::invalid(),
         load_anchor: attachment,
     };
     (vehicle, bodies)
@@ -237,11 +382,23 @@ impl FormBodies {
     ) -> Vec<Vector3<f64>> {
         let mut out = Vec::with_capacity(self.beads.len() + 2);
         out.push(*hook);
-        out.extend(
-            self.beads
-                .iter()
-                .map(|&b| to_na(world.bodies[b].translation())),
-        );
+        if self.multibody {
+            // The rods' lower ends but the last's (the attachment).
+            let n = self.beads.len();
+            out.extend(self.beads[..n - 1].iter().zip(&self.rest).map(|(&b, a)| {
+                let body = &world.bodies[b];
+                to_na(
+                    body.position()
+                        .transform_point(DVec3::new(0.0, 0.0, 0.5 * a)),
+                )
+            }));
+        } else {
+            out.extend(
+                self.beads
+                    .iter()
+                    .map(|&b| to_na(world.bodies[b].translation())),
+            );
+        }
         out.push(self.attachment_world(world, load));
         out
     }
