@@ -161,6 +161,9 @@ fn plant_with(
         field: field.into(),
         reason: reason.into(),
     };
+    if !sc.params.form.is_paper() {
+        model_form_limits(sc, kind)?;
+    }
     match kind {
         PlantKind::Analytic if p.roll_bench => Err(fail(
             "plant.roll_bench",
@@ -196,7 +199,8 @@ fn plant_with(
         )),
         PlantKind::Analytic => Ok(match p.analytic.cable {
             AnalyticCable::Rigid => {
-                let a = AnalyticPlant::new(sc.params.clone(), sc.initial);
+                // The paper's model of the vehicle's load and cable (docs/model_form.md 4).
+                let a = AnalyticPlant::new(sc.params.paper_model(), sc.initial);
                 Box::new(if input_work {
                     a
                 } else {
@@ -204,7 +208,8 @@ fn plant_with(
                 })
             }
             AnalyticCable::Hybrid => {
-                let mut h = HybridPlant::new(sc.params.clone(), sc.initial)
+                // A point load on the cable, elastic if the vehicle's is (docs/model_form.md 4).
+                let mut h = HybridPlant::new(sc.params.point_load_model(), sc.initial)
                     .with_contact(sc.terrain.clone());
                 if let Some(at) = sc.initial_load_position {
                     h = h.with_load_at(at);
@@ -230,6 +235,75 @@ fn plant_with(
             Ok(Box::new(r))
         }
     }
+}
+
+/// `Err` for what a scenario whose vehicle has a rigid load or a cable with mass or stretch
+/// (docs/model_form.md) cannot run on `kind`, else `Ok` of nothing: the caller goes on to build
+/// the plant. Such a vehicle needs rapier's rope (the impulse joints of its cable are ropes and
+/// springs), no roll bench, no load hung later and no surfaces (the rigid load's contact and a
+/// cable on the ground are not modelled), and on rapier an inextensible chain of beads no
+/// lighter than [`crate::plant::rapier::min_bead_mass`].
+fn model_form_limits(sc: &Scenario, kind: PlantKind) -> Result<(), ConfigError> {
+    let p = &sc.plant;
+    let form = &sc.params.form;
+    let fail = |field: &str, reason: String| ConfigError::Invalid {
+        file: sc.file.clone(),
+        field: field.into(),
+        reason,
+    };
+    let what = "the vehicle's rigid load or cable with mass or stretch (docs/model_form.md)";
+    if p.roll_bench {
+        return Err(fail(
+            "plant.roll_bench",
+            format!("{what} is not modelled on the roll bench"),
+        ));
+    }
+    if p.load_attached_at > 0.0 {
+        return Err(fail(
+            "plant.load_attached_at",
+            format!("{what} hangs from t = 0"),
+        ));
+    }
+    let elastic_analytic = kind == PlantKind::Analytic
+        && p.analytic.cable == AnalyticCable::Hybrid
+        && form.cable.stiffness.is_some();
+    if (kind == PlantKind::Rapier || elastic_analytic)
+        && (!sc.terrain.is_empty() || sc.initial_load_position.is_some())
+    {
+        return Err(fail(
+            "ground",
+            format!("{what} has no contact with surfaces yet: leave out [ground], [[obstacles]] and [initial] load_position"),
+        ));
+    }
+    if kind == PlantKind::Rapier {
+        if p.rapier.cable != CableKind::Rope {
+            return Err(fail(
+                "plant.rapier.cable",
+                format!("{what} hangs on rapier's ropes and springs: set [plant.rapier] cable = \"rope\""),
+            ));
+        }
+        let c = &form.cable;
+        if c.mass_per_length > 0.0 && c.stiffness.is_none() {
+            let n = p
+                .rapier
+                .cable_segments
+                .unwrap_or(crate::plant::rapier::DEFAULT_CABLE_SEGMENTS);
+            let bead = c.mass(sc.params.cable_length) / n as f64;
+            let least = crate::plant::rapier::min_bead_mass(sc.params.uav_mass, p.rapier.substeps);
+            if bead < least {
+                return Err(fail(
+                    "plant.rapier.cable_segments",
+                    format!(
+                        "each of the {n} segments of the inextensible cable weighs {bead:.3e} kg, less than \
+                         {least:.3e} kg: rapier's impulse solver does not converge on a chain that light \
+                         between the UAV and the load (docs/model_form.md 3); use fewer segments, more \
+                         [plant.rapier] substeps, or give the cable a stiffness"
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Whether `sc` can only run with a cable that can go slack: its load starts off the cable's end,
@@ -279,7 +353,7 @@ fn input_schedule(sc: &Scenario, segments: &[crate::config::OpenLoopSegment]) ->
                     trim,
                 } => {
                     let (trim_collective, trim_torque) = if trim {
-                        hover_trim(&sc.params, &sc.initial)
+                        hover_trim(&sc.params.paper_model(), &sc.initial)
                     } else {
                         (0.0, Vector3::zeros())
                     };
@@ -717,7 +791,7 @@ pub fn episode(sc: &Scenario, o: &EpisodeOptions) -> Result<Episode, AssembleErr
     let mixer = p.mixer();
     let facts = VehicleFacts {
         max_rotor_thrust: p.max_rotor_thrust,
-        hover_rotor_thrust: (p.uav_mass + p.load_mass) * p.gravity / 4.0,
+        hover_rotor_thrust: (p.uav_mass + p.paper_model().load_mass) * p.gravity / 4.0,
         max_tilt_torque: 2.0 * mixer.arm_projection * p.max_rotor_thrust,
         max_yaw_torque: 2.0 * mixer.torque_ratio * p.max_rotor_thrust,
         believed: controller_model(sc),

@@ -53,42 +53,6 @@ fn link_and_body(m: f64, i: f64, d: f64, l: f64, g: f64) -> ([f64; 2], f64) {
     ([w2_slow.sqrt(), w2_fast.sqrt()], shape)
 }
 
-#[test]
-fn explore_compound_pendulum() {
-    let mut p = common::paper_params();
-    let a = 0.2;
-    p.shapes.load = LoadShape::Box { size: [a, a, a] };
-    let inertia = p.shapes.load.solid_inertia(p.load_mass);
-    for l in [0.001, 0.3, 1.0] {
-        p.cable_length = l;
-        p.form.rigid_load = Some(RigidLoad {
-            inertia,
-            attachment: Vector3::new(0.0, 0.0, -0.5 * a),
-        });
-        let d = 0.5 * a;
-        let ([slow, fast], shape) = link_and_body(p.load_mass, inertia.y, d, l, p.gravity);
-        let compound = (p.load_mass * p.gravity * d / (inertia.y + p.load_mass * d * d)).sqrt();
-        let eq = p.paper_model();
-        let mut plant = RapierPlant::new(p.clone(), hanging(0.02), rope()).with_uav_held();
-        let dt = 1e-3;
-        let (mut t, mut x) = (vec![], vec![]);
-        let hook = plant.state().uav_position() + p.suspension_point;
-        for k in 0..20000 {
-            plant.step(&PlantInput::default(), dt).unwrap();
-            t.push((k + 1) as f64 * dt);
-            x.push(plant.load_position().x - hook.x);
-        }
-        let c = crossings(&t, &x, 0.0);
-        let period = (c[c.len() - 1] - c[0]) / (c.len() - 1) as f64;
-        println!(
-            "l {l}: slow {slow:.6} fast {fast:.4} shape {shape:.4} compound {compound:.6} simple {:.6}; rapier {:.6} ({} crossings)",
-            (p.gravity / eq.cable_length).sqrt(),
-            2.0 * std::f64::consts::PI / period,
-            c.len()
-        );
-    }
-}
-
 /// The transverse displacement at the top of a hanging uniform chain (length `l`, mass `mu`
 /// per metre) with an end mass `m`, oscillating at `w` [rad/s] from a unit displacement of the
 /// end mass: the continuous model `d/ds (T y') = −μ ω² y`, `T(s) = g (m + μ s)` (s up from
@@ -138,52 +102,6 @@ fn chain_frequencies(m: f64, mu: f64, l: f64, g: f64, count: usize) -> Vec<f64> 
     out
 }
 
-#[test]
-fn explore_chain() {
-    let mut p = common::paper_params();
-    let ratio = 1.0;
-    p.form.cable = CableProperties {
-        mass_per_length: ratio * p.load_mass / p.cable_length,
-        ..Default::default()
-    };
-    let w = chain_frequencies(
-        p.load_mass,
-        p.form.cable.mass_per_length,
-        p.cable_length,
-        p.gravity,
-        2,
-    );
-    println!(
-        "continuous: {w:?}; massless {:.6}",
-        (p.gravity / p.cable_length).sqrt()
-    );
-    for n in [1, 2, 4, 8, 16, 32] {
-        let opts = RapierOptions {
-            cable_segments: Some(n),
-            ..rope()
-        };
-        let mut plant = RapierPlant::new(p.clone(), hanging(0.02), opts).with_uav_held();
-        let dt = 1e-3;
-        let (mut t, mut x) = (vec![], vec![]);
-        let hook = plant.state().uav_position() + p.suspension_point;
-        let start = std::time::Instant::now();
-        for k in 0..20000 {
-            plant.step(&PlantInput::default(), dt).unwrap();
-            t.push((k + 1) as f64 * dt);
-            x.push(plant.load_position().x - hook.x);
-        }
-        let el = start.elapsed().as_secs_f64() / 20000.0 * 1e6;
-        let c = crossings(&t, &x, 0.0);
-        let period = (c[c.len() - 1] - c[0]) / (c.len() - 1) as f64;
-        let z = plant.load_position().z - hook.z;
-        println!(
-            "N {n}: rapier {:.6} ({} crossings) {el:.1} us/step; load depth {z:.6}",
-            2.0 * std::f64::consts::PI / period,
-            c.len()
-        );
-    }
-}
-
 /// Frequency [rad/s] and damping ratio of a decaying oscillation `x(t)` about `end`: upward
 /// crossings for the period, the ratio of successive peaks for the logarithmic decrement.
 fn frequency_and_damping(t: &[f64], x: &[f64], end: f64) -> (f64, f64) {
@@ -209,63 +127,239 @@ fn frequency_and_damping(t: &[f64], x: &[f64], end: f64) -> (f64, f64) {
     )
 }
 
+/// Steps `plant` `steps` times at 1 ms under `input`, recording `f(plant)` after each step.
+fn record(
+    plant: &mut dyn Plant,
+    input: &PlantInput,
+    steps: usize,
+    mut f: impl FnMut(&dyn Plant) -> f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let dt = 1e-3;
+    let (mut t, mut x) = (Vec::with_capacity(steps), Vec::with_capacity(steps));
+    for k in 0..steps {
+        plant.step(input, dt).expect("the plant steps");
+        t.push((k + 1) as f64 * dt);
+        x.push(f(plant));
+    }
+    (t, x)
+}
+
+/// The mean angular frequency [rad/s] of the upward crossings of `x` about `mean`.
+fn crossing_frequency(t: &[f64], x: &[f64], mean: f64) -> f64 {
+    let c = crossings(t, x, mean);
+    assert!(c.len() >= 4, "too few oscillations to time");
+    2.0 * std::f64::consts::PI * (c.len() - 1) as f64 / (c[c.len() - 1] - c[0])
+}
+
+/// The centre of mass's horizontal offset [m] at `t` [s] of the link-and-body pendulum of
+/// [`link_and_body`] released at rest with the link and the body both at `tilt` [rad]: the
+/// sum of its two modes, `x = l θ₁ + d θ₂` (linear in the angles).
+fn link_and_body_response(m: f64, i: f64, d: f64, l: f64, g: f64, tilt: f64, t: f64) -> f64 {
+    let ([w1, w2], r1) = link_and_body(m, i, d, l, g);
+    // The fast mode's shape (body over link) from its own row of (K − ω² M) v = 0.
+    let mm = Matrix2::new(l * l, l * d, l * d, d * d + i / m) * m;
+    let r2 = (m * g * l - w2 * w2 * mm[(0, 0)]) / (w2 * w2 * mm[(0, 1)]);
+    // [tilt, tilt] = c1 [1, r1] + c2 [1, r2].
+    let c2 = (tilt - tilt * r1) / (r2 - r1);
+    let c1 = tilt - c2;
+    let (a, b) = (c1 * (w1 * t).cos(), c2 * (w2 * t).cos());
+    l * (a + b) + d * (a * r1 + b * r2)
+}
+
+/// A 20 cm box of the paper's 66 g hung from the middle of its top on a massless rope of 1 mm,
+/// 0.3 m and 1 m (and with three times the solid inertia at 0.3 m, a hollow case) from a UAV
+/// held still, released with the rope and the box tilted by 0.02 rad. Against the closed form
+/// of the link-and-body pendulum (`link_and_body`: both modes; at 1 mm the slow one is the
+/// compound pendulum `ω² = m g d / (I + m d²)`):
+/// - the slow mode's frequency, timed by the centre's crossings where the fast mode is small:
+///   within 0.05 % (measured 0.002-0.006 %: rapier's first-order error at 1 ms and the 1e-4 of
+///   the amplitude's nonlinearity);
+/// - the centre's whole path over 12 s, both modes, within 1 % of its amplitude (measured
+///   0.08-0.23 %: the phase those errors accumulate over about ten periods);
+/// - the paper's model of the same load (a point at the centre of mass, `l + d` from the hook)
+///   is 28 % off in frequency at 1 mm and 0.3 % at 1 m: the test tells the two apart.
 #[test]
-fn explore_bounce() {
-    use uosl::plant::HybridPlant;
+fn a_rigid_load_swings_as_a_link_and_body_pendulum() {
     let mut p = common::paper_params();
-    p.suspension_point = Vector3::new(0.0, 0.0, 0.05);
-    let k = 400.0;
-    let mu_red = p.load_mass * p.uav_mass / (p.load_mass + p.uav_mass);
-    for (held, zeta) in [(true, 0.0), (true, 0.05), (false, 0.0), (false, 0.05)] {
-        let m = if held { p.load_mass } else { mu_red };
-        let c = 2.0 * zeta * (k * m).sqrt();
-        p.form.cable = CableProperties {
-            mass_per_length: 0.0,
-            stiffness: Some(k),
-            damping: c,
-        };
-        let omega = (k / m).sqrt();
-        let thrust = p.total_mass() * p.gravity / 4.0;
-        let input = PlantInput {
-            rotor_thrusts: [thrust; 4],
-            external: uosl::model::ExternalWrench {
-                load_force: Vector3::new(0.0, 0.0, 0.1),
-                ..Default::default()
-            },
-        };
-        let mut plants: Vec<Box<dyn Plant>> = vec![];
-        let r = RapierPlant::new(p.clone(), hanging(0.0), rope());
-        plants.push(Box::new(if held { r.with_uav_held() } else { r }));
-        if !held {
-            plants.push(Box::new(HybridPlant::new(p.clone(), hanging(0.0))));
+    let a = 0.2;
+    p.shapes.load = LoadShape::Box { size: [a, a, a] };
+    let (d, tilt) = (0.5 * a, 0.02);
+    for (l, factor) in [(0.001, 1.0), (0.3, 1.0), (1.0, 1.0), (0.3, 3.0)] {
+        let inertia = p.shapes.load.solid_inertia(p.load_mass) * factor;
+        p.cable_length = l;
+        p.form.rigid_load = Some(RigidLoad {
+            inertia,
+            attachment: Vector3::new(0.0, 0.0, -d),
+        });
+        let (m, g, i) = (p.load_mass, p.gravity, inertia.y);
+        let ([slow, fast], _) = link_and_body(m, i, d, l, g);
+        let paper = (g / p.paper_model().cable_length).sqrt();
+        let mut plant = RapierPlant::new(p.clone(), hanging(tilt), rope()).with_uav_held();
+        let hook = plant.state().uav_position() + p.suspension_point;
+        let (t, x) = record(&mut plant, &PlantInput::default(), 12_000, |pl| {
+            pl.load_position().x - hook.x
+        });
+        let amplitude = (l + d) * tilt;
+        let path_error = t
+            .iter()
+            .zip(&x)
+            .map(|(t, x)| (x - link_and_body_response(m, i, d, l, g, tilt, *t)).abs())
+            .fold(0.0, f64::max)
+            / amplitude;
+        let paper_error = t
+            .iter()
+            .zip(&x)
+            .map(|(t, x)| (x - amplitude * (paper * t).cos()).abs())
+            .fold(0.0, f64::max)
+            / amplitude;
+        println!(
+            "l = {l} m, I × {factor}: modes {slow:.6}, {fast:.4} rad/s; path within {path_error:.2e} of the amplitude (the paper's model: {paper_error:.2e})"
+        );
+        assert!(path_error < 1e-2, "l = {l}, I × {factor}: {path_error}");
+        assert!(
+            paper_error > 5.0 * path_error,
+            "{paper_error} against {path_error}"
+        );
+        if factor == 1.0 {
+            let w = crossing_frequency(&t, &x, 0.0);
+            assert!(
+                (w / slow - 1.0).abs() < 5e-4,
+                "l = {l}: rapier {w} against {slow} rad/s"
+            );
         }
-        for plant in plants.iter_mut() {
-            let (mut t, mut x) = (vec![], vec![]);
-            let dt = 1e-3;
-            for i in 0..3000 {
-                plant.step(&input, dt).unwrap();
-                t.push((i + 1) as f64 * dt);
-                x.push(plant.cable().unwrap().distance - p.cable_length);
-            }
-            let force = 0.1;
-            let end = if held {
-                (p.load_mass * p.gravity + force) / k
-            } else {
-                (p.load_mass * p.gravity + force * p.uav_mass / p.total_mass()) / k
-            };
-            let keep = 1000;
-            let (t, x) = (&t[..keep], &x[..keep]);
-            let (w, z) = frequency_and_damping(t, x, end);
-            println!(
-                "{} held {held} zeta {zeta}: omega {omega:.5} measured {w:.5} zeta {z:.5}",
-                plant.name()
+        if l == 0.001 {
+            let compound = (m * g * d / (i + m * d * d)).sqrt();
+            // The 1 mm link lowers the compound pendulum's frequency by about l/(2d) = 0.5 %.
+            assert!(
+                (slow / compound - 1.0).abs() < 5e-3,
+                "compound {compound}, {slow}"
             );
         }
     }
 }
 
+/// A cable as heavy as the load (66 g on 1 m) hung from a UAV held still, tilted by 0.02 rad, in
+/// N = 1, 4, 16 and 32 segments: the load's first swing frequency approaches the hanging chain
+/// with an end mass (`chain_frequencies`, the continuous model solved by shooting), 5.6 % above
+/// the massless cable's √(g/l). Measured: 2.4 %, 0.15 %, 0.03 %, 0.02 % off (the beads at the
+/// segments' middles converge as 1/N²; rapier's own error and the 0.2 mm its impulse solver
+/// stretches 32 light links under the load stop it there). Tolerances: N = 1 more than 1 % off
+/// (the test sees the discretisation), the error falling from 1 to 4 to 16, and 0.1 % at N ≥ 16.
 #[test]
-fn explore_balances() {
+fn a_hanging_chain_approaches_the_continuous_model() {
+    let mut p = common::paper_params();
+    p.form.cable = CableProperties {
+        mass_per_length: p.load_mass / p.cable_length,
+        ..Default::default()
+    };
+    let mu = p.form.cable.mass_per_length;
+    let exact = chain_frequencies(p.load_mass, mu, p.cable_length, p.gravity, 1)[0];
+    let massless = (p.gravity / p.cable_length).sqrt();
+    assert!(
+        exact / massless > 1.05,
+        "the chain's mass raises the frequency"
+    );
+    let mut errors = vec![];
+    for n in [1, 4, 16, 32] {
+        let options = RapierOptions {
+            cable_segments: Some(n),
+            ..rope()
+        };
+        let mut plant = RapierPlant::new(p.clone(), hanging(0.02), options).with_uav_held();
+        let hook = plant.state().uav_position() + p.suspension_point;
+        let (t, x) = record(&mut plant, &PlantInput::default(), 12_000, |pl| {
+            pl.load_position().x - hook.x
+        });
+        let err = (crossing_frequency(&t, &x, 0.0) / exact - 1.0).abs();
+        println!("N = {n}: {err:.2e} off the continuous chain's {exact:.6} rad/s");
+        errors.push(err);
+    }
+    assert!(
+        errors[0] > 1e-2,
+        "one segment is a coarse chain: {errors:?}"
+    );
+    assert!(errors[1] < errors[0] && errors[2] < errors[1], "{errors:?}");
+    assert!(errors[2] < 1e-3 && errors[3] < 1e-3, "{errors:?}");
+}
+
+/// A massless elastic cable (k = 400 N/m) bounces at √(k/m) with damping ratio c/(2√(k m)):
+/// with the UAV held, m is the load's mass; with the UAV free (its thrust holding the whole
+/// weight, the hook on the CoM's vertical so the bounce turns nothing), m is the reduced mass
+/// `m_p m_q / (m_p + m_q)`. A 0.1 N step force on the load starts the bounce about its new
+/// static stretch (`(m_p g + F m_q/M)/k`, exact), timed over its first second (12 periods).
+/// - The hybrid analytic plant: frequency within 1e-5 and ζ within 1e-4 (RK4 at 40 sub-steps
+///   a period; measured 3e-7 and 1e-5).
+/// - rapier: frequency within 0.2 % (measured 0.06 %), and ζ within 0.002 of `ζ + ω h / 2`, with
+///   `h` the substep: rapier's joint motor integrates the spring implicitly, which damps it by
+///   `ω h / 2` (measured: 0.0097 at ζ = 0, h = 0.25 ms).
+#[test]
+fn an_elastic_cable_bounces_at_root_k_over_m() {
+    use uosl::plant::HybridPlant;
+    let mut p = common::paper_params();
+    p.suspension_point = Vector3::new(0.0, 0.0, 0.05);
+    let (k, force) = (400.0, 0.1);
+    let h = 1e-3 / rope().substeps as f64;
+    let reduced = p.load_mass * p.uav_mass / p.total_mass();
+    for (held, zeta) in [(true, 0.0), (true, 0.05), (false, 0.0), (false, 0.05)] {
+        let m = if held { p.load_mass } else { reduced };
+        p.form.cable = CableProperties {
+            mass_per_length: 0.0,
+            stiffness: Some(k),
+            damping: 2.0 * zeta * (k * m).sqrt(),
+        };
+        let omega = (k / m).sqrt();
+        let input = PlantInput {
+            rotor_thrusts: [p.total_mass() * p.gravity / 4.0; 4],
+            external: uosl::model::ExternalWrench {
+                load_force: Vector3::new(0.0, 0.0, force),
+                ..Default::default()
+            },
+        };
+        let end = if held {
+            (p.load_mass * p.gravity + force) / k
+        } else {
+            (p.load_mass * p.gravity + force * p.uav_mass / p.total_mass()) / k
+        };
+        let rapier = RapierPlant::new(p.clone(), hanging(0.0), rope());
+        let mut plants: Vec<Box<dyn Plant>> =
+            vec![Box::new(if held { rapier.with_uav_held() } else { rapier })];
+        if !held {
+            plants.push(Box::new(HybridPlant::new(p.clone(), hanging(0.0))));
+        }
+        for plant in plants.iter_mut() {
+            let l = p.cable_length;
+            let (t, x) = record(plant.as_mut(), &input, 1000, |pl| {
+                pl.cable().expect("a cable report").distance - l
+            });
+            let (w, z) = frequency_and_damping(&t, &x, end);
+            println!(
+                "{} (UAV held: {held}), ζ = {zeta}: ω {omega:.5} measured {w:.5}, ζ measured {z:.5}",
+                plant.name()
+            );
+            if plant.name() == "analytic" {
+                assert!((w / omega - 1.0).abs() < 1e-5, "{w} against {omega}");
+                assert!((z - zeta).abs() < 1e-4, "ζ {z} against {zeta}");
+            } else {
+                assert!((w / omega - 1.0).abs() < 2e-3, "{w} against {omega}");
+                let expected = zeta + 0.5 * omega * h;
+                assert!((z - expected).abs() < 2e-3, "ζ {z} against {expected}");
+            }
+        }
+    }
+}
+
+/// Momentum and energy of the richer bodies in free fall (no thrust), swinging and spinning: a
+/// 10 × 6 × 8 cm box tied off-centre on its top, on a massless rope, on 8 segments with mass
+/// (the cable 5 % of the load), and on elastic cables (k = 800 N/m) with and without mass.
+/// - Linear momentum changes by exactly `M g t` (every joint pushes its two bodies equally
+///   and oppositely): within 1e-10 kg·m/s over 1 s (measured 1.3e-12).
+/// - Energy: inextensible, within 1e-5 of the kinetic energy (measured 1.5e-8 and 5.8e-7);
+///   elastic, rapier's implicit spring loses what its `ω h / 2` damping takes, within 1e-3
+///   (measured 1.4e-4 and 3.9e-4); the hybrid analytic plant's undamped elastic cable keeps it
+///   within 1e-7 (RK4 with the rest-length crossings located).
+#[test]
+fn momentum_and_energy_balance_in_free_fall() {
+    use uosl::plant::HybridPlant;
     let mut p = common::paper_params();
     p.shapes.load = LoadShape::Box {
         size: [0.1, 0.06, 0.08],
@@ -274,6 +368,11 @@ fn explore_balances() {
         inertia: p.shapes.load.solid_inertia(p.load_mass),
         attachment: Vector3::new(0.02, 0.0, -0.04),
     });
+    let mut s = hanging(0.5);
+    s.qdot[0] = 1.0;
+    s.qdot[3] = 0.5;
+    s.qdot[7] = 1.0;
+    let input = PlantInput::default();
     for (mu, k) in [
         (0.0, None),
         (0.05, None),
@@ -281,81 +380,98 @@ fn explore_balances() {
         (0.0, Some(800.0)),
     ] {
         p.form.cable = CableProperties {
-            mass_per_length: mu,
+            mass_per_length: mu * p.load_mass / p.cable_length,
             stiffness: k,
             damping: 0.0,
         };
-        let mut s = hanging(0.5);
-        s.qdot[7] = 1.0;
-        s.qdot[3] = 0.5;
-        s.qdot[0] = 1.0;
-        let opts = RapierOptions {
-            cable_segments: if mu > 0.0 { Some(8) } else { None },
+        let options = RapierOptions {
+            cable_segments: (mu > 0.0).then_some(8),
             ..rope()
         };
-        let mut plant = RapierPlant::new(p.clone(), s, opts);
-        let input = PlantInput::default();
+        let mut plant = RapierPlant::new(p.clone(), s, options);
+        let mass = p.total_mass() + p.form.cable.mass(p.cable_length);
         let p0 = plant.linear_momentum();
         let e0 = plant.energy_balance().energy;
-        let mass = p.total_mass() + mu * p.cable_length;
-        let dt = 1e-3;
         let mut worst: f64 = 0.0;
         for i in 0..1000 {
-            plant.step(&input, dt).unwrap();
-            let t = (i + 1) as f64 * dt;
-            let dp = plant.linear_momentum() - p0 - Vector3::z() * (mass * p.gravity * t);
-            worst = worst.max(dp.norm());
+            plant.step(&input, 1e-3).unwrap();
+            let t = (i + 1) as f64 * 1e-3;
+            let drift = plant.linear_momentum() - p0 - Vector3::z() * (mass * p.gravity * t);
+            worst = worst.max(drift.norm());
         }
         let e1 = plant.energy_balance().energy;
-        println!(
-            "mu {mu} k {k:?}: momentum error {worst:.3e}; energy {:.6} -> {:.6} ({:.3e})",
-            e0.kinetic + e0.potential,
-            e1.kinetic + e1.potential,
-            (e1.kinetic + e1.potential - e0.kinetic - e0.potential) / e0.kinetic
+        let lost = (e1.kinetic + e1.potential - e0.kinetic - e0.potential) / e0.kinetic;
+        println!("cable {mu} of the load, k {k:?}: momentum within {worst:.1e}, energy {lost:.1e}");
+        assert!(worst < 1e-10, "momentum drifts by {worst}");
+        let bound = if k.is_some() { 1e-3 } else { 1e-5 };
+        assert!(
+            lost.abs() < bound,
+            "energy changes by {lost} of the kinetic"
         );
     }
+    // The hybrid analytic plant's elastic cable (a point load), undamped.
+    p.form = Default::default();
+    p.form.cable.stiffness = Some(800.0);
+    let mut plant = HybridPlant::new(p.clone(), s);
+    let e0 = plant.energy_balance().energy;
+    for _ in 0..1000 {
+        plant.step(&input, 1e-3).unwrap();
+    }
+    let e1 = plant.energy_balance().energy;
+    let lost = (e1.kinetic + e1.potential - e0.kinetic - e0.potential) / e0.kinetic;
+    println!("analytic elastic: energy {lost:.1e}");
+    assert!(lost.abs() < 1e-7, "{lost}");
 }
 
+/// As the cable's mass goes to 0, rapier's cable of 4 segments flies like its massless rope:
+/// the same open-loop second (the paper's vehicle at its hover trim, the cable swung 20°), the
+/// load's largest distance from the massless run falls in proportion to the cable's mass
+/// (measured 26.8, 13.9, 7.0 and 3.5 cm at 20, 10, 5 and 2.5 % of the load: a first-order
+/// effect of the mass with no floor of its own). Tolerance: each halving of the mass halves the
+/// distance within 10 %, and at 2.5 % it is below 5 cm.
 #[test]
-fn explore_convergence() {
+fn a_cable_with_less_and_less_mass_flies_like_the_massless_one() {
     let mut p = common::paper_params();
     let s = hanging(0.35);
     let (_, input) = uosl::plant::trimmed_hover(&p, 5.0);
     let run = |p: &Params, n: Option<usize>| {
-        let sub: usize = std::env::var("SUB")
-            .map(|v| v.parse().unwrap())
-            .unwrap_or(4);
-        let pgs: usize = std::env::var("PGS")
-            .map(|v| v.parse().unwrap())
-            .unwrap_or(1);
-        let mut plant = RapierPlant::new(
-            p.clone(),
-            s,
-            RapierOptions {
-                cable_segments: n,
-                substeps: sub,
-                pgs_iterations: pgs,
-                ..rope()
-            },
-        );
-        let mut out = vec![];
-        for _ in 0..1000 {
-            if plant.step(&input, 1e-3).is_err() {
-                break;
-            }
-            out.push(plant.load_position());
-        }
-        out
+        let options = RapierOptions {
+            cable_segments: n,
+            ..rope()
+        };
+        let mut plant = RapierPlant::new(p.clone(), s, options);
+        record(&mut plant, &input, 1000, |pl| pl.load_position().x);
+        plant.load_position()
     };
-    let massless = run(&p, None);
-    for ratio in [1e-1, 1e-2, 1e-3, 1e-4] {
+    let mut dist = vec![];
+    let massless = {
+        let options = rope();
+        let mut plant = RapierPlant::new(p.clone(), s, options);
+        let mut path = vec![];
+        for _ in 0..1000 {
+            plant.step(&input, 1e-3).unwrap();
+            path.push(plant.load_position());
+        }
+        path
+    };
+    let _ = run;
+    for ratio in [0.2, 0.1, 0.05, 0.025] {
         p.form.cable.mass_per_length = ratio * p.load_mass / p.cable_length;
-        let m = run(&p, Some(8));
-        let d = m
-            .iter()
-            .zip(&massless)
-            .map(|(a, b)| (a - b).norm())
-            .fold(0.0, f64::max);
-        println!("ratio {ratio:e}: max load position difference {d:.3e} m");
+        let options = RapierOptions {
+            cable_segments: Some(4),
+            ..rope()
+        };
+        let mut plant = RapierPlant::new(p.clone(), s, options);
+        let mut worst: f64 = 0.0;
+        for at in &massless {
+            plant.step(&input, 1e-3).unwrap();
+            worst = worst.max((plant.load_position() - at).norm());
+        }
+        println!("cable {ratio} of the load: {worst:.4} m from the massless cable's path");
+        dist.push(worst);
     }
+    for w in dist.windows(2) {
+        assert!((w[1] / w[0] - 0.5).abs() < 0.05, "{dist:?}");
+    }
+    assert!(dist[3] < 0.05, "{dist:?}");
 }

@@ -82,6 +82,17 @@ pub const DEFAULT_CABLE_SEGMENTS: usize = 8;
 /// has the measured µs per step), and the recorded trajectory has three columns for each.
 pub const MAX_CABLE_SEGMENTS: usize = 64;
 
+/// The lightest bead of an inextensible cable with mass, as a fraction of the UAV's mass, at
+/// 4 substeps: rapier's impulse solver does not converge on a chain of lighter beads between a
+/// heavy UAV and load (measured: docs/model_form.md 3). More substeps lower it in proportion.
+pub const MIN_BEAD_MASS_RATIO: f64 = 1e-4;
+
+/// The lightest bead [kg] of an inextensible cable with mass on a UAV of `uav_mass` [kg] at
+/// `substeps` substeps (see [`MIN_BEAD_MASS_RATIO`]).
+pub fn min_bead_mass(uav_mass: f64, substeps: usize) -> f64 {
+    MIN_BEAD_MASS_RATIO * uav_mass * 4.0 / substeps.max(1) as f64
+}
+
 impl Default for RapierOptions {
     fn default() -> Self {
         Self {
@@ -143,6 +154,8 @@ pub struct RapierPlant {
     /// The rigid load's and the cable's bodies and joints beyond the paper's model
     /// (docs/model_form.md 3), when the vehicle has them.
     form: Option<form::FormBodies>,
+    /// rapier set a body aside in an own-world step (a divergence; see `own_world_step`).
+    quarantined: bool,
 }
 
 /// What builds a rapier world of this plant, and whether it may step in a shared world.
@@ -626,6 +639,7 @@ impl RapierPlant {
             in_step: None,
             colliders: None,
             form,
+            quarantined: false,
         };
         plant.reported = plant.read_state();
         plant
@@ -779,6 +793,9 @@ impl RapierPlant {
         let world = self.own_world();
         world.integration_parameters.dt = dt;
         world.step();
+        // rapier sets a body whose state went non-finite aside with a finite one and goes
+        // on: that is a divergence, never a step to report.
+        self.quarantined |= !world.quarantine().bodies().is_empty();
     }
 
     /// The plant's own world, holding the plant's bodies again: the held bodies' motion (see
@@ -879,7 +896,7 @@ impl RapierPlant {
     /// `a h/2`, with `a` the mean acceleration of the last step (see `staggered_velocities`).
     fn velocities(&self) -> BodyVelocities {
         let raw = self.raw_velocities();
-        match (self.staggered(), self.previous) {
+        match (self.options.staggered_velocities, self.previous) {
             (true, Some((prev, dt))) => {
                 let k = 0.5 * self.substep(dt) / dt;
                 raw.map2(&prev, |u, p| u + (u - p) * k)
@@ -934,12 +951,8 @@ impl RapierPlant {
             Self::set_user_wrench(&mut world.bodies, uav, force, torque);
             Self::set_user_wrench(&mut world.bodies, load, f_load, DVec3::ZERO);
         }
-        if self.form.is_some() {
-            let hook = self.hook().0;
-            let load = self.load;
-            if let Some(f) = self.form.as_mut() {
-                f.before_engine_step(&mut self.world, &hook, load);
-            }
+        if let Some(f) = self.form.as_mut() {
+            f.before_engine_step(&self.world);
         }
         (force, torque)
     }
@@ -994,19 +1007,13 @@ impl RapierPlant {
         self.set_raw_velocities(&shifted);
     }
 
-    /// Whether the velocities are staggered (`RapierOptions::staggered_velocities`): not in a
-    /// multibody, whose bodies move in its joint coordinates, which the stagger does not reach.
-    fn staggered(&self) -> bool {
-        self.options.staggered_velocities && !self.form.as_ref().is_some_and(|f| f.multibody)
-    }
-
     /// The beads' velocities at the current time [m/s] (staggered like the bodies', see
     /// [`Self::velocities`]); empty without beads.
     fn bead_velocities(&self) -> Vec<Vector3<f64>> {
         let Some(f) = &self.form else {
             return Vec::new();
         };
-        let k = match (self.staggered(), self.previous) {
+        let k = match (self.options.staggered_velocities, self.previous) {
             (true, Some((_, dt))) => 0.5 * self.substep(dt) / dt,
             _ => 0.0,
         };
@@ -1188,7 +1195,7 @@ impl RapierPlant {
         if self.attach_at.is_some_and(|t| self.time >= t - 1e-9) {
             self.attach_load();
         }
-        if self.steps == 0 && self.staggered() {
+        if self.steps == 0 && self.options.staggered_velocities {
             self.stagger_initial_velocities(input, h);
         }
         let load_force = to_glam(&input.external.load_force);
@@ -1291,7 +1298,8 @@ impl RapierPlant {
         self.time = self.steps as f64 * dt;
 
         let (uav, load) = (self.uav_body(), self.load_body());
-        let finite = uav.translation().is_finite()
+        let finite = !self.quarantined
+            && uav.translation().is_finite()
             && uav.rotation().is_finite()
             && v1.uav_lin.is_finite()
             && v1.uav_ang.is_finite()

@@ -10,19 +10,22 @@
 //! - **Links.** An inextensible link is a rope joint: at most its length, free to go slack, as
 //!   the plant's rope is. An elastic link is a joint motor on the distance (force-based: a real
 //!   spring of stiffness `k_j = k l / l_j` and damping `c_j = c l / l_j`, so the `N + 1` in
-//!   series are the cable's `k` and `c`), switched on while the link is longer than its rest
-//!   length and off below it: slack below, spring-damper above. rapier's motor is implicit, so
-//!   a stiff cable stays stable at any step (and is damped a little by the scheme itself).
+//!   series are the cable's `k` and `c`) that only pulls (a one-sided motor, our rapier patch,
+//!   vendor/rapier3d-f64/UOSL-PATCH.md): slack below its rest length, spring-damper above, and
+//!   never a push, not even from the damper while it shortens fast. rapier's motor is implicit,
+//!   so a stiff cable stays stable at any step (and is damped a little by the scheme itself).
+//!   Switching a motor on and off instead (modifying the joint) broke the conservation of
+//!   momentum in rapier's rebuilt joint assembly (docs/model_form.md 3).
 //! - **Start.** The cable hangs straight along the swing direction at the static stretch of a
 //!   hover (each link stretched by the weight below it), the load beyond the attachment along
 //!   the same line, and all of it turns about the hook with the swing's rate: the paper's
 //!   initial state, whose load is at the hook-to-centre-of-mass distance of a static hover.
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
-use rapier3d_f64::math::{Pose, Vector as DVec3};
+use rapier3d_f64::math::Vector as DVec3;
 use rapier3d_f64::prelude::{
     GenericJointBuilder, ImpulseJointHandle, JointAxesMask, JointAxis, MassProperties, MotorModel,
-    PhysicsWorld, RigidBodyBuilder, RigidBodyHandle, RopeJointBuilder, SphericalJointBuilder,
+    PhysicsWorld, RigidBodyBuilder, RigidBodyHandle, RopeJointBuilder,
 };
 
 use super::{rotation_to_quat, to_glam, to_na, Vehicle};
@@ -44,8 +47,6 @@ pub(crate) struct FormBodies {
     pub rest: Vec<f64>,
     /// Each link's stiffness [N/m] and damping [N·s/m], for an elastic cable.
     pub elastic: Option<Vec<(f64, f64)>>,
-    /// Whether each elastic link's spring is on (the link is stretched).
-    pub stretched: Vec<bool>,
     /// The cable's attachment on the load, in the load's frame [m] (0: its centre).
     pub attachment: Vector3<f64>,
     /// Each bead's mass [kg].
@@ -55,9 +56,6 @@ pub(crate) struct FormBodies {
     /// The beads' raw (engine) velocities before the last engine step, for the staggered
     /// velocities (`RapierOptions::staggered_velocities`).
     pub previous_raw: Vec<DVec3>,
-    /// The cable is a multibody of rods (an inextensible cable with mass): its bodies move in
-    /// the multibody's joint coordinates.
-    pub multibody: bool,
 }
 
 /// The links' rest lengths of a cable of `length` in `n` segments (module docs).
@@ -95,9 +93,6 @@ pub(super) fn insert(
     } else {
         0
     };
-    if beads_n > 0 && form.cable.stiffness.is_none() {
-        return insert_rods(world, params, &k, initial, beads_n, uav);
-    }
     let rest = link_lengths(params.cable_length, beads_n);
     let bead_mass = if beads_n > 0 {
         form.cable.mass(params.cable_length) / beads_n as f64
@@ -170,31 +165,32 @@ pub(super) fn insert(
                 }
                 Some(e) => {
                     let (kj, cj) = e[j];
-                    GenericJointBuilder::new(JointAxesMask::empty())
+                    let mut joint = GenericJointBuilder::new(JointAxesMask::empty())
                         .coupled_axes(JointAxesMask::LIN_AXES)
                         .motor_position(JointAxis::LinX, rest[j], kj, cj)
                         .motor_model(JointAxis::LinX, MotorModel::ForceBased)
                         .local_anchor1(a1)
                         .local_anchor2(a2)
                         .contacts_enabled(false)
-                        .build()
+                        .build();
+                    // The spring only pulls (our rapier patch's one-sided motor): slack when
+                    // shorter than its rest length, and never a push from its damper.
+                    joint.motors[JointAxis::LinX as usize].min_force = 0.0;
+                    joint
                 }
             };
             world.impulse_joints.insert(b1, b2, joint, true)
         })
         .collect();
-    let stretched = vec![true; if elastic.is_some() { links.len() } else { 0 }];
     let bodies = FormBodies {
         previous_raw: vec![DVec3::ZERO; beads.len()],
         beads,
         rest,
         elastic,
-        stretched,
         attachment,
         bead_mass,
         load_inertia,
         links: links.clone(),
-        multibody: false,
     };
     let vehicle = Vehicle {
         uav,
@@ -249,129 +245,6 @@ fn insert_load(
     (world.bodies.insert(body), attachment, load_inertia)
 }
 
-/// An inextensible cable with mass as a multibody (docs/model_form.md 3): `n` rods of length
-/// `l/n` and mass `μ l/n` (inertia `m a²/12` about every axis: exact across the rod, and a
-/// spin about its own axis that no joint force can drive), joined end to end by spherical
-/// joints, the first to the hook, the last to the load's attachment, the UAV the root. The
-/// multibody solves the chain in its joint coordinates, so its links keep their lengths
-/// exactly at any mass ratio, where an impulse chain of light beads between a heavy UAV and
-/// load does not converge (docs/model_form.md 3 has the measurements).
-fn insert_rods(
-    world: &mut PhysicsWorld,
-    params: &Params,
-    k: &Kinematics,
-    initial: &State,
-    n_rods: usize,
-    uav: RigidBodyHandle,
-) -> (Vehicle, FormBodies) {
-    let n = k.cable_direction;
-    let n_dot = k.swing_jacobian * initial.swing_rates();
-    let omega = n.cross(&n_dot);
-    let (hook, hook_vel) = (k.suspension_point, k.suspension_point_velocity);
-    let along = |d: f64| (hook + n * d, hook_vel + omega.cross(&(n * d)));
-    let a = params.cable_length / n_rods as f64;
-    let rod_mass = params.form.cable.mass(params.cable_length) / n_rods as f64;
-    // The rods' frame: body z along the cable.
-    let rod_rot = Rotation3::rotation_between(&Vector3::z(), &n)
-        .unwrap_or_else(|| Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI))
-        .into_inner();
-    let mut rods = Vec::with_capacity(n_rods);
-    for j in 0..n_rods {
-        let (x, v) = along((j as f64 + 0.5) * a);
-        let mut body = RigidBodyBuilder::dynamic()
-            .translation(to_glam(&x))
-            .linvel(to_glam(&v))
-            .angvel(to_glam(&omega))
-            .additional_mass_properties(MassProperties::new(
-                DVec3::ZERO,
-                rod_mass,
-                DVec3::splat(rod_mass * a * a / 12.0),
-            ))
-            .can_sleep(false)
-            .linear_damping(0.0)
-            .angular_damping(0.0)
-            .build();
-        body.set_rotation(rotation_to_quat(&rod_rot), true);
-        rods.push(world.bodies.insert(body));
-    }
-    let (end, end_vel) = along(params.cable_length);
-    let (load, attachment, load_inertia) = insert_load(world, params, &n, &omega, end, end_vel);
-
-    // Joints: each one's first frame turned so that its zero coordinates are the bodies' poses
-    // now (a multibody places its links from its joint coordinates, not from their poses).
-    let half = DVec3::new(0.0, 0.0, 0.5 * a);
-    let mut parents = vec![uav];
-    parents.extend(rods.iter().copied());
-    let mut children = rods.clone();
-    children.push(load);
-    let mut links = Vec::with_capacity(children.len());
-    for (i, (&parent, &child)) in parents.iter().zip(&children).enumerate() {
-        let anchor1 = if i == 0 {
-            to_glam(&params.suspension_point)
-        } else {
-            half
-        };
-        let anchor2 = if i == n_rods {
-            to_glam(&attachment)
-        } else {
-            -half
-        };
-        let r1 = *world.bodies[parent].rotation();
-        let r2 = *world.bodies[child].rotation();
-        let frame1 = Pose::from_parts(anchor1, (r1.inverse() * r2).normalize());
-        let joint = SphericalJointBuilder::new()
-            .local_frame1(frame1)
-            .local_anchor2(anchor2)
-            .contacts_enabled(false);
-        let handle = world
-            .multibody_joints
-            .insert(parent, child, joint, true)
-            .expect("a chain is a tree");
-        links.push(handle);
-    }
-    // No joint damping (rapier gives spherical multibody joints 0.1 by default), and the
-    // bodies' velocities as joint velocities: the root's free joint takes the UAV's, the first
-    // rod turns relative to the UAV, the rest of the line moves rigidly with it.
-    let uav_ang = world.bodies[uav].angvel();
-    let uav_lin = world.bodies[uav].linvel();
-    let r_uav = *world.bodies[uav].rotation();
-    let frame1_rot = (r_uav.inverse() * *world.bodies[rods[0]].rotation()).normalize();
-    if let Some((mb, _)) = world.multibody_joints.get_mut(links[0]) {
-        mb.damping_mut().fill(0.0);
-        let mut v = mb.generalized_velocity_mut();
-        v.fill(0.0);
-        for i in 0..3 {
-            v[i] = uav_lin[i];
-            v[3 + i] = uav_ang[i];
-        }
-        // The first joint's angular velocity, in its first frame's axes.
-        let rel = (r_uav * frame1_rot).inverse() * (to_glam(&omega) - uav_ang);
-        for i in 0..3 {
-            v[6 + i] = rel[i];
-        }
-    }
-    let bodies = FormBodies {
-        previous_raw: vec![DVec3::ZERO; rods.len()],
-        beads: rods,
-        rest: vec![a; n_rods],
-        elastic: None,
-        stretched: Vec::new(),
-        attachment,
-        bead_mass: rod_mass,
-        load_inertia,
-        links: Vec::new(),
-        multibody: true,
-    };
-    let vehicle = Vehicle {
-        uav,
-        load,
-        // A multibody has no impulse joint: the handle is never read for it.
-        cable: ImpulseJointHandle::invalid(),
-        load_anchor: attachment,
-    };
-    (vehicle, bodies)
-}
-
 impl FormBodies {
     /// The cable's nodes in the world [m]: the hook, the beads, the attachment on the load.
     pub fn nodes(
@@ -382,23 +255,11 @@ impl FormBodies {
     ) -> Vec<Vector3<f64>> {
         let mut out = Vec::with_capacity(self.beads.len() + 2);
         out.push(*hook);
-        if self.multibody {
-            // The rods' lower ends but the last's (the attachment).
-            let n = self.beads.len();
-            out.extend(self.beads[..n - 1].iter().zip(&self.rest).map(|(&b, a)| {
-                let body = &world.bodies[b];
-                to_na(
-                    body.position()
-                        .transform_point(DVec3::new(0.0, 0.0, 0.5 * a)),
-                )
-            }));
-        } else {
-            out.extend(
-                self.beads
-                    .iter()
-                    .map(|&b| to_na(world.bodies[b].translation())),
-            );
-        }
+        out.extend(
+            self.beads
+                .iter()
+                .map(|&b| to_na(world.bodies[b].translation())),
+        );
         out.push(self.attachment_world(world, load));
         out
     }
@@ -409,34 +270,10 @@ impl FormBodies {
         to_na(body.position().transform_point(to_glam(&self.attachment)))
     }
 
-    /// Before an engine step: each elastic link's spring on while it is longer than its rest
-    /// length, off below (only the links that change are touched: a change marks the joint
-    /// modified, which rebuilds rapier's joint caches), and the beads' raw velocities kept.
-    pub fn before_engine_step(
-        &mut self,
-        world: &mut PhysicsWorld,
-        hook: &Vector3<f64>,
-        load: RigidBodyHandle,
-    ) {
+    /// Before an engine step: the beads' raw velocities, kept for the staggered velocities.
+    pub fn before_engine_step(&mut self, world: &PhysicsWorld) {
         for (v, &b) in self.previous_raw.iter_mut().zip(&self.beads) {
             *v = world.bodies[b].linvel();
-        }
-        if self.elastic.is_none() {
-            return;
-        }
-        let nodes = self.nodes(world, load, hook);
-        for j in 0..self.links.len() {
-            let on = (nodes[j + 1] - nodes[j]).norm() > self.rest[j];
-            if on != self.stretched[j] {
-                self.stretched[j] = on;
-                if let Some(joint) = world.impulse_joints.get_mut(self.links[j], false) {
-                    joint.data.motor_axes = if on {
-                        JointAxesMask::LIN_X
-                    } else {
-                        JointAxesMask::empty()
-                    };
-                }
-            }
         }
     }
 
