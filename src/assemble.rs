@@ -328,7 +328,7 @@ pub fn slack_cable(sc: &Scenario, kind: PlantKind) -> bool {
 }
 
 /// What a run of `sc` on `kind` records (closed loop, position reference, slack cable,
-/// downwash), for its columns.
+/// downwash, contact, the model form's bodies), for its columns.
 pub fn run_kind(sc: &Scenario, kind: PlantKind) -> crate::record::columns::RunKind {
     crate::record::columns::RunKind {
         closed_loop: sc.closed_loop().is_some(),
@@ -336,6 +336,22 @@ pub fn run_kind(sc: &Scenario, kind: PlantKind) -> crate::record::columns::RunKi
         slack_cable: slack_cable(sc, kind),
         downwash: sc.disturbances.downwash,
         contact: has_contact(sc, kind),
+        rigid_load: kind == PlantKind::Rapier && sc.params.form.rigid_load.is_some(),
+        cable_stretch: match kind {
+            PlantKind::Rapier => !sc.params.form.cable.is_ideal(),
+            PlantKind::Analytic => {
+                sc.plant.analytic.cable == AnalyticCable::Hybrid
+                    && sc.params.form.cable.stiffness.is_some()
+            }
+        },
+        segments: match kind {
+            PlantKind::Rapier if sc.params.form.cable.mass_per_length > 0.0 => sc
+                .plant
+                .rapier
+                .cable_segments
+                .unwrap_or(crate::plant::rapier::DEFAULT_CABLE_SEGMENTS),
+            _ => 0,
+        },
     }
 }
 

@@ -1453,8 +1453,9 @@ fn check_model_form(
         Some(n) if n > MAX_CABLE_SEGMENTS => Err(c.fail(
             field,
             format!(
-                "{n} is more than {MAX_CABLE_SEGMENTS}: each segment is a body, and the step's \
-                 cost grows with them (docs/model_form.md 3)"
+                "{n} is more than {MAX_CABLE_SEGMENTS}: each segment is a body costing about 1.3 µs \
+                 a step, and at 16 the discretisation error is already below rapier's own \
+                 (docs/model_form.md 3)"
             ),
         )),
         Some(_) if params.form.cable.mass_per_length == 0.0 => Err(c.fail(

@@ -28,7 +28,7 @@ pub struct CableProperties {
     /// Axial stiffness of the whole cable, `EA/l` [N/m]; `None` for an inextensible cable.
     pub stiffness: Option<f64>,
     /// Axial damping of the whole cable [N·s/m] (Kelvin-Voigt: the tension is
-    /// `k·s + c·ṡ` while the stretch `s` is positive).
+    /// `max(0, k·s + c·ṡ)` while the stretch `s` is positive: a cable only pulls).
     pub damping: f64,
 }
 

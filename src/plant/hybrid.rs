@@ -26,7 +26,7 @@ pub use surface::{OnSurface, BOUNCE_MIN_SPEED_M_S};
 use nalgebra::{Matrix3, Vector2, Vector3};
 
 use super::analytic::rk4;
-use super::{CableReport, EnergyBalance, Plant, PlantError, PlantInput};
+use super::{CableReport, EnergyBalance, FormReport, Plant, PlantError, PlantInput};
 use crate::contact::{ContactReport, LoadContact, Support, Terrain};
 use crate::model::kinematics::{
     body_to_inertial, cable_direction, euler_rate_matrix, euler_rate_matrix_dot,
@@ -836,5 +836,17 @@ impl Plant for HybridPlant {
 
     fn contact(&self) -> Option<ContactReport> {
         self.terrain.as_ref().map(|_| self.contact)
+    }
+
+    fn form(&self) -> Option<FormReport> {
+        match &self.mode {
+            Mode::Elastic(f) => Some(FormReport::new(
+                None,
+                None,
+                elastic::stretch(&self.params, f).0,
+                f.load,
+            )),
+            _ => None,
+        }
     }
 }

@@ -197,6 +197,11 @@ pub trait Plant: Send {
     fn contact(&self) -> Option<crate::contact::ContactReport> {
         None
     }
+    /// The rigid load's attitude, the cable's stretch and segments (docs/model_form.md 6), for
+    /// a plant whose load or cable is beyond the paper's; `None` for the paper's.
+    fn form(&self) -> Option<FormReport> {
+        None
+    }
     /// The plant as a rapier plant, for a batch that steps many rapier plants' engines
     /// together (`crate::episode`); `None` for any other plant.
     fn rapier_mut(&mut self) -> Option<&mut RapierPlant> {
@@ -206,6 +211,49 @@ pub trait Plant: Send {
     /// (`crate::episode`); `None` for any other plant.
     fn analytic_mut(&mut self) -> Option<&mut AnalyticPlant> {
         None
+    }
+}
+
+/// The bodies beyond the paper's model as a plant has them (docs/model_form.md 6): the rigid
+/// load's attitude, the cable's stretch and its segments. Plain data (a sample copies it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FormReport {
+    /// The rigid load's attitude, ZYX Euler angles of its frame [rad]; `None` for a point load.
+    pub load_attitude: Option<Vector3<f64>>,
+    /// The rigid load's angular velocity in its own frame [rad/s]; `None` for a point load.
+    pub load_body_rate: Option<Vector3<f64>>,
+    /// The cable's path length through its nodes less its rest length [m] (negative while a
+    /// link is slack).
+    pub cable_stretch: f64,
+    /// Where the cable ends on the load [m], NED: its attachment (the centre of a point load).
+    pub cable_end: [f64; 3],
+    /// How many of `segment_positions` are the cable's segments (0 for a massless cable).
+    pub segments: usize,
+    /// Each segment's centre [m], NED, from the hook down (the first `segments`).
+    pub segment_positions: [[f64; 3]; rapier::MAX_CABLE_SEGMENTS],
+}
+
+impl FormReport {
+    /// A report with no segments.
+    pub fn new(
+        load_attitude: Option<Vector3<f64>>,
+        load_body_rate: Option<Vector3<f64>>,
+        cable_stretch: f64,
+        cable_end: Vector3<f64>,
+    ) -> Self {
+        Self {
+            load_attitude,
+            load_body_rate,
+            cable_stretch,
+            cable_end: cable_end.into(),
+            segments: 0,
+            segment_positions: [[0.0; 3]; rapier::MAX_CABLE_SEGMENTS],
+        }
+    }
+
+    /// Segment `i`'s centre [m], NED, if the cable has it.
+    pub fn segment(&self, i: usize) -> Option<Vector3<f64>> {
+        (i < self.segments).then(|| Vector3::from(self.segment_positions[i]))
     }
 }
 

@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 mod contact;
 mod form;
 
-use super::{CableReport, EnergyBalance, Plant, PlantError, PlantInput};
+use super::{CableReport, EnergyBalance, FormReport, Plant, PlantError, PlantInput};
 use crate::contact::{ContactReport, Terrain};
 use crate::model::kinematics::{euler_from_rotation, swing_from_direction};
 use crate::model::{self, Energy, Kinematics, Params, State, Vector8};
@@ -78,9 +78,10 @@ pub struct RapierOptions {
 
 /// Segments of a cable with mass when the scenario does not say.
 pub const DEFAULT_CABLE_SEGMENTS: usize = 8;
-/// Most segments of a cable: the step's cost grows linearly with them (docs/model_form.md 3
-/// has the measured µs per step), and the recorded trajectory has three columns for each.
-pub const MAX_CABLE_SEGMENTS: usize = 64;
+/// Most segments of a cable: the step's cost grows linearly with them, about 1.3 µs a segment,
+/// and at 16 the first swing frequency's discretisation error is already below rapier's own
+/// (docs/model_form.md 3 has the measurements); the trajectory has three columns for each.
+pub const MAX_CABLE_SEGMENTS: usize = 32;
 
 /// The lightest bead of an inextensible cable with mass, as a fraction of the UAV's mass, at
 /// 4 substeps: rapier's impulse solver does not converge on a chain of lighter beads between a
@@ -590,7 +591,6 @@ fn quat_to_rotation(q: &DQuat) -> Matrix3<f64> {
 impl RapierPlant {
     /// Builds the world at `initial` (NED gravity, no colliders, nothing can sleep).
     pub fn new(params: Params, initial: State, options: RapierOptions) -> Self {
-        let k = Kinematics::new(&params, &initial);
         let BuiltWorld {
             world,
             uav,
@@ -600,12 +600,15 @@ impl RapierPlant {
             form,
         } = build_world(&params, &initial, &options);
 
-        // No step has happened yet: take the tension at t = 0 from the model at zero input.
+        // No step has happened yet: take the tension at t = 0 from the model at zero input
+        // (the paper's model of a richer load and cable, docs/model_form.md 4).
         let zero = PlantInput::default();
-        let wrench = params.mixer().wrench(&zero.rotor_thrusts);
-        let qg = model::generalized_force(&params, &k, &wrench, &zero.external);
-        let tension = model::forward_dynamics(&params, &k, &initial, &qg)
-            .map(|qdd| model::tension(&params, &k, &qdd, &zero.external))
+        let paper = params.paper_model();
+        let k = Kinematics::new(&paper, &initial);
+        let wrench = paper.mixer().wrench(&zero.rotor_thrusts);
+        let qg = model::generalized_force(&paper, &k, &wrench, &zero.external);
+        let tension = model::forward_dynamics(&paper, &k, &initial, &qg)
+            .map(|qdd| model::tension(&paper, &k, &qdd, &zero.external))
             .unwrap_or_else(|_| Vector3::repeat(f64::NAN));
 
         let engine = EngineUse {
@@ -1370,6 +1373,33 @@ impl Plant for RapierPlant {
 
     fn contact(&self) -> Option<ContactReport> {
         self.colliders.as_ref().map(|c| c.report)
+    }
+
+    fn form(&self) -> Option<FormReport> {
+        let f = self.form.as_ref()?;
+        let rigid = self.params.form.rigid_load.map(|_| {
+            let body = self.load_body();
+            let r = quat_to_rotation(body.rotation());
+            let w = r.transpose() * to_na(self.velocities().load_ang);
+            (euler_from_rotation(&r), w)
+        });
+        let nodes = f.nodes(&self.world, self.load, &self.hook().0);
+        let end = nodes[nodes.len() - 1];
+        let mut report = FormReport::new(
+            rigid.map(|r| r.0),
+            rigid.map(|r| r.1),
+            f.stretch(&nodes),
+            end,
+        );
+        report.segments = f.beads.len().min(super::rapier::MAX_CABLE_SEGMENTS);
+        for (slot, x) in report
+            .segment_positions
+            .iter_mut()
+            .zip(&nodes[1..nodes.len() - 1])
+        {
+            *slot = [x.x, x.y, x.z];
+        }
+        Some(report)
     }
 
     fn cable(&self) -> Option<CableReport> {

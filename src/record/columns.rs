@@ -17,7 +17,7 @@ pub struct Column {
 }
 
 macro_rules! col {
-    ($csv:literal, $rrd:literal, |$s:ident| $e:expr) => {
+    ($csv:expr, $rrd:expr, |$s:ident| $e:expr) => {
         Column {
             csv: $csv,
             rrd: $rrd,
@@ -25,7 +25,7 @@ macro_rules! col {
             closed_loop: false,
         }
     };
-    (closed_loop $csv:literal, $rrd:literal, |$s:ident| $e:expr) => {
+    (closed_loop $csv:expr, $rrd:expr, |$s:ident| $e:expr) => {
         Column {
             csv: $csv,
             rrd: $rrd,
@@ -319,6 +319,53 @@ pub const CONTACT: &[Column] = &[
         .map(|c| c.penetration)),
 ];
 
+/// Columns of a run with a rigid load (docs/model_form.md 6): its attitude, ZYX Euler angles of
+/// its frame [rad], and its angular velocity in its own frame [rad/s].
+pub const RIGID_LOAD: &[Column] = &[
+    col!("load_phi", "plots/load_attitude/phi", |s| s
+        .form
+        .and_then(|f| f.load_attitude.map(|a| a.x))),
+    col!("load_theta", "plots/load_attitude/theta", |s| s
+        .form
+        .and_then(|f| f.load_attitude.map(|a| a.y))),
+    col!("load_psi", "plots/load_attitude/psi", |s| s
+        .form
+        .and_then(|f| f.load_attitude.map(|a| a.z))),
+    col!("load_omega_x", "plots/load_rates/omega_x", |s| s
+        .form
+        .and_then(|f| f.load_body_rate.map(|w| w.x))),
+    col!("load_omega_y", "plots/load_rates/omega_y", |s| s
+        .form
+        .and_then(|f| f.load_body_rate.map(|w| w.y))),
+    col!("load_omega_z", "plots/load_rates/omega_z", |s| s
+        .form
+        .and_then(|f| f.load_body_rate.map(|w| w.z))),
+];
+
+/// The column of a run whose cable has mass or stretch: its stretch [m] (path length through
+/// its nodes less its rest length; negative while slack).
+pub const CABLE_STRETCH: &[Column] = &[col!("cable_stretch", "plots/cable/stretch", |s| s
+    .form
+    .map(|f| f.cable_stretch))];
+
+/// One segment's three position columns, `segment{i}_x/y/z` [m], NED. Drawn in the `.rrd`'s 3D
+/// scene, not as time series (their `rrd` path is empty).
+macro_rules! segment_columns {
+    ($($i:literal)*) => {
+        &[$(
+            col!(concat!("segment", $i, "_x"), "", |s| s.form.and_then(|f| f.segment($i)).map(|x| x.x)),
+            col!(concat!("segment", $i, "_y"), "", |s| s.form.and_then(|f| f.segment($i)).map(|x| x.y)),
+            col!(concat!("segment", $i, "_z"), "", |s| s.form.and_then(|f| f.segment($i)).map(|x| x.z)),
+        )*]
+    };
+}
+
+/// The segments' positions, three columns each, for as many as a cable has (its first
+/// `3 N`; `crate::plant::rapier::MAX_CABLE_SEGMENTS` of them).
+pub const SEGMENTS: &[Column] = segment_columns!(
+    0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31
+);
+
 /// What a run records, for choosing its columns.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct RunKind {
@@ -332,12 +379,19 @@ pub struct RunKind {
     pub downwash: bool,
     /// Its load can touch a surface.
     pub contact: bool,
+    /// Its load is a rigid body (docs/model_form.md 1).
+    pub rigid_load: bool,
+    /// Its cable has mass or stretch (docs/model_form.md 2).
+    pub cable_stretch: bool,
+    /// Its cable's segments (0: none).
+    pub segments: usize,
 }
 
 /// The columns of a run: those of [`COLUMNS`] that apply (an open-loop run has no controller
 /// internals or reference, so those are left out rather than written empty), then
 /// [`POSITION_REFERENCE`] when the reference is a load position, then [`SLACK_CABLE`] when the
-/// cable can go slack, then [`DOWNWASH`] with downwash, then [`CONTACT`] with contact.
+/// cable can go slack, then [`DOWNWASH`] with downwash, then [`CONTACT`] with contact, then the
+/// model form's ([`RIGID_LOAD`], [`CABLE_STRETCH`], [`SEGMENTS`]) in a run that has them.
 pub fn for_run(kind: RunKind) -> Vec<&'static Column> {
     let pick = |on: bool, cols: &'static [Column]| if on { cols } else { &[] };
     COLUMNS
@@ -347,5 +401,8 @@ pub fn for_run(kind: RunKind) -> Vec<&'static Column> {
         .chain(pick(kind.slack_cable, SLACK_CABLE).iter())
         .chain(pick(kind.downwash, DOWNWASH).iter())
         .chain(pick(kind.contact, CONTACT).iter())
+        .chain(pick(kind.rigid_load, RIGID_LOAD).iter())
+        .chain(pick(kind.cable_stretch, CABLE_STRETCH).iter())
+        .chain(SEGMENTS[..3 * kind.segments.min(SEGMENTS.len() / 3)].iter())
         .collect()
 }

@@ -190,6 +190,11 @@ struct Frame {
     velocity_d: Option<[f32; 3]>,
     load_desired: Option<[f32; 3]>,
     slack: bool,
+    /// The cable's nodes from the hook to its end on the load, for a cable with segments or a
+    /// rigid load (docs/model_form.md 6); empty: the straight line hook → load.
+    cable: Vec<[f32; 3]>,
+    /// The rigid load's attitude (x, y, z, w); `None` for a point load.
+    load_quat: Option<[f32; 4]>,
     /// The last [`TRAIL_S`] of the UAV's and the load's paths, thinned to [`TRAIL_DT`].
     trail_uav: Vec<[f32; 3]>,
     trail_load: Vec<[f32; 3]>,
@@ -294,7 +299,8 @@ impl RrdRecorder {
         Self::with_columns(file, root, params, settings, COLUMNS.iter().collect())
     }
 
-    /// A recorder for one run whose time series are `columns`.
+    /// A recorder for one run whose time series are `columns` (those with an `.rrd` path: the
+    /// segments' positions are drawn in the scene instead).
     pub fn with_columns(
         file: &RrdFile,
         root: &str,
@@ -302,6 +308,8 @@ impl RrdRecorder {
         settings: RrdSettings,
         columns: Vec<&'static Column>,
     ) -> Self {
+        let columns: Vec<&'static Column> =
+            columns.into_iter().filter(|c| !c.rrd.is_empty()).collect();
         let mut writer = Writer {
             stream: file.stream().clone(),
             root: root.to_string(),
@@ -605,18 +613,34 @@ impl Writer {
         rec.send_columns(
             self.path("world/cable"),
             [times()],
-            rerun::LineStrips3D::new(f.iter().map(|x| [x.hook, x.load]))
-                .with_colors(f.iter().map(|x| {
-                    if x.slack {
-                        rerun::Color::from_rgb(160, 160, 160)
-                    } else {
-                        let t = x.tension.iter().map(|c| c * c).sum::<f32>().sqrt();
-                        ramp(t / (3.0 * hover))
-                    }
-                }))
-                .with_radii(std::iter::repeat_n(0.006f32, n))
-                .columns_of_unit_batches()?,
+            rerun::LineStrips3D::new(f.iter().map(|x| {
+                if x.cable.is_empty() {
+                    vec![x.hook, x.load]
+                } else {
+                    x.cable.clone()
+                }
+            }))
+            .with_colors(f.iter().map(|x| {
+                if x.slack {
+                    rerun::Color::from_rgb(160, 160, 160)
+                } else {
+                    let t = x.tension.iter().map(|c| c * c).sum::<f32>().sqrt();
+                    ramp(t / (3.0 * hover))
+                }
+            }))
+            .with_radii(std::iter::repeat_n(0.006f32, n))
+            .columns_of_unit_batches()?,
         )?;
+        // The cable's segments (their masses), where it has them.
+        if f.iter().any(|x| x.cable.len() > 2) {
+            let beads = |x: &Frame| x.cable[1..x.cable.len().saturating_sub(1).max(1)].to_vec();
+            rec.send_columns(
+                self.path("world/cable/segments"),
+                [times()],
+                rerun::Points3D::new(f.iter().flat_map(beads))
+                    .columns(f.iter().map(|x| beads(x).len()))?,
+            )?;
+        }
         // The rotor discs coloured by their thrust fraction of the rotor limit.
         let f_max = self.params.max_rotor_thrust as f32;
         rec.send_columns(
@@ -779,7 +803,24 @@ impl Writer {
         let n = f.len();
         let path = self.path("world/load");
         let centres = || f.iter().map(|x| x.load);
-        match self.terrain.as_ref().map(|_| self.params.shapes.load) {
+        let shaped = self.terrain.is_some() || self.params.form.rigid_load.is_some();
+        // A rigid load's attitude (docs/model_form.md 6); else upright.
+        let quats = || {
+            f.iter()
+                .map(|x| rerun::Quaternion::from_xyzw(x.load_quat.unwrap_or([0.0, 0.0, 0.0, 1.0])))
+        };
+        let rigid = self.params.form.rigid_load.is_some();
+        macro_rules! oriented {
+            ($a:expr) => {{
+                let a = $a;
+                if rigid {
+                    a.with_quaternions(quats())
+                } else {
+                    a
+                }
+            }};
+        }
+        match shaped.then_some(self.params.shapes.load) {
             shape @ (None | Some(LoadShape::Sphere { .. })) => {
                 let r = match shape {
                     Some(LoadShape::Sphere { radius }) => radius as f32,
@@ -788,10 +829,10 @@ impl Writer {
                 rec.send_columns(
                     path,
                     [times()],
-                    rerun::Ellipsoids3D::from_centers_and_radii(
+                    oriented!(rerun::Ellipsoids3D::from_centers_and_radii(
                         centres(),
                         std::iter::repeat_n(r, n),
-                    )
+                    ))
                     .columns_of_unit_batches()?,
                 )?;
             }
@@ -804,10 +845,10 @@ impl Writer {
                 rec.send_columns(
                     path,
                     [times()],
-                    rerun::Boxes3D::from_centers_and_half_sizes(
+                    oriented!(rerun::Boxes3D::from_centers_and_half_sizes(
                         centres(),
                         std::iter::repeat_n(h, n),
-                    )
+                    ))
                     .columns_of_unit_batches()?,
                 )?;
             }
@@ -815,11 +856,11 @@ impl Writer {
                 rec.send_columns(
                     path,
                     [times()],
-                    rerun::Cylinders3D::from_lengths_and_radii(
+                    oriented!(rerun::Cylinders3D::from_lengths_and_radii(
                         std::iter::repeat_n(height as f32, n),
                         std::iter::repeat_n(radius as f32, n),
                     )
-                    .with_centers(centres())
+                    .with_centers(centres()))
                     .columns_of_unit_batches()?,
                 )?;
             }
@@ -1000,6 +1041,22 @@ impl Recorder for RrdRecorder {
                 velocity_d: s.reference.map(|r| f32s(&r.load_velocity)),
                 load_desired: s.reference.and_then(|r| r.load_position).map(|p| f32s(&p)),
                 slack: s.cable.is_some_and(|c| !c.taut),
+                cable: match s.form {
+                    Some(f) => std::iter::once(f32s(&hook))
+                        .chain(
+                            (0..f.segments)
+                                .filter_map(|i| f.segment(i))
+                                .map(|x| f32s(&x)),
+                        )
+                        .chain(std::iter::once(f.cable_end.map(|c| c as f32)))
+                        .collect(),
+                    None => Vec::new(),
+                },
+                load_quat: s.form.and_then(|f| f.load_attitude).map(|e| {
+                    let r = crate::model::kinematics::body_to_inertial(&e);
+                    let q = nalgebra::UnitQuaternion::from_matrix(&r);
+                    [q.i as f32, q.j as f32, q.k as f32, q.w as f32]
+                }),
                 trail_uav: Vec::new(),
                 trail_load: Vec::new(),
                 load_force: f32s(&s.external.load_force),

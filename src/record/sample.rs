@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use crate::contact::ContactReport;
 use crate::environment::Air;
 use crate::model::{Energy, ExternalWrench, State};
-use crate::plant::CableReport;
+use crate::plant::{CableReport, FormReport};
 use uosl_controllers::{Command, Reference};
 
 /// What recorders see at each sample time.
@@ -46,6 +46,8 @@ pub struct Sample {
     pub cable: Option<CableReport>,
     /// The load's contact with the surfaces, for a plant with contact.
     pub contact: Option<ContactReport>,
+    /// The rigid load and the cable beyond the paper's model, for a plant that has them.
+    pub form: Option<FormReport>,
 }
 
 impl Sample {

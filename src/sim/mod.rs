@@ -204,6 +204,7 @@ impl<D: Driver + ?Sized> Run<D> {
             reference: self.driver.reference(t),
             cable: plant.cable(),
             contact: plant.contact(),
+            form: plant.form(),
         }
     }
 

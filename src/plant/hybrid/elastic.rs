@@ -3,9 +3,10 @@
 //! its rest length `l`, and by nothing while it is shorter.
 //!
 //! - **Force.** With `d` hook → load, `s = |d| − l` the stretch and `ṡ = d̂·(ξ̇_p − ξ̇_hook)`:
-//!   the tension `T = k s + c ṡ` while `s > 0` (Kelvin-Voigt, `k` and `c` of the whole cable),
-//!   on the load `−T d̂`, on the UAV `+T d̂` at the hook (so a torque `r × T d̂` through the
-//!   offset hook, `r = R_b^i L`). Slack, `T = 0`.
+//!   the tension `T = max(0, k s + c ṡ)` while `s > 0` (Kelvin-Voigt, `k` and `c` of the whole
+//!   cable; a cable cannot push, not even through its damper while it shortens fast), on the
+//!   load `−T d̂`, on the UAV `+T d̂` at the hook (so a torque `r × T d̂` through the offset
+//!   hook, `r = R_b^i L`). Slack, `T = 0`.
 //! - **Steps.** The same RK4 as the slack mode's, in sub-steps short enough for the bounce:
 //!   at most a twentieth of its period `2π/ω`, `ω² = k (1/m_p + 1/m_q + |L|²/I_min)` (the
 //!   stiffest the hook's effective mass makes it), and at most `0.1 m_eff / c` for the damper.
@@ -35,12 +36,12 @@ pub fn stretch(p: &Params, f: &Free) -> (f64, f64, Vector3<f64>) {
     (dist - p.cable_length, n.dot(&(f.load_velocity - hook_v)), n)
 }
 
-/// The cable's tension [N] at `f` (module doc): `k s + c ṡ` while stretched, else 0.
+/// The cable's tension [N] at `f` (module doc): `max(0, k s + c ṡ)` while stretched, else 0.
 pub fn tension(p: &Params, f: &Free) -> f64 {
     let (s, s_dot, _) = stretch(p, f);
     let c = &p.form.cable;
     match c.stiffness {
-        Some(k) if s > 0.0 => k * s + c.damping * s_dot,
+        Some(k) if s > 0.0 => (k * s + c.damping * s_dot).max(0.0),
         _ => 0.0,
     }
 }

@@ -41,8 +41,6 @@ const BEAD_INERTIA_FRACTION: f64 = 1e-6;
 pub(crate) struct FormBodies {
     /// The beads, from the hook down.
     pub beads: Vec<RigidBodyHandle>,
-    /// The links, from the hook down: hook-bead 1, …, bead N-load (one link without beads).
-    pub links: Vec<ImpulseJointHandle>,
     /// Each link's rest length [m].
     pub rest: Vec<f64>,
     /// Each link's stiffness [N/m] and damping [N·s/m], for an elastic cable.
@@ -190,7 +188,6 @@ pub(super) fn insert(
         attachment,
         bead_mass,
         load_inertia,
-        links: links.clone(),
     };
     let vehicle = Vehicle {
         uav,
