@@ -18,6 +18,7 @@ pub mod episode;
 pub mod experiment;
 pub mod metrics;
 pub mod model;
+pub mod model_form_study;
 pub mod plant;
 pub mod record;
 pub mod sim;

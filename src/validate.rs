@@ -99,7 +99,7 @@ fn sample_differences(sa: &Sample, sb: &Sample) -> [f64; 10] {
 }
 
 /// The pairs of samples of `a` and `b` at the times they share (to 1e-9 s).
-fn shared<'a>(a: &'a Trajectory, b: &'a Trajectory) -> Vec<(&'a Sample, &'a Sample)> {
+pub(crate) fn shared<'a>(a: &'a Trajectory, b: &'a Trajectory) -> Vec<(&'a Sample, &'a Sample)> {
     let mut out = Vec::new();
     let (mut i, mut j) = (0, 0);
     while i < a.samples.len() && j < b.samples.len() {
@@ -543,6 +543,35 @@ pub struct ValidationReport {
     /// Contact on both plants, when both have it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contact: Option<ContactComparison>,
+    /// The paper's model against the richer world, for a vehicle with a rigid load or a cable
+    /// with mass or stretch (docs/model_form.md 5).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model_form: Option<ModelFormComparison>,
+}
+
+/// The paper's model against the richer world of the engine (docs/model_form.md 5): the
+/// analytic plant flying the paper's model (what the main table compares), and rapier flying
+/// the paper's model too, so that the engine's own difference from the analytic plant is told
+/// apart from what the paper's model leaves out.
+#[derive(Clone, Debug, Serialize)]
+pub struct ModelFormComparison {
+    /// What the vehicle has beyond the paper's model.
+    pub richer: String,
+    /// The paper's model of it: the suspended mass at the load's centre [kg]...
+    pub paper_load_mass_kg: f64,
+    /// ...on a cable of this length [m].
+    pub paper_cable_length_m: f64,
+    /// rapier with the richer bodies against rapier with the paper's model: what the paper's
+    /// model leaves out, in one engine.
+    pub engine: crate::model_form_study::ModelError,
+    /// The analytic plant (the paper's model) against rapier with the richer bodies.
+    pub analytic: crate::model_form_study::ModelError,
+    /// rapier with the paper's model against the analytic plant: the engines' own difference.
+    pub engines_paper_load_position_m: f64,
+    /// The rigid load's largest tilt from upright in the richer run [deg].
+    pub max_load_tilt_deg: Option<f64>,
+    /// The cable's largest stretch in the richer run [m].
+    pub max_stretch_m: Option<f64>,
 }
 
 /// Runs the whole validation of a scenario: both plants on the same inputs, or flying the same
@@ -563,7 +592,23 @@ pub fn validate(scenario: &Scenario, progress: &mut dyn FnMut(&str)) -> Result<V
         slack_comparison(scenario, &analytic, &rapier, dt, sample)
     })
     .transpose()?;
-    let (reference, no_reference_because) = if scenario.is_deterministic() {
+    let model_form = (!scenario.params.form.is_paper())
+        .then(|| {
+            progress("the paper's model on rapier");
+            model_form_comparison(scenario, &analytic, &rapier, dt, sample)
+        })
+        .transpose()?;
+    let (reference, no_reference_because) = if model_form.is_some() {
+        (
+            None,
+            Some(
+                "rapier flies the richer load and cable, the analytic plant the paper's model of \
+                 them: their difference is the model's, not the step's (see the model-form \
+                 section)"
+                    .to_string(),
+            ),
+        )
+    } else if scenario.is_deterministic() {
         (
             Some(reference_comparison(
                 scenario, &analytic, &rapier, progress,
@@ -602,6 +647,44 @@ pub fn validate(scenario: &Scenario, progress: &mut dyn FnMut(&str)) -> Result<V
         rapier_us_per_step: rapier.us_per_step,
         contact: contact_comparison(&analytic, &rapier, scenario.duration),
         slack,
+        model_form,
+    })
+}
+
+/// The model-form section of `validate` (see [`ModelFormComparison`]).
+fn model_form_comparison(
+    scenario: &Scenario,
+    analytic: &TimedRun,
+    rapier: &TimedRun,
+    dt: f64,
+    sample: f64,
+) -> Result<ModelFormComparison> {
+    use crate::model_form_study::{describe, model_error, paper_twin};
+    let twin = paper_twin(scenario);
+    let paper_rapier = run_plant(&twin, PlantKind::Rapier, dt, sample)?;
+    let samples = &rapier.trajectory.samples;
+    let max_of = |f: &dyn Fn(&crate::plant::FormReport) -> Option<f64>| {
+        samples
+            .iter()
+            .filter_map(|s| s.form.as_ref().and_then(f))
+            .reduce(f64::max)
+    };
+    Ok(ModelFormComparison {
+        richer: describe(scenario),
+        paper_load_mass_kg: twin.params.load_mass,
+        paper_cable_length_m: twin.params.cable_length,
+        engine: model_error(&rapier.trajectory, &paper_rapier.trajectory),
+        analytic: model_error(&rapier.trajectory, &analytic.trajectory),
+        engines_paper_load_position_m: compare(&paper_rapier.trajectory, &analytic.trajectory)
+            .load_position_m
+            .max,
+        max_load_tilt_deg: max_of(&|f| {
+            f.load_attitude.map(|e| {
+                let r = crate::model::kinematics::body_to_inertial(&e);
+                r[(2, 2)].clamp(-1.0, 1.0).acos().to_degrees()
+            })
+        }),
+        max_stretch_m: max_of(&|f| Some(f.cable_stretch)),
     })
 }
 
@@ -829,6 +912,40 @@ impl ValidationReport {
                     s,
                     "\nLoad position while carried (lift-off to set-down), largest difference: {d:.2e} m."
                 );
+            }
+        }
+        if let Some(m) = &self.model_form {
+            let _ = writeln!(
+                s,
+                "\n## The paper's model against the richer world\n\nrapier flies {}; the paper's model of it is a {:.4} kg point load on an inextensible massless cable of {:.4} m.\n",
+                m.richer, m.paper_load_mass_kg, m.paper_cable_length_m
+            );
+            let _ = writeln!(s, "| against the richer rapier run | load position, max [m] | swing, max [deg] | passes 1 cm at | passes 1° at | swing RMS ratio |\n|---|---|---|---|---|---|");
+            let at = |x: Option<f64>| x.map_or("never".into(), |t| format!("{t:.2} s"));
+            for (name, e) in [
+                ("the paper's model on rapier", &m.engine),
+                ("the paper's model, analytic", &m.analytic),
+            ] {
+                let _ = writeln!(
+                    s,
+                    "| {name} | {:.3e} | {:.3} | {} | {} | {:.3} |",
+                    e.load_position_m,
+                    e.swing_deg,
+                    at(e.first_1cm_s),
+                    at(e.first_1deg_s),
+                    e.swing_rms_ratio
+                );
+            }
+            let _ = writeln!(
+                s,
+                "\nThe engines' own difference on the paper's model (rapier against analytic): {:.3e} m of load position.",
+                m.engines_paper_load_position_m
+            );
+            if let Some(t) = m.max_load_tilt_deg {
+                let _ = writeln!(s, "The rigid load tilts up to {t:.2}° from upright.");
+            }
+            if let Some(x) = m.max_stretch_m {
+                let _ = writeln!(s, "The cable stretches up to {:.3} mm.", x * 1e3);
             }
         }
         let Some(r) = &self.reference else {
