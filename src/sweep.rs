@@ -85,6 +85,10 @@ pub fn points(sweep: &Sweep) -> Result<u64, String> {
                 _ => Some(n),
             })
             .ok_or("the grid has more points than fit in 64 bits")?,
+        SweepMode::OneAtATime => sweep.vary.iter().fold(1u64, |n, v| match &v.kind {
+            VaryKind::Values(vals) => n.saturating_add(vals.len() as u64),
+            _ => n,
+        }),
     };
     let jobs = n.saturating_mul(sweep.controllers.len().max(1) as u64);
     if jobs > sweep.max_jobs {
@@ -146,6 +150,32 @@ pub fn job(sweep: &Sweep, index: u64) -> Job {
             values.reverse();
             values
         }
+        SweepMode::OneAtATime => {
+            // Run 0 is the scenario as written; then each field's values in turn. A field at
+            // the scenario's own value has an empty text (nothing is set).
+            let mut at = run;
+            sweep
+                .vary
+                .iter()
+                .map(|v| {
+                    let VaryKind::Values(vals) = &v.kind else {
+                        unreachable!("a one-at-a-time sweep varies values lists only (checked)")
+                    };
+                    let text = match at {
+                        0 => String::new(),
+                        i if i <= vals.len() => {
+                            at = 0;
+                            vals[i - 1].clone()
+                        }
+                        i => {
+                            at = i - vals.len();
+                            String::new()
+                        }
+                    };
+                    (v.field.clone(), text)
+                })
+                .collect()
+        }
     };
     Job {
         run,
@@ -196,7 +226,8 @@ pub fn run_one(sweep: &Sweep, index: u64) -> Row {
 
 fn run_job(sweep: &Sweep, job: &Job, keep: Option<&Path>, stepping_ns: &AtomicU64) -> Row {
     let mut sets: Vec<(String, String)> = sweep.set.clone();
-    sets.extend(job.values.iter().cloned());
+    // An empty value is the scenario's own (a one-at-a-time sweep's other fields).
+    sets.extend(job.values.iter().filter(|(_, v)| !v.is_empty()).cloned());
     let label = job
         .controller
         .map(|c| c.name().to_string())
@@ -275,6 +306,29 @@ fn run_job(sweep: &Sweep, job: &Job, keep: Option<&Path>, stepping_ns: &AtomicU6
                 format!("{}.{k}", mv.name.replace([' ', ','], "_")),
                 defined(*v),
             ));
+        }
+    }
+    // The paper's model's error against this run (docs/model_form.md 5): its paper twin
+    // flown the same way, in memory.
+    if sweep.against_paper_model {
+        let twin = crate::model_form_study::paper_twin(&sc);
+        let paper = assemble::run(&twin, &o)
+            .map_err(anyhow::Error::from)
+            .and_then(|mut run| {
+                crate::experiment::run_in_memory(&twin, o.plant, &mut run, &label)
+                    .map_err(anyhow::Error::from)
+            });
+        let e = paper
+            .ok()
+            .map(|(p, _)| crate::model_form_study::model_error(&traj, &p));
+        for (k, v) in [
+            ("load_position_m", e.map(|e| e.load_position_m)),
+            ("swing_deg", e.map(|e| e.swing_deg)),
+            ("first_1cm_s", e.and_then(|e| e.first_1cm_s)),
+            ("first_1deg_s", e.and_then(|e| e.first_1deg_s)),
+            ("swing_rms_ratio", e.map(|e| e.swing_rms_ratio)),
+        ] {
+            metrics.push((format!("model_error.{k}"), v.and_then(defined)));
         }
     }
     // A run with contact: its events (docs/contact.md 6).
@@ -853,6 +907,7 @@ pub fn summary(name: &str, rows: &[Row], dir: &Path) -> Result<String> {
         }
     }
     by_value(&mut s, rows, &controllers);
+    model_error_section(&mut s, rows, &controllers, dir);
     let failures: Vec<&Row> = rows.iter().filter(|r| !r.success).collect();
     if !failures.is_empty() {
         let _ = writeln!(s, "\nFailures (first 20):\n");
@@ -942,10 +997,7 @@ fn by_value(s: &mut String, rows: &[Row], controllers: &[String]) {
         for v in &values {
             let _ = write!(s, "| {v} |");
             for c in controllers {
-                let at: Vec<&Row> = rows
-                    .iter()
-                    .filter(|r| &r.controller == c && r.values.get(fi).map(|x| &x.1) == Some(v))
-                    .collect();
+                let at = at_value(rows, fi, v, c);
                 let ok = at.iter().filter(|r| r.success).count();
                 let median = |name: &str| {
                     let mut x: Vec<f64> = at
@@ -970,6 +1022,198 @@ fn by_value(s: &mut String, rows: &[Row], controllers: &[String]) {
             s.push('\n');
         }
     }
+}
+
+/// The rows of controller `c` with field `fi` at `v`. The scenario's own value (the empty text
+/// of a one-at-a-time sweep) is the run with every field at its own: the other rows with this
+/// field at its own vary another one.
+fn at_value<'a>(rows: &'a [Row], fi: usize, v: &str, c: &str) -> Vec<&'a Row> {
+    rows.iter()
+        .filter(|r| r.controller == c && r.values.get(fi).map(|x| x.1.as_str()) == Some(v))
+        .filter(|r| !v.is_empty() || r.values.iter().all(|x| x.1.is_empty()))
+        .collect()
+}
+
+/// How a varied value is shown: the scenario's own for the empty text.
+fn shown(v: &str) -> &str {
+    if v.is_empty() {
+        "(the scenario's)"
+    } else {
+        v
+    }
+}
+
+/// The median of metric `name` over `rows` (finite values only).
+fn median_of(rows: &[&Row], name: &str) -> Option<f64> {
+    let mut x: Vec<f64> = rows
+        .iter()
+        .filter_map(|r| r.metrics.iter().find(|(n, _)| n == name)?.1)
+        .filter(|x| x.is_finite())
+        .collect();
+    x.sort_by(f64::total_cmp);
+    percentile(&x, 50.0)
+}
+
+/// The paper's model against the richer world, per varied field, value and controller
+/// (docs/model_form.md 5): the largest load-position and swing differences from each run's
+/// paper twin, the swing RMS ratio, and per field the first value at which the model's error
+/// passes 1 cm or 1°.
+fn model_error_section(s: &mut String, rows: &[Row], controllers: &[String], dir: &Path) {
+    use std::fmt::Write;
+    let Some(first) = rows.first() else { return };
+    if !first
+        .metrics
+        .iter()
+        .any(|(n, _)| n == "model_error.load_position_m")
+    {
+        return;
+    }
+    let _ = writeln!(
+        s,
+        "
+## The paper's model against the richer world
+
+Each run against its paper twin (the same run with the paper's model of its vehicle: a point load with all the suspended mass at its centre of mass, on an inextensible massless cable at its static length), flown the same way: the largest load-position difference [cm], the largest swing difference [deg], and the run's swing RMS over its twin's (above 1: the richer load swings more; its swing is damped less)."
+    );
+    let mut figure = Vec::new();
+    for (fi, (field, _)) in first.values.iter().enumerate() {
+        let mut values: Vec<String> = vec![String::new()];
+        for r in rows {
+            if let Some((_, v)) = r.values.get(fi) {
+                if !values.contains(v) {
+                    values.push(v.clone());
+                }
+            }
+        }
+        if values.len() > MAX_TABLE_VALUES {
+            continue;
+        }
+        values[1..].sort_by(|a, b| match (scalar_of(a), scalar_of(b)) {
+            (Some(x), Some(y)) => x.total_cmp(&y),
+            _ => a.cmp(b),
+        });
+        let _ = writeln!(
+            s,
+            "
+### `{field}`
+"
+        );
+        let _ = write!(s, "| {field} |");
+        let mut rule = String::from("|---|");
+        for c in controllers {
+            let _ = write!(
+                s,
+                " {c}: load [cm] | {c}: swing [deg] | {c}: swing RMS ratio |"
+            );
+            rule.push_str("---|---|---|");
+        }
+        let _ = writeln!(
+            s,
+            "
+{rule}"
+        );
+        let mut passes: Vec<(String, Option<String>, Option<String>)> = Vec::new();
+        for c in controllers {
+            passes.push((c.clone(), None, None));
+        }
+        for v in &values {
+            let _ = write!(s, "| {} |", shown(v));
+            for (ci, c) in controllers.iter().enumerate() {
+                let at = at_value(rows, fi, v, c);
+                let load = median_of(&at, "model_error.load_position_m");
+                let swing = median_of(&at, "model_error.swing_deg");
+                let ratio = median_of(&at, "model_error.swing_rms_ratio");
+                let _ = write!(
+                    s,
+                    " {} | {} | {} |",
+                    cell(load.map(|x| x * 100.0)),
+                    cell(swing),
+                    cell(ratio)
+                );
+                let p = &mut passes[ci];
+                if load.is_some_and(|x| x > crate::model_form_study::POSITION_BOUND_M) {
+                    p.1.get_or_insert_with(|| shown(v).to_string());
+                }
+                if swing.is_some_and(|x| x > crate::model_form_study::SWING_BOUND_RAD.to_degrees())
+                {
+                    p.2.get_or_insert_with(|| shown(v).to_string());
+                }
+            }
+            s.push('\n');
+        }
+        let _ = writeln!(s);
+        figure.push(crate::record::plots::StudyPanel {
+            title: field
+                .rsplit('.')
+                .take(2)
+                .collect::<Vec<_>>()
+                .into_iter()
+                .rev()
+                .collect::<Vec<_>>()
+                .join("."),
+            x_label: field.rsplit('.').next().unwrap_or(field).to_string(),
+            log_x: {
+                let xs: Vec<f64> = values.iter().filter_map(|v| first_number(v)).collect();
+                xs.iter().all(|x| *x > 0.0)
+                    && xs.iter().cloned().fold(0.0, f64::max)
+                        > 50.0 * xs.iter().cloned().fold(f64::INFINITY, f64::min)
+            },
+            sets: controllers
+                .iter()
+                .map(|c| {
+                    let pts = values
+                        .iter()
+                        .filter_map(|v| {
+                            let x = first_number(v)?;
+                            let y = median_of(
+                                &at_value(rows, fi, v, c),
+                                "model_error.load_position_m",
+                            )?;
+                            Some((x, y * 100.0))
+                        })
+                        .collect();
+                    (c.clone(), pts)
+                })
+                .collect(),
+        });
+        for (c, cm, deg) in &passes {
+            let _ = writeln!(
+                s,
+                "- {c}: passes 1 cm {}, 1° {}.",
+                cm.as_ref()
+                    .map_or("at no value".into(), |v| format!("from {v}")),
+                deg.as_ref()
+                    .map_or("at no value".into(), |v| format!("from {v}"))
+            );
+        }
+    }
+    if !figure.is_empty() {
+        let path = dir.join("model_error.png");
+        match crate::record::plots::panels(
+            &path,
+            "The paper's model against the richer world: largest load-position difference (median)",
+            "load position [cm]",
+            crate::model_form_study::POSITION_BOUND_M * 100.0,
+            &figure,
+        ) {
+            Ok(()) => {
+                let _ = writeln!(s, "\n![model error](model_error.png)");
+            }
+            Err(e) => {
+                let _ = writeln!(s, "\n(no figure: {e:#})");
+            }
+        }
+    }
+}
+
+/// The first number of a varied value: the value itself, or a vector's first component (a
+/// cube's edge, an attachment's offset along x); `None` for the scenario's own.
+fn first_number(text: &str) -> Option<f64> {
+    if let Ok(x) = text.parse::<f64>() {
+        return Some(x);
+    }
+    let inner = text.trim().strip_prefix('[')?;
+    inner.split([',', ']']).next()?.trim().parse().ok()
 }
 
 /// A number from a varied value: the value itself, or a vector's norm.

@@ -19,6 +19,9 @@ pub enum SweepMode {
     Random,
     /// The Cartesian product of every `values` list.
     Grid,
+    /// Each `values` list's values in turn, every other field at the scenario's own value,
+    /// after one run of the scenario as written: a sensitivity study, one field at a time.
+    OneAtATime,
 }
 
 /// How one field is varied.
@@ -76,6 +79,9 @@ pub struct Sweep {
     pub max_tilt_deg: f64,
     /// Most simulations (runs × controllers) the sweep may have.
     pub max_jobs: u64,
+    /// Every run also flies its paper twin (the same scenario with the paper's model of its
+    /// vehicle, docs/model_form.md 5), and reports the model's error against it.
+    pub against_paper_model: bool,
 }
 
 /// Default of a sweep's `max_jobs`.
@@ -115,6 +121,8 @@ struct SweepFile {
     max_tilt_deg: f64,
     #[serde(default = "default_max_jobs")]
     max_jobs: u64,
+    #[serde(default)]
+    against_paper_model: bool,
 }
 
 fn default_max_jobs() -> u64 {
@@ -177,10 +185,10 @@ impl Sweep {
                     "must list at least one value".into(),
                 ));
             }
-            if s.mode == SweepMode::Grid && v.values.is_none() {
+            if s.mode != SweepMode::Random && v.values.is_none() {
                 return Err(bad(
                     format!("vary[{i}]"),
-                    "a grid varies `values` lists only".into(),
+                    "a grid or a one-at-a-time sweep varies `values` lists only".into(),
                 ));
             }
             let kind = match (v.uniform, v.norm, v.direction, v.values) {
@@ -229,6 +237,7 @@ impl Sweep {
             max_swing_deg: s.max_swing_deg,
             max_tilt_deg: s.max_tilt_deg,
             max_jobs: s.max_jobs,
+            against_paper_model: s.against_paper_model,
         })
     }
 }

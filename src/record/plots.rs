@@ -944,3 +944,121 @@ pub fn spectra(
     }
     super::rename_into_place(&tmp, path)
 }
+
+/// One panel of [`panels`]: points per named set against one varied quantity.
+pub struct StudyPanel {
+    /// Title (the quantity varied).
+    pub title: String,
+    /// The x axis: its label, and whether it is logarithmic (then `x` is drawn as log₁₀ x).
+    pub x_label: String,
+    /// Draw x on a logarithmic scale.
+    pub log_x: bool,
+    /// Points `(x, y)` per named set (y > 0: the y axis is logarithmic).
+    pub sets: Vec<(String, Vec<(f64, f64)>)>,
+}
+
+/// A grid of panels, two rows, each a line per named set on a logarithmic y axis (points that
+/// are not positive are left out), with a dashed horizontal line at `mark` (a bound the figure
+/// is about); written under a temporary name and renamed when complete.
+pub fn panels(
+    path: &Path,
+    title: &str,
+    y_label: &str,
+    mark: f64,
+    panels: &[StudyPanel],
+) -> Result<()> {
+    register_font();
+    let tmp = path.with_file_name(format!(".panels.{}.partial.png", std::process::id()));
+    let err = |e: &dyn std::fmt::Display| anyhow!("{}: {e}", path.display());
+    {
+        let root = BitMapBackend::new(&tmp, (1500, 900)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let root = root
+            .titled(title, ("sans-serif", 26))
+            .map_err(|e| err(&e))?;
+        let cols = panels.len().div_ceil(2).max(1);
+        let areas = root.split_evenly((2, cols));
+        for (area, p) in areas.iter().zip(panels) {
+            let fx = |x: f64| if p.log_x { x.log10() } else { x };
+            let pts: Vec<(f64, f64)> = p
+                .sets
+                .iter()
+                .flat_map(|s| s.1.iter())
+                .filter(|(x, y)| *y > 0.0 && y.is_finite() && (!p.log_x || *x > 0.0))
+                .map(|&(x, y)| (fx(x), y))
+                .chain(std::iter::once((f64::NAN, mark)))
+                .collect();
+            let (x0, x1, _, y1) = bounds(pts.iter().filter(|q| q.0.is_finite()));
+            let y0 = pts
+                .iter()
+                .map(|q| q.1)
+                .fold(f64::INFINITY, f64::min)
+                .max(y1 * 1e-6);
+            let px = (x1 - x0) * 0.06;
+            let mut chart = ChartBuilder::on(area)
+                .caption(&p.title, ("sans-serif", 18))
+                .margin(10)
+                .x_label_area_size(40)
+                .y_label_area_size(60)
+                .build_cartesian_2d((x0 - px)..(x1 + px), (y0 * 0.7..y1 * 1.5).log_scale())
+                .map_err(|e| err(&e))?;
+            chart
+                .configure_mesh()
+                .x_desc(if p.log_x {
+                    format!("log₁₀ {}", p.x_label)
+                } else {
+                    p.x_label.clone()
+                })
+                .y_desc(y_label)
+                .y_label_formatter(&|y| {
+                    if *y >= 0.01 && *y < 1e4 {
+                        format!("{}", (y * 1e3).round() / 1e3)
+                    } else {
+                        format!("{y:.0e}")
+                    }
+                })
+                .label_style(("sans-serif", 13))
+                .axis_desc_style(("sans-serif", 14))
+                .draw()
+                .map_err(|e| err(&e))?;
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(x0 - px, mark), (x1 + px, mark)],
+                    6,
+                    4,
+                    BLACK.stroke_width(1),
+                ))
+                .map_err(|e| err(&e))?;
+            for (i, (name, s)) in p.sets.iter().enumerate() {
+                let c = PALETTE[i % PALETTE.len()];
+                let mut line: Vec<(f64, f64)> = s
+                    .iter()
+                    .filter(|(x, y)| *y > 0.0 && y.is_finite() && (!p.log_x || *x > 0.0))
+                    .map(|&(x, y)| (fx(x), y))
+                    .collect();
+                line.sort_by(|a, b| a.0.total_cmp(&b.0));
+                chart
+                    .draw_series(LineSeries::new(line.clone(), c.stroke_width(2)))
+                    .map_err(|e| err(&e))?
+                    .label(name)
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                    });
+                chart
+                    .draw_series(line.iter().map(|&q| Circle::new(q, 3, c.filled())))
+                    .map_err(|e| err(&e))?;
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .position(SeriesLabelPosition::UpperLeft)
+                .label_font(("sans-serif", 12))
+                .draw()
+                .map_err(|e| err(&e))?;
+        }
+        root.present().map_err(|e| err(&e))?;
+    }
+    super::rename_into_place(&tmp, path)?;
+    Ok(())
+}
