@@ -274,3 +274,86 @@ pub fn contact_cost(sc: &Scenario) -> Vec<BenchRow> {
     }
     rows
 }
+
+/// Rounds of [`cable_cost`]: each variant's whole run is timed once per round, in turn.
+const CABLE_ROUNDS: usize = 7;
+
+/// Segments of the rows of [`cable_cost`].
+pub const CABLE_SEGMENTS: [usize; 4] = [1, 4, 16, 32];
+
+/// What the model form costs a rapier step (docs/model_form.md 7): `sc`'s whole loop on rapier
+/// with its cable massless (its rigid load and stretch kept), then with its cable's mass (a
+/// quarter of the load's where it has none) in 1, 4, 16 and 32 segments, the runs interleaved
+/// over 7 rounds, the median of each, over the first 5 s of the scenario. Rows are labelled
+/// `cable: SCENARIO ...`; `vs_engine` holds each row's cost over the massless one's.
+pub fn cable_cost(sc: &Scenario) -> Vec<BenchRow> {
+    let mut sc = sc.clone();
+    sc.duration = sc.duration.min(5.0);
+    sc.plant.rapier.cable = crate::plant::CableKind::Rope;
+    let o = RunOptions {
+        plant: PlantKind::Rapier,
+        input_work: false,
+        ..RunOptions::of(&sc)
+    };
+    let steps = (sc.duration / sc.dt()).round() as u64;
+    let mu = match sc.params.form.cable.mass_per_length {
+        m if m > 0.0 => m,
+        _ => 0.25 * sc.params.load_mass / sc.params.cable_length,
+    };
+    let mut massless = sc.clone();
+    massless.params.form.cable.mass_per_length = 0.0;
+    massless.plant.rapier.cable_segments = None;
+    let mut variants = vec![(format!("cable: {} massless", sc.name), massless)];
+    for n in CABLE_SEGMENTS {
+        let mut v = sc.clone();
+        v.params.form.cable.mass_per_length = mu;
+        v.plant.rapier.cable_segments = Some(n);
+        variants.push((format!("cable: {} in {n} segments", sc.name), v));
+    }
+    let pass = |s: &Scenario| -> Result<f64, String> {
+        let mut run = assemble::run(s, &o).map_err(|e| format!("{e:#}"))?;
+        let t0 = std::time::Instant::now();
+        for _ in 0..steps {
+            run.step().map_err(|e| e.to_string())?;
+        }
+        Ok(t0.elapsed().as_secs_f64())
+    };
+    let mut times = vec![Vec::with_capacity(CABLE_ROUNDS); variants.len()];
+    let mut skipped = None;
+    'rounds: for _ in 0..CABLE_ROUNDS {
+        for ((_, s), t) in variants.iter().zip(&mut times) {
+            match pass(s) {
+                Ok(x) => t.push(x),
+                Err(e) => {
+                    skipped = Some(e);
+                    break 'rounds;
+                }
+            }
+        }
+    }
+    let mut rows: Vec<BenchRow> = variants
+        .iter()
+        .zip(times)
+        .map(|((name, _), mut t)| {
+            let mut row = BenchRow::new(name, "rapier", steps);
+            if let Some(why) = &skipped {
+                row.skipped = Some(why.clone());
+                return row;
+            }
+            t.sort_by(f64::total_cmp);
+            let wall = t[t.len() / 2];
+            row.passes = t.len();
+            row.steps_per_s = steps as f64 / wall;
+            row.us_per_step = wall * 1e6 / steps as f64;
+            row.real_time_factor = steps as f64 * sc.dt() / wall;
+            row
+        })
+        .collect();
+    if skipped.is_none() {
+        let base = rows[0].us_per_step;
+        for r in &mut rows[1..] {
+            r.vs_engine = Some(r.us_per_step / base);
+        }
+    }
+    rows
+}

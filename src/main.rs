@@ -659,6 +659,12 @@ fn bench_cmd(scenarios: Vec<PathBuf>, json: bool, quiet: bool) -> Result<()> {
         .find(|sc| !sc.terrain.is_empty() && uosl::assemble::has_contact(sc, PlantKind::Rapier))
         .map(uosl::bench::contact_cost)
         .unwrap_or_default();
+    // The cable's segments, for the first scenario whose vehicle has a model form.
+    let cable = scenarios
+        .iter()
+        .find(|sc| !sc.params.form.is_paper())
+        .map(uosl::bench::cable_cost)
+        .unwrap_or_default();
     bar.finish_and_clear();
     if json {
         let out = serde_json::json!({
@@ -666,6 +672,7 @@ fn bench_cmd(scenarios: Vec<PathBuf>, json: bool, quiet: bool) -> Result<()> {
             "runs": rows,
             "downwash_stage": stage,
             "contact_cost": contact,
+            "cable_cost": cable,
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
@@ -734,6 +741,31 @@ fn bench_cmd(scenarios: Vec<PathBuf>, json: bool, quiet: bool) -> Result<()> {
                     r.vs_engine.map_or("1".into(), |x| format!("{x:.2}"))
                 );
             }
+        }
+    }
+    if let Some(first) = cable.first().filter(|r| r.skipped.is_none()) {
+        println!(
+            "\nThe cable's segments on rapier (docs/model_form.md 7), the same 5 s with the cable \
+             massless and in 1 to 32 segments, interleaved over {} rounds:\n",
+            first.passes
+        );
+        println!("| run | steps | µs/step | × massless | µs per segment over massless |");
+        println!("|---|---|---|---|---|");
+        for (i, r) in cable.iter().enumerate() {
+            let per = match i {
+                0 => "–".to_string(),
+                _ => format!(
+                    "{:.2}",
+                    (r.us_per_step - first.us_per_step) / uosl::bench::CABLE_SEGMENTS[i - 1] as f64
+                ),
+            };
+            println!(
+                "| {} | {} | {:.2} | {} | {per} |",
+                r.scenario,
+                r.steps,
+                r.us_per_step,
+                r.vs_engine.map_or("1".into(), |x| format!("{x:.2}"))
+            );
         }
     }
     Ok(())

@@ -475,3 +475,257 @@ fn a_cable_with_less_and_less_mass_flies_like_the_massless_one() {
     }
     assert!(dist[3] < 0.05, "{dist:?}");
 }
+
+/// Every bad model-form input is a named error: the file, the field and why, at load time
+/// (the vehicle's and the scenario's fields) or when the plant is built (what one plant cannot
+/// model). Never a panic, never a run.
+#[test]
+fn bad_model_form_input_is_a_named_error() {
+    use uosl::config::Scenario;
+    use uosl::plant::PlantKind;
+    let file =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios/hover_swing.toml");
+    let rope = ("plant.rapier.cable".to_string(), "rope".to_string());
+    let load = |sets: &[(&str, &str)]| {
+        let mut all = vec![rope.clone()];
+        all.extend(sets.iter().map(|(k, v)| (k.to_string(), v.to_string())));
+        Scenario::load_with(&file, &all)
+    };
+    let refused_at_load = [
+        (
+            vec![("plant.rapier.cable_segments", "0")],
+            "plant.rapier.cable_segments",
+            "at least 1",
+        ),
+        (
+            vec![("plant.rapier.cable_segments", "-3")],
+            "cable_segments",
+            "",
+        ),
+        (
+            vec![
+                ("vehicle_overrides.cable.mass_per_length", "0.01"),
+                ("plant.rapier.cable_segments", "33"),
+            ],
+            "plant.rapier.cable_segments",
+            "more than 32",
+        ),
+        (
+            vec![("plant.rapier.cable_segments", "4")],
+            "plant.rapier.cable_segments",
+            "massless",
+        ),
+        (
+            vec![("vehicle_overrides.cable.mass_per_length", "0")],
+            "vehicle_overrides.cable.mass_per_length",
+            "> 0",
+        ),
+        (
+            vec![("vehicle_overrides.cable.mass_per_length", "-0.1")],
+            "vehicle_overrides.cable.mass_per_length",
+            "> 0",
+        ),
+        (
+            vec![("vehicle_overrides.cable.mass_per_length", "0.7")],
+            "vehicle_overrides.cable.mass_per_length",
+            "more than 10 times",
+        ),
+        (
+            vec![("vehicle_overrides.cable.mass_per_length", "nan")],
+            "vehicle_overrides.cable.mass_per_length",
+            "finite",
+        ),
+        (
+            vec![("vehicle_overrides.cable.stiffness", "0")],
+            "vehicle_overrides.cable.stiffness",
+            "> 0",
+        ),
+        (
+            vec![("vehicle_overrides.cable.stiffness", "-5")],
+            "vehicle_overrides.cable.stiffness",
+            "> 0",
+        ),
+        (
+            vec![("vehicle_overrides.cable.stiffness", "1e8")],
+            "vehicle_overrides.cable.stiffness",
+            "plausible range",
+        ),
+        (
+            vec![("vehicle_overrides.cable.stiffness", "0.05")],
+            "vehicle_overrides.cable.stiffness",
+            "more than 10 times",
+        ),
+        (
+            vec![
+                ("vehicle_overrides.cable.stiffness", "100"),
+                ("vehicle_overrides.cable.damping", "-1"),
+            ],
+            "vehicle_overrides.cable.damping",
+            ">= 0",
+        ),
+        (
+            vec![("vehicle_overrides.cable.damping", "1")],
+            "vehicle_overrides.cable.damping",
+            "no stiffness",
+        ),
+        (
+            vec![(
+                "vehicle_overrides.load_rigid_body.attachment",
+                "[0.0, 0.0, -0.2]",
+            )],
+            "vehicle_overrides.load_rigid_body.attachment",
+            "outside the load's surface",
+        ),
+        (
+            vec![(
+                "vehicle_overrides.load_rigid_body.attachment",
+                "[0.0, 0.0, 0.0]",
+            )],
+            "vehicle_overrides.load_rigid_body.attachment",
+            "inside",
+        ),
+        (
+            vec![(
+                "vehicle_overrides.load_rigid_body.inertia",
+                "[1e-4, -1e-4, 1e-4]",
+            )],
+            "vehicle_overrides.load_rigid_body.inertia[1]",
+            "> 0",
+        ),
+        (
+            vec![(
+                "vehicle_overrides.load_rigid_body.inertia",
+                "[1e-4, 1e-4, 1e-3]",
+            )],
+            "vehicle_overrides.load_rigid_body.inertia",
+            "triangle inequality",
+        ),
+        (
+            vec![
+                (
+                    "vehicle_overrides.load_rigid_body.inertia",
+                    "[1e-4, 1e-4, 1e-4]",
+                ),
+                ("vehicle_overrides.load_rigid_body.inertia_factor", "2"),
+            ],
+            "vehicle_overrides.load_rigid_body.inertia_factor",
+            "not both",
+        ),
+        (
+            vec![("vehicle_overrides.load_rigid_body.inertia_factor", "0")],
+            "vehicle_overrides.load_rigid_body.inertia_factor",
+            "> 0",
+        ),
+        (
+            vec![(
+                "vehicle_overrides.load_shape",
+                "{ kind = \"box\", size = [0.1, -0.1, 0.1] }",
+            )],
+            "vehicle_overrides.load_shape.size[1]",
+            "> 0",
+        ),
+    ];
+    for (sets, field, why) in refused_at_load {
+        let e = load(&sets).expect_err(&format!("{sets:?} is refused"));
+        let text = e.to_string();
+        println!("{sets:?}: {text}");
+        assert!(text.contains("hover_swing.toml"), "names the file: {text}");
+        assert!(text.contains(field), "names {field}: {text}");
+        assert!(text.contains(why), "says {why}: {text}");
+    }
+    // What a plant cannot model: refused when it is built.
+    let refused_by_plant = [
+        (
+            vec![
+                ("vehicle_overrides.load_rigid_body.inertia_factor", "1"),
+                ("plant.rapier.cable", "spherical"),
+            ],
+            PlantKind::Rapier,
+            "plant.rapier.cable",
+        ),
+        (
+            vec![
+                ("vehicle_overrides.cable.mass_per_length", "0.0002"),
+                ("plant.rapier.cable_segments", "32"),
+            ],
+            PlantKind::Rapier,
+            "plant.rapier.cable_segments",
+        ),
+        (
+            vec![
+                ("vehicle_overrides.load_rigid_body.inertia_factor", "1"),
+                ("ground.height", "0.0"),
+            ],
+            PlantKind::Rapier,
+            "ground",
+        ),
+        (
+            vec![
+                ("vehicle_overrides.cable.stiffness", "100"),
+                ("plant.analytic.cable", "hybrid"),
+                ("ground.height", "0.0"),
+            ],
+            PlantKind::Analytic,
+            "ground",
+        ),
+    ];
+    for (sets, kind, field) in refused_by_plant {
+        let sc = load(&sets).expect("loads");
+        let e = uosl::assemble::plant(&sc, kind).err().expect("refused");
+        let text = e.to_string();
+        println!("{sets:?} on {}: {text}", kind.name());
+        assert!(
+            text.contains(field) && text.contains("hover_swing.toml"),
+            "{text}"
+        );
+    }
+}
+
+/// The elastic cable's two implementations, rapier's one-sided joint motor and the hybrid
+/// analytic plant's spring-damper with its rest-length crossings located, fly the same open-loop
+/// second: the paper's vehicle with its offset hook at its hover trim, the load swung 20° on a
+/// 200 N/m cable damped at 0.1 N·s/m, so that it swings, bounces and pulls the UAV about.
+/// Tolerance 1 mm of load position and 0.05° of swing (measured 0.091 mm and 0.003°: rapier's
+/// first-order error, with its ω h / 2 numerical damping of the bounce); at half the engine step
+/// (`engine_steps = 2`) the difference falls by at least a third (measured: to 0.046 mm), as a
+/// first-order scheme's does.
+#[test]
+fn the_elastic_cable_flies_alike_on_both_plants() {
+    use uosl::plant::HybridPlant;
+    let mut p = common::paper_params();
+    p.form.cable = CableProperties {
+        mass_per_length: 0.0,
+        stiffness: Some(200.0),
+        damping: 0.1,
+    };
+    let (_, input) = uosl::plant::trimmed_hover(&p.paper_model(), 5.0);
+    let s = hanging(0.35);
+    let fly = |plant: &mut dyn Plant| {
+        let mut out = vec![];
+        for _ in 0..1000 {
+            plant.step(&input, 1e-3).unwrap();
+            out.push((plant.load_position(), plant.state().swing_angles()));
+        }
+        out
+    };
+    let analytic = fly(&mut HybridPlant::new(p.clone(), s));
+    let mut worst = vec![];
+    for engine_steps in [1, 2] {
+        let options = RapierOptions {
+            engine_steps,
+            ..rope()
+        };
+        let rapier = fly(&mut RapierPlant::new(p.clone(), s, options));
+        let (mut dp, mut ds): (f64, f64) = (0.0, 0.0);
+        for ((pa, sa), (pr, sr)) in analytic.iter().zip(&rapier) {
+            dp = dp.max((pa - pr).norm());
+            ds = ds.max((sa - sr).amax().to_degrees());
+        }
+        println!(
+            "engine steps {engine_steps}: load position within {dp:.2e} m, swing within {ds:.3}°"
+        );
+        worst.push((dp, ds));
+    }
+    assert!(worst[0].0 < 1e-3 && worst[0].1 < 0.05, "{worst:?}");
+    assert!(worst[1].0 < worst[0].0 * 0.67, "{worst:?}");
+}
