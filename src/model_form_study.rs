@@ -45,7 +45,7 @@ fn swing_rms(t: &Trajectory) -> f64 {
 /// share.
 pub fn model_error(run: &Trajectory, paper: &Trajectory) -> ModelError {
     let mut e = ModelError::default();
-    for (a, b) in crate::validate::shared(run, paper) {
+    for (a, b) in crate::record::shared(run, paper) {
         let dp = (a.load_position - b.load_position).norm();
         let ds = (a.state.swing_angles() - b.state.swing_angles()).amax();
         e.load_position_m = e.load_position_m.max(dp);

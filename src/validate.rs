@@ -12,7 +12,7 @@ use crate::assemble::{self, RunOptions};
 use crate::config::{Drive, Scenario};
 use crate::metrics::contact::{ContactLog, ContactMetrics};
 use crate::plant::{PlantKind, RapierOptions};
-use crate::record::{Recorder, Sample, Tee, Trajectory};
+use crate::record::{shared, Recorder, Sample, Tee, Trajectory};
 
 /// Max and RMS of a difference over the compared samples.
 #[derive(Clone, Copy, Debug, Default, Serialize, PartialEq)]
@@ -96,25 +96,6 @@ fn sample_differences(sa: &Sample, sb: &Sample) -> [f64; 10] {
         (sa.load_velocity - sb.load_velocity).norm(),
         maxabs(&df),
     ]
-}
-
-/// The pairs of samples of `a` and `b` at the times they share (to 1e-9 s).
-pub(crate) fn shared<'a>(a: &'a Trajectory, b: &'a Trajectory) -> Vec<(&'a Sample, &'a Sample)> {
-    let mut out = Vec::new();
-    let (mut i, mut j) = (0, 0);
-    while i < a.samples.len() && j < b.samples.len() {
-        let (sa, sb) = (&a.samples[i], &b.samples[j]);
-        if (sa.time - sb.time).abs() < 1e-9 {
-            out.push((sa, sb));
-            i += 1;
-            j += 1;
-        } else if sa.time < sb.time {
-            i += 1;
-        } else {
-            j += 1;
-        }
-    }
-    out
 }
 
 fn differences(pairs: &[(&Sample, &Sample)]) -> Differences {

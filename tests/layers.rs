@@ -18,6 +18,7 @@ const LAYERS: &[&[&str]] = &[
     &["episode"],
     &["config"],
     &["assemble"],
+    &["model_form_study"],
     &["experiment", "validate", "bench", "variants", "wake_study"],
     &["sweep"],
 ];

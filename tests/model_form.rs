@@ -241,8 +241,8 @@ fn a_rigid_load_swings_as_a_link_and_body_pendulum() {
 /// A cable as heavy as the load (66 g on 1 m) hung from a UAV held still, tilted by 0.02 rad, in
 /// N = 1, 4, 16 and 32 segments: the load's first swing frequency approaches the hanging chain
 /// with an end mass (`chain_frequencies`, the continuous model solved by shooting), 5.6 % above
-/// the massless cable's √(g/l). Measured: 2.4 %, 0.15 %, 0.03 %, 0.02 % off (the beads at the
-/// segments' middles converge as 1/N²; rapier's own error and the 0.2 mm its impulse solver
+/// the massless cable's √(g/l). Measured: 2.4 %, 0.17 %, 0.012 %, 0.029 % off (the beads at the
+/// segments' middles converge as 1/N²; rapier's own error and the 0.7 mm its impulse solver
 /// stretches 32 light links under the load stop it there). Tolerances: N = 1 more than 1 % off
 /// (the test sees the discretisation), the error falling from 1 to 4 to 16, and 0.1 % at N ≥ 16.
 #[test]
@@ -353,10 +353,10 @@ fn an_elastic_cable_bounces_at_root_k_over_m() {
 /// (the cable 5 % of the load), and on elastic cables (k = 800 N/m) with and without mass.
 /// - Linear momentum changes by exactly `M g t` (every joint pushes its two bodies equally
 ///   and oppositely): within 1e-10 kg·m/s over 1 s (measured 1.3e-12).
-/// - Energy: inextensible, within 1e-5 of the kinetic energy (measured 1.5e-8 and 5.8e-7);
+/// - Energy: inextensible, within 1e-5 of the kinetic energy (measured 1.5e-8 and 4.9e-6);
 ///   elastic, rapier's implicit spring loses what its `ω h / 2` damping takes, within 1e-3
-///   (measured 1.4e-4 and 3.9e-4); the hybrid analytic plant's undamped elastic cable keeps it
-///   within 1e-7 (RK4 with the rest-length crossings located).
+///   (measured 2.2e-4 and 1.4e-4); the hybrid analytic plant's undamped elastic cable keeps it
+///   within 1e-7 (measured 1.5e-9: RK4 with the rest-length crossings located).
 #[test]
 fn momentum_and_energy_balance_in_free_fall() {
     use uosl::plant::HybridPlant;
@@ -426,7 +426,7 @@ fn momentum_and_energy_balance_in_free_fall() {
 /// As the cable's mass goes to 0, rapier's cable of 4 segments flies like its massless rope:
 /// the same open-loop second (the paper's vehicle at its hover trim, the cable swung 20°), the
 /// load's largest distance from the massless run falls in proportion to the cable's mass
-/// (measured 26.8, 13.9, 7.0 and 3.5 cm at 20, 10, 5 and 2.5 % of the load: a first-order
+/// (measured 26.8, 14.0, 7.2 and 3.6 cm at 20, 10, 5 and 2.5 % of the load: a first-order
 /// effect of the mass with no floor of its own). Tolerance: each halving of the mass halves the
 /// distance within 10 %, and at 2.5 % it is below 5 cm.
 #[test]

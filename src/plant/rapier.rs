@@ -1054,7 +1054,7 @@ impl RapierPlant {
 
     /// Holds the UAV still where it is (a fixed body: the rotors and the cable cannot move
     /// it), for the closed forms of a load and cable hanging from a fixed hook
-    /// (docs/model_form.md 5), as the roll bench holds the UAV but for all six freedoms.
+    /// (docs/model_form.md 8), as the roll bench holds the UAV but for all six freedoms.
     pub fn with_uav_held(mut self) -> Self {
         let uav = self.uav;
         self.engine.plain = false;

@@ -7,7 +7,7 @@ pub mod plots;
 pub mod rrd;
 mod sample;
 
-pub use sample::{Recorder, Sample, Tee, Trajectory};
+pub use sample::{shared, Recorder, Sample, Tee, Trajectory};
 
 use std::fs::File;
 use std::io::{BufWriter, Write};

@@ -109,3 +109,23 @@ impl Recorder for Tee<'_> {
         self.0.iter().any(|r| r.wants(step, time))
     }
 }
+
+/// The pairs of samples of `a` and `b` at the times they share (to 1e-9 s): what a comparison
+/// of two runs compares.
+pub fn shared<'a>(a: &'a Trajectory, b: &'a Trajectory) -> Vec<(&'a Sample, &'a Sample)> {
+    let mut out = Vec::new();
+    let (mut i, mut j) = (0, 0);
+    while i < a.samples.len() && j < b.samples.len() {
+        let (sa, sb) = (&a.samples[i], &b.samples[j]);
+        if (sa.time - sb.time).abs() < 1e-9 {
+            out.push((sa, sb));
+            i += 1;
+            j += 1;
+        } else if sa.time < sb.time {
+            i += 1;
+        } else {
+            j += 1;
+        }
+    }
+    out
+}
