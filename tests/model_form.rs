@@ -729,3 +729,64 @@ fn the_elastic_cable_flies_alike_on_both_plants() {
     assert!(worst[0].0 < 1e-3 && worst[0].1 < 0.05, "{worst:?}");
     assert!(worst[1].0 < worst[0].0 * 0.67, "{worst:?}");
 }
+
+/// The same chain's second mode (the continuous model's second root, 12.78 rad/s): the peak of
+/// the spectrum of a bead a quarter down the cable over 65.5 s (a Hann window over the whole
+/// record, the peak refined by a parabola through the log density: a bin is 0.75 % of the
+/// frequency), at N = 4, 16 and 32. Measured 2.4 %, 0.15 %, 0.07 % below: it converges as N
+/// grows. Tolerances: the error falling with N, within 0.3 % at 32.
+#[test]
+fn the_chain_s_second_mode_converges_too() {
+    let mut p = common::paper_params();
+    p.form.cable = CableProperties {
+        mass_per_length: p.load_mass / p.cable_length,
+        ..Default::default()
+    };
+    let w = chain_frequencies(
+        p.load_mass,
+        p.form.cable.mass_per_length,
+        p.cable_length,
+        p.gravity,
+        2,
+    );
+    let mut errors = vec![];
+    for n in [4, 16, 32] {
+        let options = RapierOptions {
+            cable_segments: Some(n),
+            ..rope()
+        };
+        let mut plant = RapierPlant::new(p.clone(), hanging(0.02), options).with_uav_held();
+        let hook = plant.state().uav_position() + p.suspension_point;
+        let len = 65536;
+        let (_, x) = record(&mut plant, &PlantInput::default(), len, |pl| {
+            pl.form().unwrap().segment(n / 4).unwrap().x - hook.x
+        });
+        let sp = uosl::metrics::spectrum::welch(&x, 1000.0, len).unwrap();
+        // The peak within 30 % of the second mode, refined by a parabola through log power.
+        let f2 = w[1] / (2.0 * std::f64::consts::PI);
+        let (i, _) = sp
+            .frequencies
+            .iter()
+            .zip(&sp.density)
+            .enumerate()
+            .filter(|(_, (f, _))| (**f / f2 - 1.0).abs() < 0.3)
+            .map(|(i, (_, d))| (i, *d))
+            .fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+        let (a0, a1, a2) = (
+            sp.density[i - 1].ln(),
+            sp.density[i].ln(),
+            sp.density[i + 1].ln(),
+        );
+        let delta = 0.5 * (a0 - a2) / (a0 - 2.0 * a1 + a2);
+        let df = sp.frequencies[1];
+        let fpk = sp.frequencies[i] + delta * df;
+        let err = (fpk / f2 - 1.0).abs();
+        println!(
+            "N = {n}: second mode {:.5} rad/s, {err:.2e} off",
+            fpk * 2.0 * std::f64::consts::PI
+        );
+        errors.push(err);
+    }
+    assert!(errors[1] < errors[0] && errors[2] < errors[1], "{errors:?}");
+    assert!(errors[2] < 3e-3, "{errors:?}");
+}
