@@ -284,3 +284,23 @@ def test_pickup_runs_report_contact_and_bad_contact_input_raises():
         uosl.load_scenario(SCENARIOS / "pickup.toml", set={"ground.friction": -0.1})
     with pytest.raises(uosl.ConfigError, match="cannot land"):
         uosl.simulate(uosl.load_scenario(SCENARIOS / "landing.toml"), plant="analytic")
+
+
+def test_model_form_runs_report_the_richer_bodies_and_bad_input_raises():
+    # The rigid box on its elastic cable with mass (docs/model_form.md): rapier's trajectory
+    # has the load's attitude, the cable's stretch and each segment; the analytic plant flies
+    # the paper's model of it and has none of them.
+    sc = uosl.load_scenario(SCENARIOS / "model_form.toml", set={"duration": 1.0})
+    r = uosl.simulate(sc, plant="rapier")
+    t = r.trajectory
+    for name in ("load_phi", "load_omega_z", "cable_stretch", "segment0_x", "segment7_z"):
+        assert name in t
+    assert "segment8_x" not in t
+    # The box hangs tilted under its off-centre attachment (atan(3/6) = 26.6 deg at rest).
+    assert np.max(np.abs(np.asarray(t["load_theta"]))) > np.radians(10.0)
+    a = uosl.simulate(sc, plant="analytic").trajectory
+    assert "load_phi" not in a and "segment0_x" not in a
+    with pytest.raises(uosl.ConfigError, match="plant.rapier.cable_segments"):
+        uosl.load_scenario(SCENARIOS / "model_form.toml", set={"plant.rapier.cable_segments": 0})
+    with pytest.raises(uosl.ConfigError, match="vehicle_overrides.cable.stiffness"):
+        uosl.load_scenario(SCENARIOS / "model_form.toml", set={"vehicle_overrides.cable.stiffness": -1.0})
