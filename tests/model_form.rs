@@ -410,7 +410,7 @@ fn momentum_and_energy_balance_in_free_fall() {
         );
     }
     // The hybrid analytic plant's elastic cable (a point load), undamped.
-    p.form = Default::default();
+    *p.form = Default::default();
     p.form.cable.stiffness = Some(800.0);
     let mut plant = HybridPlant::new(p.clone(), s);
     let e0 = plant.energy_balance().energy;

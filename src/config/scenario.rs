@@ -134,7 +134,7 @@ impl Scenario {
             || o.load_rigid_body.is_some()
             || o.cable.is_some()
         {
-            params.form = form
+            *params.form = form
                 .overridden(file, o.load_rigid_body, o.cable)
                 .model_form(
                     &params.shapes.load,

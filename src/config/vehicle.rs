@@ -28,7 +28,7 @@ pub(crate) fn load_vehicle_parts(file: &Path) -> Result<(Params, FormSpec<'_>), 
     let v: VehicleFile = read_toml(file)?;
     let mut params = v.to_params(file)?;
     let form = FormSpec::of_vehicle(file, v.load.rigid_body, v.load.cable);
-    params.form = form.model_form(
+    *params.form = form.model_form(
         &params.shapes.load,
         params.load_mass,
         params.cable_length,

@@ -102,7 +102,7 @@ impl Params {
         }
         let mut p = self.point_load_model();
         p.cable_length += self.static_stretch();
-        p.form = ModelForm::default();
+        *p.form = ModelForm::default();
         p
     }
 }

@@ -36,8 +36,10 @@ pub struct Params {
     /// model; docs/contact.md 1).
     pub shapes: VehicleShapes,
     /// The load as a rigid body and the cable's mass and stretch, beyond the paper's model
-    /// (docs/model_form.md); the default is the paper's point load on an ideal cable.
-    pub form: ModelForm,
+    /// (docs/model_form.md); the default is the paper's point load on an ideal cable. Boxed:
+    /// one word here, so the parameters every step reads stay as compact as they were (inline,
+    /// its 96 bytes slowed the analytic plant's step by 6 %: docs/model_form.md 7).
+    pub form: Box<ModelForm>,
 }
 
 /// Aerodynamic constants (vehicle file `[aero]`; docs/parameters.md 5.4).

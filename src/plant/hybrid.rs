@@ -88,7 +88,9 @@ pub struct Jerk {
 /// The paper's model while the cable pulls, free bodies while it is slack.
 #[derive(Clone, Debug)]
 pub struct HybridPlant {
-    params: Params,
+    /// Shared, so that a step's own handle on them (while it changes the plant) is a count,
+    /// not a copy.
+    params: std::sync::Arc<Params>,
     mode: Mode,
     input_work: f64,
     tension: Vector3<f64>,
@@ -343,7 +345,7 @@ impl HybridPlant {
             Mode::Taut(initial, here)
         };
         Self {
-            params,
+            params: std::sync::Arc::new(params),
             mode,
             input_work: 0.0,
             tension: Vector3::zeros(),

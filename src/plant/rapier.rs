@@ -153,8 +153,9 @@ pub struct RapierPlant {
     /// The colliders, when the plant has contact ([`RapierPlant::with_contact`]).
     colliders: Option<contact::Colliders>,
     /// The rigid load's and the cable's bodies and joints beyond the paper's model
-    /// (docs/model_form.md 3), when the vehicle has them.
-    form: Option<form::FormBodies>,
+    /// (docs/model_form.md 3), when the vehicle has them. Boxed: one word in the plant, whose
+    /// hot numbers stay together (docs/rapier.md 5).
+    form: Option<Box<form::FormBodies>>,
     /// rapier set a body aside in an own-world step (a divergence; see `own_world_step`).
     quarantined: bool,
 }
@@ -242,7 +243,7 @@ struct BuiltWorld {
     /// The cable's anchor on the load, in the load's frame [m].
     load_anchor: Vector3<f64>,
     /// The load and cable beyond the paper's, when the vehicle has them.
-    form: Option<form::FormBodies>,
+    form: Option<Box<form::FormBodies>>,
 }
 
 /// Builds the world at `initial` (NED gravity, no colliders, nothing can sleep).
@@ -253,7 +254,7 @@ fn build_world(params: &Params, initial: &State, options: &RapierOptions) -> Bui
     } else {
         let segments = options.cable_segments.unwrap_or(DEFAULT_CABLE_SEGMENTS);
         let (v, f) = form::insert(&mut world, params, initial, segments);
-        (v, Some(f))
+        (v, Some(Box::new(f)))
     };
     let Vehicle {
         uav,
