@@ -1407,15 +1407,12 @@ impl Plant for RapierPlant {
         if self.options.cable != CableKind::Rope {
             return None;
         }
-        if let Some(f) = &self.form {
-            // The distance of the load's centre from the hook, and the last link's pull.
+        if self.form.is_some() {
+            // The distance of the load's centre from the hook, and the last link's pull on the
+            // load; it starts hanging at its static stretch, so taut.
             let distance = (self.load_position() - self.hook().0).norm();
-            let taut = if self.steps == 0 {
-                true
-            } else {
-                self.rope_pull > ROPE_TAUT_PULL * self.params.load_mass * self.params.gravity
-            };
-            let _ = f;
+            let taut = self.steps == 0
+                || self.rope_pull > ROPE_TAUT_PULL * self.params.load_mass * self.params.gravity;
             return Some(CableReport { taut, distance });
         }
         // From the bodies, not the joint: the distance of the load's centre from the hook, and
