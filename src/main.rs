@@ -100,7 +100,7 @@ enum Command {
         #[command(flatten)]
         run: RunArgs,
     },
-    /// Run a sweep (grid or random draws over scenario fields) in parallel; write
+    /// Run a sweep (a grid, random draws or one field at a time over scenario fields) in parallel; write
     /// DIR/results.csv (one row per run) and DIR/summary.md (+ summary.png).
     Sweep {
         /// Sweep file (TOML).
