@@ -17,7 +17,7 @@ pub const ATTACHMENT_TOLERANCE_M: f64 = 1e-3;
 /// (the load is then the chain's tip), and rapier's solver converges slowly on it.
 pub const MAX_CABLE_MASS_RATIO: f64 = 10.0;
 /// Stiffest cable [N/m]: a 1 m steel wire of 8 mm. The analytic plant integrates the
-/// cable's bounce (it takes sub-steps of at most a tenth of its period), so a stiffer cable
+/// cable's bounce (it takes sub-steps of at most a twentieth of its period), so a stiffer cable
 /// costs it more than it could tell from an inextensible one.
 pub const MAX_STIFFNESS_N_M: f64 = 1e7;
 /// Largest static stretch, as a multiple of the rest length: a bungee that hangs its load
