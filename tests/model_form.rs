@@ -790,3 +790,59 @@ fn the_chain_s_second_mode_converges_too() {
     assert!(errors[1] < errors[0] && errors[2] < errors[1], "{errors:?}");
     assert!(errors[2] < 3e-3, "{errors:?}");
 }
+
+/// `uosl validate` of a model-form scenario (`model_form.toml`, its first 6 s): the model-form
+/// section is there and consistent. The paper's model on the two engines agrees with itself
+/// (the engines differ by well under a millimetre on it), so its error against the richer run is
+/// the same on both within that; the box tied 3 cm off its top's middle hangs tilted by at least
+/// atan(3/6) = 26.6° less the swing; the cable stretches about its static 1.46 mm (between 1 and
+/// 4 mm). There is no step-convergence reference (the plants fly different models), and it says
+/// why.
+#[test]
+fn validate_reports_the_paper_s_model_against_the_richer_world() {
+    let file =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios/model_form.toml");
+    let sc = uosl::config::Scenario::load_with(&file, &[("duration".into(), "6.0".into())])
+        .expect("loads");
+    let report = uosl::validate::validate(&sc, &mut |_| {}).expect("validates");
+    let m = report.model_form.as_ref().expect("a model-form section");
+    println!("{m:?}");
+    assert!(m.engines_paper_load_position_m < 1e-3, "{m:?}");
+    assert!(
+        (m.engine.load_position_m - m.analytic.load_position_m).abs()
+            <= m.engines_paper_load_position_m + 1e-6,
+        "{m:?}"
+    );
+    assert!(m.max_load_tilt_deg.expect("a rigid load") > 20.0, "{m:?}");
+    let stretch = m.max_stretch_m.expect("an elastic cable");
+    assert!((1e-3..4e-3).contains(&stretch), "{stretch}");
+    assert!(report.reference.is_none() && report.no_reference_because.is_some());
+    assert!((m.paper_load_mass_kg - 0.066 * 1.25).abs() < 1e-12);
+    assert!(report
+        .to_markdown()
+        .contains("The paper's model against the richer world"));
+}
+
+/// A one-at-a-time sweep runs the scenario as written, then each field's values in turn with
+/// every other field at the scenario's own (an empty value): 1 + 4 + 4 + 3 + 4 + 6 = 22 runs for
+/// `assets/sweeps/model_form.toml`.
+#[test]
+fn a_one_at_a_time_sweep_varies_each_field_alone() {
+    let file =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/sweeps/model_form.toml");
+    let sweep = uosl::config::Sweep::load(&file).expect("loads");
+    assert_eq!(uosl::sweep::points(&sweep).unwrap(), 22);
+    let per_run = sweep.controllers.len() as u64;
+    let values = |run: u64| uosl::sweep::job(&sweep, run * per_run).values;
+    assert!(values(0).iter().all(|(_, v)| v.is_empty()));
+    for run in 1..22 {
+        let set: Vec<_> = values(run)
+            .into_iter()
+            .filter(|(_, v)| !v.is_empty())
+            .collect();
+        assert_eq!(set.len(), 1, "run {run}: {set:?}");
+    }
+    assert_eq!(values(1)[0].1, "[0.05, 0.05, 0.05]");
+    assert_eq!(values(5)[1].1, "0.25");
+    assert_eq!(values(21)[4].1, "20.0");
+}
