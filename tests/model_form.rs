@@ -5,7 +5,7 @@ mod common;
 
 use nalgebra::{Matrix2, Vector3};
 use uosl::contact::LoadShape;
-use uosl::model::{CableProperties, Params, RigidLoad, State, Vector8};
+use uosl::model::{CableProperties, RigidLoad, State, Vector8};
 use uosl::plant::{CableKind, Plant, PlantInput, RapierOptions, RapierPlant};
 
 fn rope() -> RapierOptions {
@@ -434,15 +434,6 @@ fn a_cable_with_less_and_less_mass_flies_like_the_massless_one() {
     let mut p = common::paper_params();
     let s = hanging(0.35);
     let (_, input) = uosl::plant::trimmed_hover(&p, 5.0);
-    let run = |p: &Params, n: Option<usize>| {
-        let options = RapierOptions {
-            cable_segments: n,
-            ..rope()
-        };
-        let mut plant = RapierPlant::new(p.clone(), s, options);
-        record(&mut plant, &input, 1000, |pl| pl.load_position().x);
-        plant.load_position()
-    };
     let mut dist = vec![];
     let massless = {
         let options = rope();
@@ -454,7 +445,6 @@ fn a_cable_with_less_and_less_mass_flies_like_the_massless_one() {
         }
         path
     };
-    let _ = run;
     for ratio in [0.2, 0.1, 0.05, 0.025] {
         p.form.cable.mass_per_length = ratio * p.load_mass / p.cable_length;
         let options = RapierOptions {
