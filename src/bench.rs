@@ -220,56 +220,15 @@ pub fn contact_cost(sc: &Scenario) -> Vec<BenchRow> {
     free.terrain = crate::contact::Terrain::default();
     free.initial_load_position = None;
     free.disturbances.ground = None;
-    let o = RunOptions {
-        plant: PlantKind::Rapier,
-        input_work: false,
-        ..RunOptions::of(sc)
-    };
-    let steps = (sc.duration / sc.dt()).round() as u64;
     let variants = [
-        (format!("contact: {} with its surfaces", sc.name), sc),
-        (format!("contact: {} in free air", sc.name), &free),
+        (
+            format!("contact: {} with its surfaces", sc.name),
+            sc.clone(),
+        ),
+        (format!("contact: {} in free air", sc.name), free),
     ];
-    let pass = |s: &Scenario| -> Result<f64, String> {
-        let mut run = assemble::run(s, &o).map_err(|e| format!("{e:#}"))?;
-        let t0 = std::time::Instant::now();
-        for _ in 0..steps {
-            run.step().map_err(|e| e.to_string())?;
-        }
-        Ok(t0.elapsed().as_secs_f64())
-    };
-    let mut times = vec![Vec::with_capacity(CONTACT_ROUNDS); variants.len()];
-    let mut skipped = None;
-    'rounds: for _ in 0..CONTACT_ROUNDS {
-        for ((_, s), t) in variants.iter().zip(&mut times) {
-            match pass(s) {
-                Ok(x) => t.push(x),
-                Err(e) => {
-                    skipped = Some(e);
-                    break 'rounds;
-                }
-            }
-        }
-    }
-    let mut rows: Vec<BenchRow> = variants
-        .iter()
-        .zip(times)
-        .map(|((name, _), mut t)| {
-            let mut row = BenchRow::new(name, "rapier", steps);
-            if let Some(why) = &skipped {
-                row.skipped = Some(why.clone());
-                return row;
-            }
-            t.sort_by(f64::total_cmp);
-            let wall = t[t.len() / 2];
-            row.passes = t.len();
-            row.steps_per_s = steps as f64 / wall;
-            row.us_per_step = wall * 1e6 / steps as f64;
-            row.real_time_factor = steps as f64 * sc.dt() / wall;
-            row
-        })
-        .collect();
-    if skipped.is_none() {
+    let mut rows = interleaved(&variants, CONTACT_ROUNDS);
+    if rows.iter().all(|r| r.skipped.is_none()) {
         rows[0].vs_engine = Some(rows[0].us_per_step / rows[1].us_per_step);
     }
     rows
@@ -290,12 +249,6 @@ pub fn cable_cost(sc: &Scenario) -> Vec<BenchRow> {
     let mut sc = sc.clone();
     sc.duration = sc.duration.min(5.0);
     sc.plant.rapier.cable = crate::plant::CableKind::Rope;
-    let o = RunOptions {
-        plant: PlantKind::Rapier,
-        input_work: false,
-        ..RunOptions::of(&sc)
-    };
-    let steps = (sc.duration / sc.dt()).round() as u64;
     let mu = match sc.params.form.cable.mass_per_length {
         m if m > 0.0 => m,
         _ => 0.25 * sc.params.load_mass / sc.params.cable_length,
@@ -310,7 +263,28 @@ pub fn cable_cost(sc: &Scenario) -> Vec<BenchRow> {
         v.plant.rapier.cable_segments = Some(n);
         variants.push((format!("cable: {} in {n} segments", sc.name), v));
     }
+    let mut rows = interleaved(&variants, CABLE_ROUNDS);
+    if rows.iter().all(|r| r.skipped.is_none()) {
+        let base = rows[0].us_per_step;
+        for r in &mut rows[1..] {
+            r.vs_engine = Some(r.us_per_step / base);
+        }
+    }
+    rows
+}
+
+/// Times each of `variants` (a row's label and its scenario) on rapier, their whole runs (nothing
+/// recorded) interleaved over `rounds` rounds so that a drift of the machine's speed reaches every
+/// variant alike, and gives each row the median; if one run fails, every row is skipped with its
+/// reason.
+fn interleaved(variants: &[(String, Scenario)], rounds: usize) -> Vec<BenchRow> {
     let pass = |s: &Scenario| -> Result<f64, String> {
+        let o = RunOptions {
+            plant: PlantKind::Rapier,
+            input_work: false,
+            ..RunOptions::of(s)
+        };
+        let steps = (s.duration / s.dt()).round() as u64;
         let mut run = assemble::run(s, &o).map_err(|e| format!("{e:#}"))?;
         let t0 = std::time::Instant::now();
         for _ in 0..steps {
@@ -318,9 +292,9 @@ pub fn cable_cost(sc: &Scenario) -> Vec<BenchRow> {
         }
         Ok(t0.elapsed().as_secs_f64())
     };
-    let mut times = vec![Vec::with_capacity(CABLE_ROUNDS); variants.len()];
+    let mut times = vec![Vec::with_capacity(rounds); variants.len()];
     let mut skipped = None;
-    'rounds: for _ in 0..CABLE_ROUNDS {
+    'rounds: for _ in 0..rounds {
         for ((_, s), t) in variants.iter().zip(&mut times) {
             match pass(s) {
                 Ok(x) => t.push(x),
@@ -331,10 +305,11 @@ pub fn cable_cost(sc: &Scenario) -> Vec<BenchRow> {
             }
         }
     }
-    let mut rows: Vec<BenchRow> = variants
+    variants
         .iter()
         .zip(times)
-        .map(|((name, _), mut t)| {
+        .map(|((name, s), mut t)| {
+            let steps = (s.duration / s.dt()).round() as u64;
             let mut row = BenchRow::new(name, "rapier", steps);
             if let Some(why) = &skipped {
                 row.skipped = Some(why.clone());
@@ -345,15 +320,8 @@ pub fn cable_cost(sc: &Scenario) -> Vec<BenchRow> {
             row.passes = t.len();
             row.steps_per_s = steps as f64 / wall;
             row.us_per_step = wall * 1e6 / steps as f64;
-            row.real_time_factor = steps as f64 * sc.dt() / wall;
+            row.real_time_factor = steps as f64 * s.dt() / wall;
             row
         })
-        .collect();
-    if skipped.is_none() {
-        let base = rows[0].us_per_step;
-        for r in &mut rows[1..] {
-            r.vs_engine = Some(r.us_per_step / base);
-        }
-    }
-    rows
+        .collect()
 }
