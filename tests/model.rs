@@ -7,84 +7,11 @@
 
 mod common;
 
+use common::dual::*;
+
 use nalgebra::{Matrix3, Vector3};
 use num_dual::{Dual64, DualNum, HyperDual64};
 use uosl::model::{self, dynamics::Matrix8, Kinematics, Params, State, Vector8};
-
-type M3<S> = [[S; 3]; 3];
-type V3<S> = [S; 3];
-
-fn c<S: DualNum<Primitive = f64> + Copy>(x: f64) -> S {
-    S::from(x)
-}
-fn mm<S: DualNum<Primitive = f64> + Copy>(a: &M3<S>, b: &M3<S>) -> M3<S> {
-    let mut r = [[c::<S>(0.0); 3]; 3];
-    for i in 0..3 {
-        for j in 0..3 {
-            for k in 0..3 {
-                r[i][j] += a[i][k] * b[k][j];
-            }
-        }
-    }
-    r
-}
-fn mv<S: DualNum<Primitive = f64> + Copy>(a: &M3<S>, v: &V3<S>) -> V3<S> {
-    let mut r = [c::<S>(0.0); 3];
-    for i in 0..3 {
-        for k in 0..3 {
-            r[i] += a[i][k] * v[k];
-        }
-    }
-    r
-}
-fn tr<S: DualNum<Primitive = f64> + Copy>(a: &M3<S>) -> M3<S> {
-    let mut r = *a;
-    for i in 0..3 {
-        for j in 0..3 {
-            r[i][j] = a[j][i];
-        }
-    }
-    r
-}
-fn cross<S: DualNum<Primitive = f64> + Copy>(a: &V3<S>, b: &V3<S>) -> V3<S> {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn add<S: DualNum<Primitive = f64> + Copy>(a: &V3<S>, b: &V3<S>) -> V3<S> {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-fn scale<S: DualNum<Primitive = f64> + Copy>(a: &V3<S>, k: S) -> V3<S> {
-    [a[0] * k, a[1] * k, a[2] * k]
-}
-fn rx<S: DualNum<Primitive = f64> + Copy>(a: S) -> M3<S> {
-    let (s, co) = (a.sin(), a.cos());
-    let (o, z) = (c(1.0), c(0.0));
-    [[o, z, z], [z, co, -s], [z, s, co]]
-}
-fn ry<S: DualNum<Primitive = f64> + Copy>(a: S) -> M3<S> {
-    let (s, co) = (a.sin(), a.cos());
-    let (o, z) = (c(1.0), c(0.0));
-    [[co, z, s], [z, o, z], [-s, z, co]]
-}
-fn rz<S: DualNum<Primitive = f64> + Copy>(a: S) -> M3<S> {
-    let (s, co) = (a.sin(), a.cos());
-    let (o, z) = (c(1.0), c(0.0));
-    [[co, -s, z], [s, co, z], [z, z, o]]
-}
-/// d/da Rx(a), d/da Ry(a).
-fn drx<S: DualNum<Primitive = f64> + Copy>(a: S) -> M3<S> {
-    let (s, co) = (a.sin(), a.cos());
-    let z = c(0.0);
-    [[z, z, z], [z, -s, -co], [z, co, -s]]
-}
-fn dry<S: DualNum<Primitive = f64> + Copy>(a: S) -> M3<S> {
-    let (s, co) = (a.sin(), a.cos());
-    let z = c(0.0);
-    [[-s, z, co], [z, z, z], [-co, z, -s]]
-}
 
 /// Kinetic and potential energy from first principles.
 fn energies<S: DualNum<Primitive = f64> + Copy>(p: &Params, q: &[S; 8], qd: &[S; 8]) -> (S, S) {

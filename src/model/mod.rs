@@ -10,6 +10,7 @@ pub mod kinematics;
 pub mod lanes;
 pub mod params;
 pub mod state;
+pub mod team;
 mod trim;
 
 pub use dynamics::{

@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests that run the binary.
 #![allow(dead_code)]
 
+pub mod dual;
+
 use std::path::PathBuf;
 use std::process::{Command, Output};
 

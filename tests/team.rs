@@ -1,0 +1,317 @@
+//! Several vehicles sharing one load (docs/team.md) against independent references:
+//! * the N-vehicle model against its Lagrangian written from first principles and
+//!   differentiated exactly with dual numbers (M = ∂²T/∂q̇², G = ∂V/∂q, C q̇ = Ṁ q̇ − ∂T/∂q,
+//!   Q = ∂(power)/∂q̇), at random states of 1 to 5 vehicles;
+//! * at N = 1, the paper's model in its own coordinates.
+
+mod common;
+
+use common::dual::*;
+
+use nalgebra::{DMatrix, DVector, Vector3};
+use num_dual::{Dual64, DualNum, HyperDual64};
+use uosl::model::team::{self, TeamForces, TeamParams, TeamState, PER_VEHICLE};
+use uosl::model::{self, ExternalWrench, Kinematics, Params, State, Vector8};
+use uosl_controllers::Wrench;
+
+/// A deterministic pseudo-random stream in [−1, 1).
+fn stream(seed: u64) -> impl FnMut() -> f64 {
+    let mut x = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    move || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+}
+
+/// `n` vehicles of different masses, inertias, cables and hooks, and a load.
+fn random_team(n: usize, seed: u64) -> TeamParams {
+    let mut r = stream(seed ^ 0x5eed);
+    let base = common::paper_params();
+    let vehicles = (0..n)
+        .map(|_| {
+            let mut p = base.clone();
+            p.uav_mass *= 1.0 + 0.3 * r();
+            p.uav_inertia = p.uav_inertia.map(|i| i * (1.0 + 0.4 * r()));
+            p.cable_length = 0.8 + 0.4 * r();
+            p.suspension_point = Vector3::new(0.12 * r(), 0.1 * r(), 0.05 + 0.03 * r());
+            p
+        })
+        .collect();
+    TeamParams {
+        vehicles,
+        load_mass: 0.3 + 0.2 * r(),
+        gravity: base.gravity,
+    }
+}
+
+/// A random team state within the coordinates' domain (|θ|, |α| < 75°).
+fn random_state(n: usize, seed: u64) -> TeamState {
+    let mut r = stream(seed);
+    let lim = 75f64.to_radians();
+    let len = 3 + PER_VEHICLE * n;
+    let q = DVector::from_fn(len, |i, _| if i < 3 { 5.0 * r() } else { lim * r() });
+    let qdot = DVector::from_fn(len, |_, _| 2.0 * r());
+    TeamState { q, qdot }
+}
+
+/// What acts on the team in the reference: per vehicle a force and a body torque, and a force
+/// on the load.
+fn random_forces(n: usize, seed: u64) -> TeamForces {
+    let mut r = stream(seed ^ 0xf0);
+    let mut v = || Vector3::new(r(), r(), r());
+    TeamForces {
+        uav_force: (0..n).map(|_| v() * 20.0).collect(),
+        uav_torque: (0..n).map(|_| v() * 0.5).collect(),
+        load_force: v() * 3.0,
+    }
+}
+
+/// The team's kinetic energy, potential energy and the power of `forces`, from first
+/// principles: each UAV at `ξ_p − R L − l n` (elementary rotations), its body rate by the
+/// composition rule, its velocity as the time derivative of that position (the chain rule on
+/// `q̇`, done by the caller's duals), nothing of the closed form.
+fn energies<S: DualNum<Primitive = f64> + Copy>(
+    p: &TeamParams,
+    f: &TeamForces,
+    q: &[S],
+    qd: &[S],
+) -> (S, S, S) {
+    let z = c::<S>(0.0);
+    let half = c::<S>(0.5);
+    let xp = [q[0], q[1], q[2]];
+    let vp = [qd[0], qd[1], qd[2]];
+    let dot = |a: &V3<S>, b: &V3<S>| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let mut t = half * c::<S>(p.load_mass) * dot(&vp, &vp);
+    let mut v = -c::<S>(p.load_mass * p.gravity) * xp[2];
+    let lift3 = |x: &Vector3<f64>| [c::<S>(x.x), c::<S>(x.y), c::<S>(x.z)];
+    let mut power = dot(&lift3(&f.load_force), &vp);
+    for (i, veh) in p.vehicles.iter().enumerate() {
+        let o = 3 + PER_VEHICLE * i;
+        let (phi, theta, psi, alpha, beta) = (q[o], q[o + 1], q[o + 2], q[o + 3], q[o + 4]);
+        let r = mm(&rz(psi), &mm(&ry(theta), &rx(phi)));
+        let w1 = [qd[o], z, z];
+        let w2 = mv(&tr(&rx(phi)), &[z, qd[o + 1], z]);
+        let w3 = mv(&tr(&mm(&ry(theta), &rx(phi))), &[z, z, qd[o + 2]]);
+        let w = add(&add(&w1, &w2), &w3);
+        let lv = lift3(&veh.suspension_point);
+        let e3 = [z, z, c(1.0)];
+        let n = mv(&mm(&ry(beta), &rx(alpha)), &e3);
+        let dn_da = mv(&mm(&ry(beta), &drx(alpha)), &e3);
+        let dn_db = mv(&mm(&dry(beta), &rx(alpha)), &e3);
+        let lc = c::<S>(veh.cable_length);
+        let minus = c::<S>(-1.0);
+        // ξ_i = ξ_p − R L − l n, ξ̇_i = ξ̇_p − R (ω × L) − l ṅ.
+        let xi = add(&xp, &scale(&add(&mv(&r, &lv), &scale(&n, lc)), minus));
+        let n_dot = add(&scale(&dn_da, qd[o + 3]), &scale(&dn_db, qd[o + 4]));
+        let vi = add(
+            &vp,
+            &scale(&add(&mv(&r, &cross(&w, &lv)), &scale(&n_dot, lc)), minus),
+        );
+        let m = c::<S>(veh.uav_mass);
+        let ii = veh.uav_inertia;
+        t += half * m * dot(&vi, &vi)
+            + half * (w[0] * w[0] * ii.x + w[1] * w[1] * ii.y + w[2] * w[2] * ii.z);
+        v -= m * c::<S>(veh.gravity) * xi[2];
+        power += dot(&lift3(&f.uav_force[i]), &vi) + dot(&lift3(&f.uav_torque[i]), &w);
+    }
+    (t, v, power)
+}
+
+fn lift<S: DualNum<Primitive = f64> + Copy>(x: &DVector<f64>) -> Vec<S> {
+    x.iter().map(|&v| S::from(v)).collect()
+}
+
+/// `M`, and `q̈ = M⁻¹ (Q − C q̇ − G)` of the reference derivation.
+fn reference(p: &TeamParams, s: &TeamState, f: &TeamForces) -> (DMatrix<f64>, DVector<f64>) {
+    let n = s.q.len();
+    let mut m = DMatrix::zeros(n, n);
+    for j in 0..n {
+        for k in j..n {
+            let mut qdh: Vec<HyperDual64> = lift(&s.qdot);
+            qdh[j].eps1 = 1.0;
+            qdh[k].eps2 += 1.0;
+            let (t, _, _) = energies(p, f, &lift(&s.q), &qdh);
+            m[(j, k)] = t.eps1eps2;
+            m[(k, j)] = t.eps1eps2;
+        }
+    }
+    let mut rhs = DVector::zeros(n);
+    for j in 0..n {
+        // −∂V/∂q_j + ∂T/∂q_j
+        let mut qq: Vec<Dual64> = lift(&s.q);
+        qq[j].eps = 1.0;
+        let (t, v, _) = energies(p, f, &qq, &lift(&s.qdot));
+        rhs[j] += t.eps - v.eps;
+        // Q_j = ∂(power)/∂q̇_j (the power is linear in q̇)
+        let mut qdd: Vec<Dual64> = lift(&s.qdot);
+        qdd[j].eps = 1.0;
+        let (_, _, power) = energies(p, f, &lift(&s.q), &qdd);
+        rhs[j] += power.eps;
+        // −(Ṁ q̇)_j = −∂²/∂s∂t T(q + s q̇, q̇ + t e_j)
+        let mut qh: Vec<HyperDual64> = lift(&s.q);
+        for (i, x) in qh.iter_mut().enumerate() {
+            x.eps1 = s.qdot[i];
+        }
+        let mut qdh: Vec<HyperDual64> = lift(&s.qdot);
+        qdh[j].eps2 = 1.0;
+        let (t, _, _) = energies(p, f, &qh, &qdh);
+        rhs[j] -= t.eps1eps2;
+    }
+    let qddot = m
+        .clone()
+        .cholesky()
+        .expect("M is positive definite")
+        .solve(&rhs);
+    (m, qddot)
+}
+
+#[test]
+fn the_team_model_matches_its_lagrangian_differentiated_exactly() {
+    // Both sides are exact to round-off. M's entries are sums of O(1) products: 1e-12 of
+    // its norm. q̈ goes through a solve with M, whose condition number here reaches ~1e3
+    // (light cables' swing rows against heavy vehicles): 1e-11 of q̈'s norm (measured: M
+    // 1.2e-16, q̈ 4.8e-14).
+    let mut worst = (0.0f64, 0.0f64);
+    for n in 1..=5 {
+        for seed in 0..20 {
+            let p = random_team(n, seed + 100 * n as u64);
+            let s = random_state(n, seed);
+            let f = random_forces(n, seed);
+            let (m_ref, qdd_ref) = reference(&p, &s, &f);
+            let members = team::members(&p, &s);
+            let m = team::mass_matrix(&p, &members);
+            let em = (&m - &m_ref).amax() / m_ref.norm();
+            assert!(em < 1e-12, "M, N = {n}, seed {seed}: {em:e}");
+            let got = team::accelerations(&p, &s, &f).expect("in the domain");
+            let eq = (&got.qddot - &qdd_ref).amax() / qdd_ref.norm();
+            assert!(eq < 1e-11, "q̈, N = {n}, seed {seed}: {eq:e}");
+            worst = (worst.0.max(em), worst.1.max(eq));
+        }
+    }
+    eprintln!(
+        "worst relative errors: M {:.1e}, q̈ {:.1e}",
+        worst.0, worst.1
+    );
+}
+
+#[test]
+fn each_cable_force_balances_its_uav_computed_independently() {
+    // The cable forces from the UAVs' accelerations, taken here as the time derivative of the
+    // first-principles velocity along (q̇, q̈) by duals: F_t,i = f_i + m_i g e3 − m_i ξ̈_i; and
+    // their sum moves the load. Tolerance as for q̈ (the same solve), scaled by the weight.
+    for n in 1..=4 {
+        for seed in 0..10 {
+            let p = random_team(n, seed + 7);
+            let s = random_state(n, seed + 3);
+            let f = random_forces(n, seed + 5);
+            let a = team::accelerations(&p, &s, &f).expect("in the domain");
+            let members = team::members(&p, &s);
+            let weight = p.total_mass() * p.gravity;
+            for (i, veh) in p.vehicles.iter().enumerate() {
+                // ξ̈_i = d/dε ξ̇_i(q + ε q̇, q̇ + ε q̈) with ξ̇_i = ξ̇_p − (ξ̇_p − ξ̇_i).
+                let qe: Vec<Dual64> = (0..s.q.len())
+                    .map(|j| Dual64::new(s.q[j], s.qdot[j]))
+                    .collect();
+                let qde: Vec<Dual64> = (0..s.q.len())
+                    .map(|j| Dual64::new(s.qdot[j], a.qddot[j]))
+                    .collect();
+                let accel: Vector3<f64> = Vector3::from_fn(|axis, _| {
+                    // The UAV's velocity component `axis` is the power of a unit force on it.
+                    let mut unit = TeamForces {
+                        uav_force: vec![Vector3::zeros(); n],
+                        uav_torque: vec![Vector3::zeros(); n],
+                        load_force: Vector3::zeros(),
+                    };
+                    unit.uav_force[i][axis] = 1.0;
+                    energies(&p, &unit, &qe, &qde).2.eps
+                });
+                let want = f.uav_force[i] + Vector3::z() * (veh.uav_mass * p.gravity)
+                    - accel * veh.uav_mass;
+                let err = (a.tensions[i] - want).amax() / weight;
+                assert!(err < 1e-9, "cable {i}, N = {n}, seed {seed}: {err:e}");
+                // The member's CoM state is the first-principles one.
+                let mut unit_pos = Vec::new();
+                for axis in 0..3 {
+                    let mut zero = TeamForces {
+                        uav_force: vec![Vector3::zeros(); n],
+                        uav_torque: vec![Vector3::zeros(); n],
+                        load_force: Vector3::zeros(),
+                    };
+                    zero.uav_force[i][axis] = 1.0;
+                    unit_pos.push(energies(&p, &zero, &lift::<f64>(&s.q), &lift(&s.qdot)).2);
+                }
+                let v = Vector3::from_column_slice(&unit_pos);
+                assert!((v - members[i].state.uav_velocity()).amax() < 1e-12);
+            }
+            let sum: Vector3<f64> = a.tensions.iter().sum();
+            let load = a.qddot.fixed_rows::<3>(0) * p.load_mass
+                - Vector3::z() * (p.load_mass * p.gravity)
+                - f.load_force;
+            assert!((sum - load).amax() / weight < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn a_team_of_one_is_the_paper_model() {
+    // The same system in two sets of coordinates (UAV position against load position): η̈, σ̈,
+    // the load's acceleration and the cable force agree to round-off, 1e-11 relative.
+    for seed in 0..200 {
+        let mut r = stream(seed);
+        let mut p: Params = common::paper_params();
+        p.suspension_point = Vector3::new(0.12 * r(), 0.1 * r(), 0.05 * r());
+        p.cable_length = 1.0 + 0.5 * r();
+        let lim = 75f64.to_radians();
+        let q = Vector8::from_fn(|i, _| if i < 3 { 5.0 * r() } else { lim * r() });
+        let qd = Vector8::from_fn(|_, _| 2.0 * r());
+        let state = State::new(q, qd);
+        let thrusts = [4.0 + r(), 4.0 + r(), 4.0 + r(), 4.0 + r()];
+        let ext = ExternalWrench {
+            uav_force: Vector3::new(r(), r(), r()),
+            uav_torque: Vector3::new(r(), r(), r()) * 0.1,
+            load_force: Vector3::new(r(), r(), r()),
+        };
+        let k = Kinematics::new(&p, &state);
+        let wrench: Wrench = p.mixer().wrench(&thrusts);
+        let qg = model::generalized_force(&p, &k, &wrench, &ext);
+        let qdd = model::forward_dynamics(&p, &k, &state, &qg).unwrap();
+        let tension = model::tension(&p, &k, &qdd, &ext);
+
+        let tp = TeamParams {
+            vehicles: vec![p.clone()],
+            load_mass: p.load_mass,
+            gravity: p.gravity,
+        };
+        let ts = TeamState::new(k.load_position, k.load_velocity, &[state]);
+        let forces = TeamForces {
+            uav_force: vec![k.rotation.column(2) * wrench.collective + ext.uav_force],
+            uav_torque: vec![wrench.torque + ext.uav_torque],
+            load_force: ext.load_force,
+        };
+        let a = team::accelerations(&tp, &ts, &forces).unwrap();
+        let member = &team::members(&tp, &ts)[0];
+        let scale = qdd.norm();
+        for j in 0..5 {
+            let e = (a.qddot[3 + j] - qdd[3 + j]).abs() / scale;
+            assert!(e < 1e-11, "seed {seed}, coordinate {}: {e:e}", 3 + j);
+        }
+        let load_accel = {
+            let mut jp = nalgebra::SMatrix::<f64, 3, 8>::zeros();
+            jp.fixed_view_mut::<3, 3>(0, 0).fill_with_identity();
+            jp.fixed_view_mut::<3, 3>(0, 3).copy_from(&k.hook_jacobian);
+            jp.fixed_view_mut::<3, 2>(0, 6)
+                .copy_from(&(k.swing_jacobian * p.cable_length));
+            jp * qdd + k.load_accel_bias
+        };
+        let e = (a.qddot.fixed_rows::<3>(0) - load_accel).amax() / load_accel.norm().max(1.0);
+        assert!(e < 1e-11, "seed {seed}, load acceleration: {e:e}");
+        let e = (a.tensions[0] - tension).amax() / tension.norm().max(1.0);
+        assert!(e < 1e-11, "seed {seed}, tension: {e:e}");
+        let e = (member.state.q - state.q).amax() + (member.state.qdot - state.qdot).amax();
+        assert!(e < 1e-12, "seed {seed}, state: {e:e}");
+    }
+}
