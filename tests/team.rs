@@ -315,3 +315,144 @@ fn a_team_of_one_is_the_paper_model() {
         assert!(e < 1e-12, "seed {seed}, state: {e:e}");
     }
 }
+
+use uosl::plant::{RapierOptions, RapierTeamPlant, TeamAnalyticPlant, TeamInput, TeamPlant};
+
+/// `n` bundled vehicles around a load at 10 m, cables `tilt_deg` from the vertical at evenly
+/// spaced azimuths, each hook offset differently: the team, its hover and its trim thrusts.
+fn formation(n: usize, tilt_deg: f64) -> (TeamParams, TeamState, Vec<[f64; 4]>) {
+    let base = common::paper_params();
+    let vehicles = (0..n)
+        .map(|i| {
+            let mut v = base.clone();
+            let a = i as f64 * 2.0 * std::f64::consts::PI / n as f64;
+            v.suspension_point = Vector3::new(0.1 * a.cos(), 0.06 * a.sin(), 0.04);
+            v
+        })
+        .collect();
+    let p = TeamParams {
+        vehicles,
+        load_mass: 0.4 * n as f64,
+        gravity: base.gravity,
+    };
+    let tilt = tilt_deg.to_radians();
+    let dirs: Vec<Vector3<f64>> = (0..n)
+        .map(|i| {
+            let a = i as f64 * 2.0 * std::f64::consts::PI / n as f64;
+            // Hook to load: inward and down.
+            Vector3::new(-tilt.sin() * a.cos(), -tilt.sin() * a.sin(), tilt.cos())
+        })
+        .collect();
+    let yaws = vec![0.0; n];
+    let (s, thrusts) =
+        team::hover(&p, Vector3::new(0.0, 0.0, -10.0), &dirs, &yaws).expect("an equilibrium");
+    (p, s, thrusts)
+}
+
+fn fly(plant: &mut dyn TeamPlant, input: &TeamInput, dt: f64, t: f64) -> Vec<Vector3<f64>> {
+    let steps = (t / dt).round() as usize;
+    let mut path = vec![plant.load_position()];
+    for _ in 0..steps {
+        plant.step(input, dt).expect("in the domain");
+        path.push(plant.load_position());
+    }
+    path
+}
+
+fn input_of(thrusts: &[[f64; 4]]) -> TeamInput {
+    TeamInput {
+        rotor_thrusts: thrusts.to_vec(),
+        ..TeamInput::zero(thrusts.len())
+    }
+}
+
+#[test]
+fn the_team_hover_holds_on_both_plants() {
+    // An equilibrium of the model: the analytic plant stays to round-off (1e-9 m). rapier's
+    // ropes and bodies, built independently, move 7e-8 m in the first step (its constraint
+    // solver's residual), and the tilted hover is unstable (it doubles every ~0.2 s), so over
+    // 0.4 s: within 1e-6 m.
+    for n in [2, 3, 4] {
+        let (p, s, thrusts) = formation(n, 30.0);
+        let input = input_of(&thrusts);
+        let mut analytic = TeamAnalyticPlant::new(p.clone(), s.clone());
+        let a = fly(&mut analytic, &input, 1e-3, 0.4);
+        let mut rapier = RapierTeamPlant::new(p.clone(), &s, RapierOptions::default());
+        let r = fly(&mut rapier, &input, 1e-3, 0.4);
+        let da = (a.last().unwrap() - a[0]).norm();
+        let dr = (r.last().unwrap() - r[0]).norm();
+        eprintln!("N = {n}: analytic drift {da:.1e} m, rapier {dr:.1e} m");
+        assert!(da < 1e-9, "N = {n}: analytic drift {da:e}");
+        assert!(dr < 1e-6, "N = {n}: rapier drift {dr:e}");
+        for (t, want) in rapier
+            .cable_tensions()
+            .iter()
+            .zip(analytic.cable_tensions())
+        {
+            assert!((t - want).norm() < 1e-6 * p.total_mass() * p.gravity);
+        }
+    }
+}
+
+#[test]
+fn rapier_and_the_analytic_team_converge_together() {
+    // Out of trim (one vehicle 1 % stronger, another 0.5 % weaker), 1 s of open-loop flight:
+    // the plants' load paths differ by rapier's first-order step error, which halves with the
+    // step.
+    for n in [2, 3] {
+        let (p, s, mut thrusts) = formation(n, 25.0);
+        thrusts[0] = thrusts[0].map(|f| f * 1.01);
+        thrusts[1] = thrusts[1].map(|f| f * 0.995);
+        let input = input_of(&thrusts);
+        let mut gaps = Vec::new();
+        for dt in [2e-3, 1e-3, 5e-4] {
+            let mut analytic = TeamAnalyticPlant::new(p.clone(), s.clone());
+            let a = fly(&mut analytic, &input, dt, 1.0);
+            let mut rapier = RapierTeamPlant::new(p.clone(), &s, RapierOptions::default());
+            let r = fly(&mut rapier, &input, dt, 1.0);
+            let gap = a
+                .iter()
+                .zip(&r)
+                .map(|(x, y)| (x - y).norm())
+                .fold(0.0, f64::max);
+            let moved = (a.last().unwrap() - a[0]).norm();
+            eprintln!("N = {n}, dt = {dt}: largest gap {gap:.2e} m (the load moved {moved:.2} m)");
+            gaps.push(gap);
+        }
+        assert!(gaps[2] < 2e-3, "N = {n}: {gaps:?}");
+        for w in gaps.windows(2) {
+            let ratio = w[0] / w[1];
+            assert!((1.6..4.5).contains(&ratio), "N = {n}: gaps {gaps:?}");
+        }
+    }
+}
+
+#[test]
+fn the_analytic_team_conserves_energy_less_the_inputs_work() {
+    // E(t) − E(0) = W(t) for any input. Out of trim the team tumbles within 1.5 s (40° of
+    // roll, a turn in yaw), so the balance's error is RK4's own: it falls as h⁴ (measured
+    // 4.1e-4, 2.8e-5, 1.8e-6 J of 11.9 J at 2, 1, 0.5 ms), at least 12× a halving here.
+    let (p, s, mut thrusts) = formation(3, 35.0);
+    thrusts[2] = thrusts[2].map(|f| f * 1.01);
+    let mut input = input_of(&thrusts);
+    input.load_force = Vector3::new(0.3, -0.2, 0.0);
+    input.uav_torque[1] = Vector3::new(0.001, 0.0, -0.002);
+    let mut errors = Vec::new();
+    for dt in [2e-3, 1e-3, 5e-4] {
+        let mut plant = TeamAnalyticPlant::new(p.clone(), s.clone());
+        let (e0, _) = plant.energy();
+        let (mut worst, mut scale) = (0.0f64, 0.0f64);
+        for _ in 0..(1.5f64 / dt).round() as usize {
+            plant.step(&input, dt).unwrap();
+            let (e, w) = plant.energy();
+            worst = worst.max((e.total() - e0.total() - w).abs());
+            scale = scale.max(w.abs());
+        }
+        eprintln!("dt = {dt}: energy balance off by {worst:.2e} J of {scale:.2} J of work");
+        errors.push(worst / scale);
+    }
+    assert!(errors[2] < 1e-6, "{errors:?}");
+    for w in errors.windows(2) {
+        assert!(w[0] / w[1] > 12.0, "{errors:?}");
+    }
+}

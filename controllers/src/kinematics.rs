@@ -325,3 +325,20 @@ fn libm_floor(x: f64) -> f64 {
     // `f64::floor` is not in core; nalgebra's ComplexField (libm in no_std) provides it.
     nalgebra::ComplexField::floor(x)
 }
+
+/// `x^∨` of a skew matrix.
+pub fn vee(m: &Matrix3<f64>) -> Vector3<f64> {
+    Vector3::new(m[(2, 1)], m[(0, 2)], m[(1, 0)])
+}
+
+/// Desired attitude from a desired body-down axis and a heading (FRD: `b1 × b2 = b3`).
+pub fn attitude_from_axis(b3: &Vector3<f64>, yaw: f64) -> Matrix3<f64> {
+    let b1d = Vector3::new(
+        nalgebra::ComplexField::cos(yaw),
+        nalgebra::ComplexField::sin(yaw),
+        0.0,
+    );
+    let b2 = b3.cross(&b1d).normalize();
+    let b1 = b2.cross(b3);
+    Matrix3::from_columns(&[b1, b2, *b3])
+}

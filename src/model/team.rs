@@ -324,3 +324,52 @@ pub fn hover_tensions(p: &TeamParams, directions: &[Vector3<f64>]) -> Option<(Ve
     let residual = (&a * &t - nalgebra::DVector::from_column_slice(b.as_slice())).norm();
     Some((t.iter().copied().collect(), residual))
 }
+
+/// A team at rest in hover: the load at `load_position`, cable `i` along `directions[i]`
+/// (unit, hook to load), each UAV turned so that its thrust alone balances its weight and its
+/// cable's pull (heading `yaws[i]` [rad]), and the rotor thrusts [N] that hold it there, the
+/// hook's torque cancelled (docs/team.md 3). An equilibrium of the model: what the team's
+/// open-loop checks and the controllers' nominal forces start from. `None` when the
+/// directions admit no equilibrium with pulling cables.
+pub fn hover(
+    p: &TeamParams,
+    load_position: Vector3<f64>,
+    directions: &[Vector3<f64>],
+    yaws: &[f64],
+) -> Option<(TeamState, Vec<[f64; 4]>)> {
+    use uosl_controllers::kinematics::{attitude_from_axis, euler_from_rotation};
+    use uosl_controllers::Wrench;
+    let (tensions, residual) = hover_tensions(p, directions)?;
+    if residual > 1e-9 * p.total_mass() * p.gravity {
+        return None;
+    }
+    let mut states = Vec::with_capacity(p.len());
+    let mut thrusts = Vec::with_capacity(p.len());
+    for ((v, n), (&t, &yaw)) in p
+        .vehicles
+        .iter()
+        .zip(directions)
+        .zip(tensions.iter().zip(yaws))
+    {
+        let n = n.normalize();
+        // The thrust balances the weight and the cable's pull on the UAV, t n.
+        let thrust = -(Vector3::z() * (v.uav_mass * v.gravity) + n * t);
+        let b3 = -thrust.normalize();
+        let r = attitude_from_axis(&b3, yaw);
+        let eta = euler_from_rotation(&r);
+        let mut q = Vector8::zeros();
+        q.fixed_rows_mut::<3>(3).copy_from(&eta);
+        q.fixed_rows_mut::<2>(6)
+            .copy_from(&super::kinematics::swing_from_direction(&n));
+        states.push(State::new(q, Vector8::zeros()));
+        let pull_on_uav = r.transpose() * n * t;
+        thrusts.push(v.mixer().thrusts(&Wrench {
+            collective: -thrust.norm(),
+            torque: -v.suspension_point.cross(&pull_on_uav),
+        }));
+    }
+    Some((
+        TeamState::new(load_position, Vector3::zeros(), &states),
+        thrusts,
+    ))
+}

@@ -5,6 +5,7 @@
 pub mod analytic;
 pub mod hybrid;
 pub mod rapier;
+pub mod team;
 
 use nalgebra::Vector3;
 use thiserror::Error;
@@ -16,7 +17,8 @@ use uosl_controllers::Wrench;
 
 pub use analytic::AnalyticPlant;
 pub use hybrid::{Free, HybridPlant, Jerk};
-pub use rapier::{step_together, CableKind, RapierOptions, RapierPlant};
+pub use rapier::{step_together, CableKind, RapierOptions, RapierPlant, RapierTeamPlant};
+pub use team::{OneVehicle, TeamAnalyticPlant, TeamInput, TeamPlant};
 
 /// What drives the plant for one step: rotor thrusts plus external wrenches.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

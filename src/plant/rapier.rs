@@ -14,6 +14,9 @@ use serde::{Deserialize, Serialize};
 
 mod contact;
 mod form;
+mod team;
+
+pub use team::RapierTeamPlant;
 
 use super::{CableReport, EnergyBalance, FormReport, Plant, PlantError, PlantInput};
 use crate::contact::{ContactReport, Terrain};
@@ -589,6 +592,80 @@ fn quat_to_rotation(q: &DQuat) -> Matrix3<f64> {
     Matrix3::from_columns(&[to_na(m.x_axis), to_na(m.y_axis), to_na(m.z_axis)])
 }
 
+/// The UAV's total user force and torque (world axes) for one engine step: rotor thrusts
+/// along body −z at the rotors, yaw reactions ±c_q F_i (docs/conventions.md 1.5), and the
+/// external wrench, with the body at `q_force`. Summed here and handed to rapier as one force
+/// and one torque (what add_force_at_point would accumulate, with fewer calls).
+fn uav_wrench(
+    p: &Params,
+    q_force: DQuat,
+    thrusts: &[f64; 4],
+    ext: &model::ExternalWrench,
+) -> (DVec3, DVec3) {
+    let mixer = p.mixer();
+    let body_z = q_force * DVec3::Z;
+    let mut force = to_glam(&ext.uav_force);
+    let mut torque = q_force * to_glam(&ext.uav_torque);
+    for (i, r_i) in mixer.rotor_positions().iter().enumerate() {
+        let f_i = thrusts[i];
+        let f = body_z * (-f_i);
+        force += f;
+        // Arm × thrust, plus the yaw reaction ±c_q F_i (docs/conventions.md 1.5).
+        torque +=
+            (q_force * to_glam(r_i)).cross(f) + body_z * (ROTOR_YAW_SIGN[i] * p.torque_ratio * f_i);
+    }
+    (force, torque)
+}
+
+/// A vehicle's state in the paper's coordinates from its body (`rotation`, `position`, the
+/// reported velocity `v_q` and world angular velocity `w_world`) and its load's position and
+/// velocity (`None`: a load not hung yet, taken at the hook's `l` below). `last_yaw` unwraps ψ.
+fn vehicle_state(
+    params: &Params,
+    rotation: &DQuat,
+    position: DVec3,
+    last_yaw: f64,
+    v_q: Vector3<f64>,
+    w_world: Vector3<f64>,
+    load: Option<(Vector3<f64>, Vector3<f64>)>,
+) -> State {
+    let r = quat_to_rotation(rotation);
+    let mut eta = euler_from_rotation(&r);
+    eta.z = last_yaw + wrap_angle(eta.z - last_yaw);
+    let w = r.transpose() * w_world;
+    // η̇ = R_v⁻¹ ω (docs/conventions.md 1.2)
+    let eta_dot = euler_rates_from_body_rates(&eta, &w);
+
+    let x_q = to_na(position);
+    let hook_arm = r * params.suspension_point;
+    let hook = x_q + hook_arm;
+    let hook_vel = v_q + w_world.cross(&hook_arm);
+    let (load_pos, load_vel) =
+        load.unwrap_or_else(|| (hook + Vector3::z() * params.cable_length, hook_vel));
+    let d = load_pos - hook;
+    let sigma = swing_from_direction(&d);
+    let n = d.normalize();
+    let v_rel = load_vel - hook_vel;
+    let n_dot = (v_rel - n * v_rel.dot(&n)) / d.norm();
+    // ṅ = N_σ σ̇ with orthogonal columns of norms 1 and cos α (docs/model.md 2.1).
+    let ns = swing_jacobian(&sigma);
+    let ca = sigma.x.cos();
+    let sigma_dot = Vector2::new(
+        ns.column(0).dot(&n_dot),
+        ns.column(1).dot(&n_dot) / (ca * ca),
+    );
+
+    let mut q = Vector8::zeros();
+    let mut qd = Vector8::zeros();
+    q.fixed_rows_mut::<3>(0).copy_from(&x_q);
+    q.fixed_rows_mut::<3>(3).copy_from(&eta);
+    q.fixed_rows_mut::<2>(6).copy_from(&sigma);
+    qd.fixed_rows_mut::<3>(0).copy_from(&v_q);
+    qd.fixed_rows_mut::<3>(3).copy_from(&eta_dot);
+    qd.fixed_rows_mut::<2>(6).copy_from(&sigma_dot);
+    State::new(q, qd)
+}
+
 impl RapierPlant {
     /// Builds the world at `initial` (NED gravity, no colliders, nothing can sleep).
     pub fn new(params: Params, initial: State, options: RapierOptions) -> Self {
@@ -914,7 +991,6 @@ impl RapierPlant {
     /// force and torque (world axes).
     fn apply_forces(&mut self, input: &PlantInput, dt: f64, w_world: DVec3) -> (DVec3, DVec3) {
         let p = &self.params;
-        let mixer = p.mixer();
         let ext = &input.external;
         let q_now = *self.uav_body().rotation();
         // Attitude at mid-step (see `RapierOptions::midpoint_forces`).
@@ -923,19 +999,7 @@ impl RapierPlant {
         } else {
             q_now
         };
-        // Sum the rotor forces and their moments about the CoM here, and hand rapier one
-        // force and one torque (what add_force_at_point would accumulate, with fewer calls).
-        let body_z = q_force * DVec3::Z;
-        let mut force = to_glam(&ext.uav_force);
-        let mut torque = q_force * to_glam(&ext.uav_torque);
-        for (i, r_i) in mixer.rotor_positions().iter().enumerate() {
-            let f_i = input.rotor_thrusts[i];
-            let f = body_z * (-f_i);
-            force += f;
-            // Arm × thrust, plus the yaw reaction ±c_q F_i (docs/conventions.md 1.5).
-            torque += (q_force * to_glam(r_i)).cross(f)
-                + body_z * (ROTOR_YAW_SIGN[i] * p.torque_ratio * f_i);
-        }
+        let (force, mut torque) = uav_wrench(p, q_force, &input.rotor_thrusts, ext);
         if self.options.midpoint_inertia {
             // rapier turns the torque into Δω = I_w(R_start)⁻¹ τ h at every substep, with the
             // world inertia of the step's start. The mid-step inertia is the second-order
@@ -1073,50 +1137,17 @@ impl RapierPlant {
     /// swing angles and rates from the hook-to-load direction and relative velocity.
     fn read_state(&self) -> State {
         let (uav, load) = (self.uav_body(), self.load_body());
-        let r = quat_to_rotation(uav.rotation());
-        let mut eta = euler_from_rotation(&r);
-        eta.z = self.last_yaw + wrap_angle(eta.z - self.last_yaw);
         let vel = self.velocities();
-        let w_world = to_na(vel.uav_ang);
-        let w = r.transpose() * w_world;
-        // η̇ = R_v⁻¹ ω (docs/conventions.md 1.2)
-        let eta_dot = euler_rates_from_body_rates(&eta, &w);
-
-        let x_q = to_na(uav.translation());
-        let v_q = to_na(vel.uav_lin);
-        let hook_arm = r * self.params.suspension_point;
-        let hook = x_q + hook_arm;
-        let hook_vel = v_q + w_world.cross(&hook_arm);
-        let load_pos = match self.attach_at {
-            None => to_na(load.translation()),
-            Some(_) => hook + Vector3::z() * self.params.cable_length,
-        };
-        let load_vel = match self.attach_at {
-            None => to_na(vel.load_lin),
-            Some(_) => hook_vel,
-        };
-        let d = load_pos - hook;
-        let sigma = swing_from_direction(&d);
-        let n = d.normalize();
-        let v_rel = load_vel - hook_vel;
-        let n_dot = (v_rel - n * v_rel.dot(&n)) / d.norm();
-        // ṅ = N_σ σ̇ with orthogonal columns of norms 1 and cos α (docs/model.md 2.1).
-        let ns = swing_jacobian(&sigma);
-        let ca = sigma.x.cos();
-        let sigma_dot = Vector2::new(
-            ns.column(0).dot(&n_dot),
-            ns.column(1).dot(&n_dot) / (ca * ca),
-        );
-
-        let mut q = Vector8::zeros();
-        let mut qd = Vector8::zeros();
-        q.fixed_rows_mut::<3>(0).copy_from(&x_q);
-        q.fixed_rows_mut::<3>(3).copy_from(&eta);
-        q.fixed_rows_mut::<2>(6).copy_from(&sigma);
-        qd.fixed_rows_mut::<3>(0).copy_from(&v_q);
-        qd.fixed_rows_mut::<3>(3).copy_from(&eta_dot);
-        qd.fixed_rows_mut::<2>(6).copy_from(&sigma_dot);
-        State::new(q, qd)
+        let hung = self.attach_at.is_none();
+        vehicle_state(
+            &self.params,
+            uav.rotation(),
+            uav.translation(),
+            self.last_yaw,
+            to_na(vel.uav_lin),
+            to_na(vel.uav_ang),
+            hung.then(|| (to_na(load.translation()), to_na(vel.load_lin))),
+        )
     }
 
     /// One bare engine step, nothing else (the reference cost in benchmarks).

@@ -10,8 +10,8 @@
 use nalgebra::{Matrix3, Vector3};
 
 use crate::kinematics::{
-    body_to_inertial, cable_direction, euler_rate_matrix, euler_rate_matrix_dot, load_velocity,
-    skew, swing_jacobian,
+    attitude_from_axis, body_to_inertial, cable_direction, euler_rate_matrix,
+    euler_rate_matrix_dot, load_velocity, skew, swing_jacobian, vee,
 };
 use crate::mixer::saturate;
 use crate::{Command, Controller, Estimate, Reference, VehicleModel};
@@ -64,23 +64,6 @@ pub struct Geometric {
     pub outer_loops: bool,
     /// Upper bound of the thrust [N].
     pub max_collective: f64,
-}
-
-/// `x^∨` of a skew matrix.
-fn vee(m: &Matrix3<f64>) -> Vector3<f64> {
-    Vector3::new(m[(2, 1)], m[(0, 2)], m[(1, 0)])
-}
-
-/// Desired attitude from a desired body-down axis and a heading (FRD: `b1 × b2 = b3`).
-fn attitude_from_axis(b3: &Vector3<f64>, yaw: f64) -> Matrix3<f64> {
-    let b1d = Vector3::new(
-        nalgebra::ComplexField::cos(yaw),
-        nalgebra::ComplexField::sin(yaw),
-        0.0,
-    );
-    let b2 = b3.cross(&b1d).normalize();
-    let b1 = b2.cross(b3);
-    Matrix3::from_columns(&[b1, b2, *b3])
 }
 
 /// The terms of the coupled model (docs/baselines.md 2) at one state. `A12 = m_Q q q_bᵀ r^` is
