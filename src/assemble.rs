@@ -154,6 +154,13 @@ fn plant_with(
     kind: PlantKind,
     used: PlantUse,
 ) -> Result<Box<dyn Plant>, ConfigError> {
+    if sc.team.is_some() {
+        return Err(ConfigError::Invalid {
+            file: sc.file.clone(),
+            field: "vehicles".into(),
+            reason: "a team of vehicles flies through `uosl simulate` (and `uosl validate` once it reads teams); this command flies one vehicle".into(),
+        });
+    }
     let input_work = used.input_work;
     let p = &sc.plant;
     let fail = |field: &str, reason: &str| ConfigError::Invalid {
@@ -824,4 +831,152 @@ pub fn episode(sc: &Scenario, o: &EpisodeOptions) -> Result<Episode, AssembleErr
     };
     Episode::new(Box::new(factory), sc.initial, settings, facts, sc.seed)
         .map_err(|e| AssembleError::Options(format!("{}: {e}", sc.file.display())))
+}
+
+/// The team's run of `sc` (`[team]`, `[[vehicles]]`; docs/team.md): its plant, driver,
+/// motors and disturbances, and timing. A team of one flies today's one-vehicle plant
+/// (`plant::OneVehicle`), so it is bit for bit the same scenario written for one vehicle
+/// with a rope cable.
+pub fn team_run(sc: &Scenario, o: &RunOptions) -> Result<crate::sim::TeamRun, AssembleError> {
+    use crate::config::TeamLaw;
+    use crate::drive::{Cooperative, Decentralised, Member, TeamClock};
+    use crate::environment::TeamEnvironment;
+    use crate::model::team;
+    use crate::plant::{OneVehicle, RapierTeamPlant, TeamAnalyticPlant, TeamPlant};
+    use uosl_controllers::team::{CableFollower, CooperativeGains, LoadForceLaw};
+    use uosl_controllers::Tunable;
+
+    let ts = sc.team.as_ref().ok_or_else(|| {
+        AssembleError::Options(format!("{}: not a team scenario", sc.file.display()))
+    })?;
+    let fail = |field: String, reason: String| {
+        AssembleError::Config(ConfigError::Invalid {
+            file: sc.file.clone(),
+            field,
+            reason,
+        })
+    };
+    let p = &ts.params;
+    let (initial, _) =
+        team::hover(p, ts.load_position, &ts.directions, &ts.yaws).ok_or_else(|| {
+            fail(
+                "vehicles".into(),
+                "the cables' directions admit no hover".into(),
+            )
+        })?;
+    let (tensions, _) = team::hover_tensions(p, &ts.directions).ok_or_else(|| {
+        fail(
+            "vehicles".into(),
+            "the cables' directions admit no hover".into(),
+        )
+    })?;
+    // Each cable's force on the load at the hover: μ_i0 = −T_i n_i.
+    let nominal: Vec<Vector3<f64>> = tensions
+        .iter()
+        .zip(&ts.directions)
+        .map(|(t, n)| -n * *t)
+        .collect();
+    let mut options = sc.plant.rapier;
+    options.cable = CableKind::Rope;
+    let plant: Box<dyn TeamPlant> = match (p.len(), o.plant) {
+        (1, kind) => {
+            let mut one = p.vehicles[0].clone();
+            one.load_mass = p.load_mass;
+            let state = team::members(p, &initial)[0].state;
+            let single: Box<dyn Plant> = match kind {
+                PlantKind::Rapier => Box::new(RapierPlant::new(one, state, options)),
+                PlantKind::Analytic => Box::new(AnalyticPlant::new(one, state)),
+            };
+            Box::new(OneVehicle(single))
+        }
+        (_, PlantKind::Rapier) => Box::new(RapierTeamPlant::new(p.clone(), &initial, options)),
+        (_, PlantKind::Analytic) => Box::new(TeamAnalyticPlant::new(p.clone(), initial)),
+    };
+    let Drive::ClosedLoop(cl) = &sc.drive else {
+        return Err(fail(
+            "controller".into(),
+            "a team flies under a [controller]".into(),
+        ));
+    };
+    let every = sample_ratio(1.0 / cl.rate_hz, o.dt).map_err(|e| {
+        AssembleError::Options(format!("{}: controller period: {e}", sc.file.display()))
+    })?;
+    let clock = TeamClock {
+        control_every: every,
+        dt: o.dt,
+    };
+    let reference = reference_profile(cl, sc)?;
+    let driver: Box<dyn crate::drive::TeamDriver> = match &ts.law {
+        TeamLaw::Cooperative(named) => {
+            let mut gains = CooperativeGains::default();
+            for (name, v) in named {
+                gains
+                    .set_gain(name, v)
+                    .map_err(|e| fail(format!("team.gains.{name}"), e.to_string()))?;
+            }
+            let law = LoadForceLaw {
+                load_mass: p.load_mass,
+                gravity: p.gravity,
+                gains,
+            };
+            let followers = p
+                .vehicles
+                .iter()
+                .map(|v| CableFollower {
+                    vehicle: v.controller_model(),
+                    gains,
+                    max_collective: cl.options.max_collective,
+                })
+                .collect();
+            Box::new(Cooperative::new(law, followers, nominal, reference, clock))
+        }
+        TeamLaw::Decentralised(kinds) => {
+            let mut members = Vec::with_capacity(kinds.len());
+            for (i, (kind, v)) in kinds.iter().zip(&p.vehicles).enumerate() {
+                let setup = ControllerSetup {
+                    model: v.controller_model(),
+                    options: &cl.options,
+                    gains: cl.gains_of(*kind),
+                    position_loop: cl.position_reference(),
+                };
+                let controller = kind
+                    .build(&setup)
+                    .map_err(|e| fail(format!("controller.gains.{kind}"), e))?;
+                let mass = controller.feedforward_mass().ok_or_else(|| {
+                    fail(
+                        format!("vehicles[{i}].controller"),
+                        format!("the {kind} law's cable direction follows the whole vehicle's force, so it cannot be handed its share of the internal force: fly it in a cooperative team, or give this vehicle another law"),
+                    )
+                })?;
+                // The nominal cable force less its share's weight: the internal force.
+                let internal = nominal[i] + Vector3::z() * (v.load_mass * p.gravity);
+                members.push(Member {
+                    controller,
+                    internal_acceleration: internal / mass,
+                });
+            }
+            Box::new(Decentralised::new(members, reference, clock))
+        }
+    };
+    let d = &sc.disturbances;
+    let a = p.vehicles[0].aero;
+    let environment = TeamEnvironment {
+        actuators: p
+            .vehicles
+            .iter()
+            .map(|v| Actuators::new(sc.actuators, v.max_rotor_thrust))
+            .collect(),
+        faults: ts.faults.clone(),
+        wind: d.wind.map(|w| Wind::new(w, sc.seed)),
+        recorded_wind: d.recorded_wind.clone(),
+        drag: d.drag.then_some(DragModel {
+            uav_linear: a.uav_linear_drag,
+            load_cd_area: a.load_cd_area,
+            air_density: a.air_density,
+        }),
+        pushes: d.pushes.clone(),
+        last_wind: Vector3::zeros(),
+    };
+    let timing = RunTiming::new(sc.duration, o.dt, o.sample).map_err(AssembleError::Options)?;
+    Ok(crate::sim::TeamRun::new(plant, driver, environment, timing))
 }

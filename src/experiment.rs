@@ -264,3 +264,64 @@ impl RunOutput {
         }
     }
 }
+
+/// A finished team run.
+pub struct TeamOutput {
+    /// Who drove it.
+    pub label: String,
+    /// Every sample.
+    pub samples: Vec<crate::record::TeamSample>,
+    /// Its metrics.
+    pub metrics: crate::metrics::team::TeamMetrics,
+}
+
+/// Runs the team scenario `sc` and writes `dir/trajectory.csv` and `dir/metrics.json`
+/// (docs/team.md 7).
+pub fn run_team_to_dir(
+    sc: &Scenario,
+    o: &RunOptions,
+    dir: &Path,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<TeamOutput> {
+    let mut run = assemble::team_run(sc, o)?;
+    let label = run.driver.label();
+    let mut samples = Vec::new();
+    let what = || {
+        format!(
+            "simulating {} ({label} team on {})",
+            sc.file.display(),
+            o.plant.name()
+        )
+    };
+    run.run(
+        &mut |s| {
+            samples.push(s);
+            Ok(())
+        },
+        progress,
+    )
+    .with_context(what)?;
+    ensure_dir(dir)?;
+    crate::record::write_team_csv(&dir.join("trajectory.csv"), &samples)?;
+    let limits: Vec<f64> = sc
+        .team
+        .as_ref()
+        .map(|t| {
+            t.params
+                .vehicles
+                .iter()
+                .map(|v| v.max_rotor_thrust)
+                .collect()
+        })
+        .unwrap_or_default();
+    let metrics = crate::metrics::team::team_metrics(&samples, &label, o.plant.name(), &limits);
+    write_atomic(
+        &dir.join("metrics.json"),
+        serde_json::to_string_pretty(&metrics)?.as_bytes(),
+    )?;
+    Ok(TeamOutput {
+        label,
+        samples,
+        metrics,
+    })
+}

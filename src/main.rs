@@ -362,6 +362,24 @@ fn simulate(
     let o = run_options(sc, plant, dt, sample)?;
     let out = OutputDir::create(&out_dir(out, sc))?;
     let dir = out.path().to_path_buf();
+    if sc.team.is_some() {
+        if rrd.is_some() || sc.record.rrd {
+            bail!(
+                "{}: the .rrd of a team is not written yet (docs/team.md 8): drop --rrd or [record] rrd",
+                sc.file.display()
+            );
+        }
+        let steps = (sc.duration / o.dt).round() as u64;
+        let bar = progress_bar(quiet || steps < 20_000, steps);
+        bar.set_message(format!("{} (team) on {}", sc.name, o.plant.name()));
+        uosl::experiment::run_team_to_dir(sc, &o, &dir, &mut |k, _| bar.set_position(k))?;
+        bar.finish_and_clear();
+        let dest = out.finish("simulate", &sc.file)?;
+        if !quiet {
+            println!("wrote {}/trajectory.csv, metrics.json", dest.display());
+        }
+        return Ok(());
+    }
     let root = assemble::label(sc, o.controller);
     let file = match rrd_path(sc, rrd, &out)? {
         Some(p) => Some(RrdFile::create_at(

@@ -3,6 +3,7 @@
 
 pub mod contact;
 pub mod spectrum;
+pub mod team;
 
 use std::collections::BTreeMap;
 

@@ -456,3 +456,146 @@ fn the_analytic_team_conserves_energy_less_the_inputs_work() {
         assert!(w[0] / w[1] > 12.0, "{errors:?}");
     }
 }
+
+use uosl::assemble::{self, RunOptions};
+use uosl::config::Scenario;
+use uosl::plant::PlantKind;
+
+fn bundled(name: &str) -> Scenario {
+    Scenario::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(name)).expect("valid")
+}
+
+/// The load's path of a team run, sampled on its grid.
+fn team_path(sc: &Scenario, plant: PlantKind) -> Vec<Vector3<f64>> {
+    let o = RunOptions {
+        plant,
+        ..RunOptions::of(sc)
+    };
+    let mut run = assemble::team_run(sc, &o).expect("assembles");
+    let mut path = Vec::new();
+    run.run(
+        &mut |s| {
+            path.push(s.load_position);
+            Ok(())
+        },
+        &mut |_, _| {},
+    )
+    .expect("flies");
+    path
+}
+
+#[test]
+fn the_plants_agree_on_a_cooperative_flight() {
+    // Two vehicles, offset hooks, a 13 s path with a turn under the cooperative law: rapier's
+    // bodies and ropes against the analytic team model in closed loop. The open-loop test
+    // above bounds their gap by rapier's first-order step error (7e-5 m per second of flight at
+    // 1 ms); under feedback it stays there: 1 mm over the run (measured 0.04 mm).
+    let sc = bundled("assets/scenarios/team_line.toml");
+    let r = team_path(&sc, PlantKind::Rapier);
+    let a = team_path(&sc, PlantKind::Analytic);
+    let gap = r
+        .iter()
+        .zip(&a)
+        .map(|(x, y)| (x - y).norm())
+        .fold(0.0, f64::max);
+    let travelled = (r.last().unwrap() - r[0]).norm();
+    eprintln!("largest gap {gap:.2e} m over {travelled:.2} m of travel");
+    assert!(travelled > 5.0, "the load flew its path: {travelled}");
+    assert!(gap < 1e-3, "{gap:e}");
+}
+
+#[test]
+fn bad_team_files_are_named_errors() {
+    let base = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios/team_line.toml"),
+    )
+    .unwrap();
+    let scenarios = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios");
+    let cases: Vec<(String, &str, &str)> = vec![
+        (base.replace("[team]", "[teem]"), "teem", "unknown"),
+        (
+            base.replace("tilt_deg = 30.0\nsuspension_point = [0.1", "tilt_deg = 80.0\nsuspension_point = [0.1"),
+            "vehicles[1].tilt_deg",
+            "outside",
+        ),
+        (
+            base.replace("bearing_deg = 180.0", "bearing_deg = 90.0"),
+            "vehicles",
+            "cannot hold the load still",
+        ),
+        (
+            base.replace("load_mass = 0.5", "load_mass = -1.0"),
+            "team.load_mass",
+            "",
+        ),
+        (
+            format!("{base}\n[initial]\nposition = [0.0, 0.0, -5.0]\n"),
+            "initial",
+            "hover",
+        ),
+        (
+            format!("{base}\n[sensors]\nattitude_noise_deg = 1.0\n"),
+            "sensors",
+            "not modelled for a team",
+        ),
+        (
+            base.replace("controller = \"cooperative\"", "controller = \"cooperative\"\n[team.gains]\nk_q = -1.0"),
+            "team.gains.k_q",
+            "",
+        ),
+        (
+            base.replace("[[vehicles]]\nbearing_deg = 180.0", "[vehicles.rotor_fault]\nrotor = 5\nstart_s = 1.0\nefficiency = 0.5\n\n[[vehicles]]\nbearing_deg = 180.0"),
+            "vehicles[0].rotor_fault.rotor",
+            "not a rotor",
+        ),
+        (
+            base.replace("controller = \"cooperative\"", "controller = \"decentralised\""),
+            "",
+            "",
+        ),
+    ];
+    for (i, (text, field, reason)) in cases.iter().enumerate() {
+        let file = scenarios.join(format!(".team-bad-{}-{i}.toml", std::process::id()));
+        std::fs::write(&file, text).unwrap();
+        let got = Scenario::load(&file);
+        let _ = std::fs::remove_file(&file);
+        if field.is_empty() {
+            got.expect("a valid decentralised team");
+            continue;
+        }
+        let e = got.expect_err(field).to_string();
+        assert!(e.contains(field) && e.contains(reason), "case {i}: {e}");
+    }
+    // Too many vehicles, and a geometric member of a decentralised team.
+    let extra = "[[vehicles]]\nbearing_deg = 90.0\ntilt_deg = 0.0\n\n".repeat(7);
+    let nine = base.replace("[plant]", &format!("{extra}[plant]"));
+    let file = scenarios.join(format!(".team-nine-{}.toml", std::process::id()));
+    std::fs::write(&file, nine).unwrap();
+    let e = Scenario::load(&file).expect_err("nine").to_string();
+    let _ = std::fs::remove_file(&file);
+    assert!(e.contains("vehicles") && e.contains("1 to 8"), "{e}");
+    let geo = base
+        .replace(
+            "controller = \"cooperative\"",
+            "controller = \"decentralised\"",
+        )
+        .replace("rate_hz = 500.0", "rate_hz = 500.0\nkind = \"geometric\"");
+    let file = scenarios.join(format!(".team-geo-{}.toml", std::process::id()));
+    std::fs::write(&file, geo).unwrap();
+    let sc = Scenario::load(&file).expect("reads");
+    let _ = std::fs::remove_file(&file);
+    let e = assemble::team_run(&sc, &RunOptions::of(&sc))
+        .err()
+        .expect("geometric")
+        .to_string();
+    assert!(
+        e.contains("vehicles[0].controller") && e.contains("cooperative"),
+        "{e}"
+    );
+    // And the one-vehicle commands refuse a team rather than fly its first vehicle.
+    let e = assemble::run(&sc, &RunOptions::of(&sc))
+        .err()
+        .expect("one vehicle")
+        .to_string();
+    assert!(e.contains("vehicles"), "{e}");
+}

@@ -12,6 +12,7 @@ pub mod gains;
 pub mod kinematics;
 pub mod mixer;
 pub mod position;
+pub mod team;
 
 pub use cascade::{CascadeController, CascadeGains, CascadeOptions};
 pub use gains::{GainError, GainInfo, Tunable};
@@ -141,4 +142,10 @@ pub trait Controller: Send {
     fn update(&mut self, estimate: &Estimate, reference: &Reference, dt: f64) -> Command;
     /// Forget any internal state (filters, integrators).
     fn reset(&mut self) {}
+    /// The mass [kg] by which this law turns `Reference::load_acceleration` into the force it
+    /// asks for: a decentralised team feeds each member its share of the internal force
+    /// through it (docs/team.md 4.1). `None`: the law's feedforward is not one mass's force.
+    fn feedforward_mass(&self) -> Option<f64> {
+        None
+    }
 }

@@ -14,6 +14,7 @@ mod schema;
 mod set;
 mod sweep;
 mod table;
+mod team;
 mod vehicle;
 
 use std::path::PathBuf;
@@ -23,6 +24,7 @@ use nalgebra::Vector3;
 pub use error::{excerpt, ConfigError, MAX_EXCERPT_CHARS};
 pub use set::set_path;
 pub use sweep::{Sweep, SweepMode, Vary, VaryKind};
+pub use team::{TeamLaw, TeamSettings, MAX_VEHICLES};
 pub use vehicle::load_vehicle;
 
 /// Largest `results.csv` read back (by `sweep-merge`) [bytes].
@@ -95,6 +97,9 @@ pub struct Scenario {
     pub record: RecordSettings,
     /// Bounds on the work of one run.
     pub limits: Limits,
+    /// Several vehicles carrying one load (`[team]`, `[[vehicles]]`; docs/team.md 6); `None`:
+    /// one vehicle, the paper's system.
+    pub team: Option<TeamSettings>,
 }
 
 /// Default of `[limits] max_steps`: 1e8 engine steps, minutes of wall time.

@@ -84,6 +84,7 @@ impl Scenario {
         if !sets.is_empty() {
             check_numbers(file, &toml::Value::Table(table.clone()), "")?;
         }
+        let written = TeamFacts::of(&table);
         let spec: ScenarioFile =
             ScenarioFile::deserialize(toml::Value::Table(table)).map_err(|e| {
                 ConfigError::Parse {
@@ -407,8 +408,12 @@ impl Scenario {
                 Drive::ClosedLoop(cl)
             }
         };
+        let team = team(
+            &c, file, &spec, &written, &params, &drive, &pushes, &sensors,
+        )?;
         Ok(Self {
             file: file.to_path_buf(),
+            team,
             name: spec.name,
             description: spec.description,
             params,
@@ -1211,7 +1216,11 @@ fn ground_phase(c: &Checker, g: &GroundPhaseSettings) -> Result<GroundPhaseSetti
 }
 
 /// A gain value: a number or an array of numbers.
-fn gain_value(c: &Checker, field: &str, v: &toml::Value) -> Result<Vec<f64>, ConfigError> {
+pub(crate) fn gain_value(
+    c: &Checker,
+    field: &str,
+    v: &toml::Value,
+) -> Result<Vec<f64>, ConfigError> {
     let num = |x: &toml::Value| match x {
         toml::Value::Float(f) => Some(*f),
         toml::Value::Integer(i) => Some(*i as f64),
@@ -1464,4 +1473,131 @@ fn check_model_form(
         )),
         _ => Ok(()),
     }
+}
+
+/// What a team checks of the file as written, before defaults fill it in.
+struct TeamFacts {
+    initial: bool,
+    rapier_cable: bool,
+    vehicle_overrides: bool,
+}
+
+impl TeamFacts {
+    fn of(table: &toml::Table) -> Self {
+        let rapier_cable = table
+            .get("plant")
+            .and_then(|p| p.get("rapier"))
+            .and_then(|r| r.get("cable"))
+            .is_some();
+        Self {
+            initial: table.contains_key("initial"),
+            rapier_cable,
+            vehicle_overrides: table.contains_key("vehicle_overrides"),
+        }
+    }
+}
+
+/// `[team]` and `[[vehicles]]`, with what a team cannot have yet named (docs/team.md 8).
+#[allow(clippy::too_many_arguments)] // one check, every fact it reads
+fn team(
+    c: &Checker,
+    file: &Path,
+    spec: &ScenarioFile,
+    written: &TeamFacts,
+    params: &Params,
+    drive: &Drive,
+    pushes: &[Push],
+    sensors: &SensorSettings,
+) -> Result<Option<super::team::TeamSettings>, ConfigError> {
+    let t = match (&spec.team, spec.vehicles.is_empty()) {
+        (None, true) => return Ok(None),
+        (None, false) => {
+            return Err(c.fail(
+                "vehicles",
+                "[[vehicles]] carry a shared load: give it in a [team] table (load_mass, load_position, controller)",
+            ))
+        }
+        (Some(_), true) => {
+            return Err(c.fail("team", "a [team] needs its [[vehicles]] (1 to 8)"))
+        }
+        (Some(t), false) => t,
+    };
+    let unsupported = |field: &str, what: &str| {
+        Err(c.fail(
+            field,
+            format!("{what} is not modelled for a team yet (docs/team.md 8)"),
+        ))
+    };
+    if written.initial {
+        return Err(c.fail(
+            "initial",
+            "a team starts at its hover: the load at [team] load_position, each cable along its vehicle's tilt_deg and bearing_deg",
+        ));
+    }
+    if written.vehicle_overrides {
+        return Err(c.fail(
+            "vehicle_overrides",
+            "a team's vehicles are set in their [[vehicles]] entries (vehicle, suspension_point, cable_length)",
+        ));
+    }
+    if written.rapier_cable && spec.plant.rapier.cable != crate::plant::CableKind::Rope {
+        return Err(c.fail(
+            "plant.rapier.cable",
+            "a team's cables are ropes in rapier: one load body cannot be the rod of several spherical joints (docs/team.md 3.2)",
+        ));
+    }
+    if spec.plant.roll_bench {
+        return unsupported("plant.roll_bench", "the roll bench");
+    }
+    if spec.plant.load_attached_at > 0.0 {
+        return unsupported("plant.load_attached_at", "a load hung later");
+    }
+    if spec.plant.analytic.cable != crate::plant::AnalyticCable::Rigid {
+        return unsupported(
+            "plant.analytic.cable",
+            "a cable that goes slack in the analytic plant",
+        );
+    }
+    if !sensors.is_perfect() {
+        return unsupported("sensors", "sensor noise, rates and delays");
+    }
+    if downwash_on(spec) {
+        return unsupported("disturbances.downwash", "the rotors' downwash on the load");
+    }
+    if spec.ground.is_some() || !spec.obstacles.is_empty() || spec.ground_phase.is_some() {
+        return unsupported("ground", "the ground, obstacles and contact");
+    }
+    if !spec.disturbances.force_file.is_empty() {
+        return unsupported("disturbances.force_file", "a recorded force");
+    }
+    if let Some(i) = pushes.iter().position(|p| p.target != PushTarget::Load) {
+        return Err(c.fail(
+            format!("pushes[{i}].body"),
+            "a team's pushes act on the shared load (body = \"load\")",
+        ));
+    }
+    let kind = match drive {
+        Drive::OpenLoop(_) => {
+            return Err(c.fail(
+                "controller",
+                "a team flies under a [controller] (open-loop [[inputs]] are for one vehicle)",
+            ))
+        }
+        Drive::ClosedLoop(cl) => {
+            if cl.switch.is_some() {
+                return unsupported("controller.switch_to", "a controller switch");
+            }
+            if !cl.model.is_truth() {
+                return unsupported("controller.model", "a believed model");
+            }
+            cl.controller
+        }
+    };
+    let load = |path: &Path, field: &str| {
+        super::vehicle::load_vehicle(path).map_err(|e| match e {
+            ConfigError::Read { .. } => c.fail(field, e.to_string()),
+            other => other,
+        })
+    };
+    super::team::team_settings(c, file, t, &spec.vehicles, params, Some(kind), &load).map(Some)
 }

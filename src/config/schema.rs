@@ -81,6 +81,12 @@ pub(crate) struct ScenarioFile {
     /// Bounds on the work of one run.
     #[serde(default)]
     pub limits: LimitsSpec,
+    /// The shared load and its law, when several vehicles carry it (docs/team.md 6).
+    #[serde(default)]
+    pub team: Option<super::team::TeamSpec>,
+    /// The vehicles of a team.
+    #[serde(default)]
+    pub vehicles: Vec<super::team::VehicleEntrySpec>,
 }
 
 /// `[limits]`.

@@ -8,6 +8,7 @@ mod position;
 mod reference;
 mod registry;
 mod schedule;
+mod team;
 mod trajectory;
 
 pub use agent::{wrap_angle, ActionKind, AgentDriver};
@@ -16,6 +17,7 @@ pub use position::PositionTracking;
 pub use reference::{ReferenceProfile, ReferenceSegment};
 pub use registry::{ControllerKind, ControllerSetup, NamedGains};
 pub use schedule::{InputSchedule, InputSegment, SegmentInput};
+pub use team::{Cooperative, Decentralised, Member, TeamClock, TeamDriver};
 pub use trajectory::{LoadPathSettings, LoadTrajectory, PathKind, PathPoint, PathRow};
 
 use crate::environment::{perfect_estimate, Sensors};

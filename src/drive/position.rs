@@ -27,4 +27,8 @@ impl Controller for PositionTracking {
     fn reset(&mut self) {
         self.inner.reset();
     }
+
+    fn feedforward_mass(&self) -> Option<f64> {
+        self.inner.feedforward_mass()
+    }
 }

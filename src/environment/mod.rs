@@ -11,6 +11,7 @@ mod ground;
 mod push;
 mod recorded;
 mod sensors;
+mod team;
 mod wind;
 
 pub use actuators::{ActuatorSettings, Actuators};
@@ -24,6 +25,7 @@ pub use ground::Ground;
 pub use push::{Push, PushTarget};
 pub use recorded::{ForceFrame, RecordedForce, TimeSeries};
 pub use sensors::{perfect_estimate, SensorChannel, SensorSettings, Sensors};
+pub use team::{RotorFault, TeamEnvironment};
 pub use wind::{dryden_scales, Wind, WindSettings};
 
 use nalgebra::Vector3;

@@ -6,8 +6,10 @@ pub mod output;
 pub mod plots;
 pub mod rrd;
 mod sample;
+mod team;
 
 pub use sample::{shared, Recorder, Sample, Tee, Trajectory};
+pub use team::{team_columns, write_team_csv, TeamSample};
 
 use std::fs::File;
 use std::io::{BufWriter, Write};

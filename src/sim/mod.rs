@@ -2,8 +2,10 @@
 //! → mixer) → actuators → + disturbances → plant, and a sample to the recorders, which only
 //! listen. Its parts are passed in, already built (`crate::assemble`).
 
+mod team;
 mod timing;
 
+pub use team::TeamRun;
 pub use timing::{sample_ratio, RunTiming};
 
 use thiserror::Error;

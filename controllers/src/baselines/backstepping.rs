@@ -97,6 +97,11 @@ impl Controller for Backstepping {
         "backstepping"
     }
 
+    /// The point-mass thrust of the believed mass.
+    fn feedforward_mass(&self) -> Option<f64> {
+        Some(self.believed_mass)
+    }
+
     fn update(&mut self, e: &Estimate, r: &Reference, _dt: f64) -> Command {
         let v = self.vehicle;
         let mut cmd = Command::default();

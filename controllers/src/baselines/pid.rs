@@ -76,6 +76,11 @@ impl Controller for CascadedPid {
         "pid"
     }
 
+    /// The point-mass thrust of UAV and load, `(m_q + m_p)(a − g e3)`.
+    fn feedforward_mass(&self) -> Option<f64> {
+        Some(self.vehicle.uav_mass + self.vehicle.load_mass)
+    }
+
     fn reset(&mut self) {
         self.integral = Vector3::zeros();
     }
