@@ -942,17 +942,23 @@ pub fn team_run(sc: &Scenario, o: &RunOptions) -> Result<crate::sim::TeamRun, As
                 let controller = kind
                     .build(&setup)
                     .map_err(|e| fail(format!("controller.gains.{kind}"), e))?;
-                let mass = controller.feedforward_mass().ok_or_else(|| {
-                    fail(
-                        format!("vehicles[{i}].controller"),
-                        format!("the {kind} law's cable direction follows the whole vehicle's force, so it cannot be handed its share of the internal force: fly it in a cooperative team, or give this vehicle another law"),
-                    )
-                })?;
                 // The nominal cable force less its share's weight: the internal force.
                 let internal = nominal[i] + Vector3::z() * (v.load_mass * p.gravity);
+                let internal_acceleration = if internal.norm() <= 1e-9 * p.total_mass() * p.gravity
+                {
+                    Vector3::zeros()
+                } else {
+                    let mass = controller.feedforward_mass().ok_or_else(|| {
+                        fail(
+                            format!("vehicles[{i}].controller"),
+                            format!("the {kind} law cannot carry a share of an internal force (docs/team.md 4.1): its load loop takes its own cable for the load's only support, so a cable off the vertical is a swing to damp, which it does by accelerating its hook. Fly this team cooperative, hang its cables straight (tilt_deg = 0), or give this vehicle the pid or backstepping law"),
+                        )
+                    })?;
+                    internal / mass
+                };
                 members.push(Member {
                     controller,
-                    internal_acceleration: internal / mass,
+                    internal_acceleration,
                 });
             }
             Box::new(Decentralised::new(members, reference, clock))

@@ -35,6 +35,8 @@ pub struct VehicleShare {
     pub max_tilt_deg: f64,
     /// Fraction of samples with a rotor at or below 0 or at its limit.
     pub saturated_fraction: f64,
+    /// Largest rotor thrust over the rotors' limit: the vehicle's thrust margin is 1 less it.
+    pub peak_rotor_fraction: f64,
 }
 
 /// A team run's metrics.
@@ -123,8 +125,14 @@ pub fn team_metrics(
                 .filter(|s| s.rotor_thrusts[i].iter().any(|&f| f <= 0.0 || f >= limit))
                 .count() as f64
                 / count;
+            let peak = samples
+                .iter()
+                .flat_map(|s| s.rotor_thrusts[i])
+                .fold(0.0, f64::max)
+                / limit;
             VehicleShare {
                 vehicle: i,
+                peak_rotor_fraction: peak,
                 tension_share: mean / total,
                 tension_mean_n: mean,
                 tension_min_n: t.iter().copied().fold(f64::INFINITY, f64::min),

@@ -389,11 +389,6 @@ impl Controller for CascadeController {
         "proposed"
     }
 
-    /// The outer loop asks the cable for `m_p (ξ̈_pd − g e3) + …` (docs/controller.md 3).
-    fn feedforward_mass(&self) -> Option<f64> {
-        Some(self.vehicle.load_mass)
-    }
-
     fn reset(&mut self) {
         self.swing_rate = DirtyDerivative::default();
         self.attitude_rate = DirtyDerivative::default();
