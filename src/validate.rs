@@ -967,3 +967,211 @@ const ROWS: [Row; 10] = [
     ("tension n·F_t [N]", |d| d.tension_n, 1.0),
     ("rotor thrusts [N]", |d| d.rotor_thrusts_n, 1.0),
 ];
+
+/// rapier against analytic for one vehicle of a team (docs/team.md 7.2).
+#[derive(Clone, Debug, Serialize)]
+pub struct VehicleDifferences {
+    /// The vehicle.
+    pub vehicle: usize,
+    /// Largest UAV position difference [m].
+    pub position_max_m: f64,
+    /// Largest attitude difference [deg] (each Euler angle, wrapped).
+    pub attitude_max_deg: f64,
+    /// Largest swing-angle difference [deg].
+    pub swing_max_deg: f64,
+    /// Largest difference of its cable's force on the load [N] (after t = 0).
+    pub tension_max_n: f64,
+}
+
+/// rapier against analytic at one step.
+#[derive(Clone, Debug, Serialize)]
+pub struct TeamDifferences {
+    /// Step [s].
+    pub dt: f64,
+    /// Largest load position difference [m].
+    pub load_position_max_m: f64,
+    /// Each vehicle's.
+    pub vehicles: Vec<VehicleDifferences>,
+}
+
+/// `uosl validate` of a team (docs/team.md 7.2): the two plants on the same run, vehicle by
+/// vehicle, at the scenario's step and at half of it (rapier's error is of first order in the
+/// step, so the gap should halve).
+#[derive(Clone, Debug, Serialize)]
+pub struct TeamValidation {
+    /// Scenario name.
+    pub scenario: String,
+    /// Scenario file.
+    pub file: String,
+    /// Simulated time [s].
+    pub duration: f64,
+    /// Number of vehicles.
+    pub vehicles: usize,
+    /// What drives the team.
+    pub driver: String,
+    /// At the scenario's step, then at half of it.
+    pub rapier_vs_analytic: Vec<TeamDifferences>,
+    /// The gaps' ratio of the load position (step over half step): about 2 at first order.
+    pub load_gap_ratio: f64,
+    /// Analytic cost per step at the scenario's step [µs].
+    pub analytic_us_per_step: f64,
+    /// rapier cost per step at the scenario's step [µs].
+    pub rapier_us_per_step: f64,
+}
+
+/// A team's samples on `kind` at step `dt` (the scenario's sample grid), and its cost per step
+/// [µs].
+fn team_samples(
+    sc: &Scenario,
+    kind: PlantKind,
+    dt: f64,
+) -> Result<(Vec<crate::record::TeamSample>, String, f64)> {
+    let o = crate::assemble::RunOptions {
+        plant: kind,
+        dt,
+        ..crate::assemble::RunOptions::of(sc)
+    };
+    let mut run = assemble::team_run(sc, &o)?;
+    let label = run.driver.label();
+    let mut samples = Vec::new();
+    let started = std::time::Instant::now();
+    run.run(
+        &mut |s| {
+            samples.push(s);
+            Ok(())
+        },
+        &mut |_, _| {},
+    )
+    .with_context(|| format!("{} on {} at dt = {dt}", sc.file.display(), kind.name()))?;
+    let us = started.elapsed().as_secs_f64() * 1e6 / run.timing.steps.max(1) as f64;
+    Ok((samples, label, us))
+}
+
+/// The two plants' samples compared.
+fn team_differences(
+    dt: f64,
+    a: &[crate::record::TeamSample],
+    r: &[crate::record::TeamSample],
+) -> TeamDifferences {
+    use uosl_controllers::kinematics::wrap_angle;
+    let n = a.first().map_or(0, |s| s.states.len());
+    let load_position_max_m = a
+        .iter()
+        .zip(r)
+        .map(|(x, y)| (x.load_position - y.load_position).norm())
+        .fold(0.0, f64::max);
+    let vehicles = (0..n)
+        .map(|i| {
+            let mut d = VehicleDifferences {
+                vehicle: i,
+                position_max_m: 0.0,
+                attitude_max_deg: 0.0,
+                swing_max_deg: 0.0,
+                tension_max_n: 0.0,
+            };
+            for (x, y) in a.iter().zip(r) {
+                let (sa, sr) = (&x.states[i], &y.states[i]);
+                d.position_max_m = d
+                    .position_max_m
+                    .max((sa.uav_position() - sr.uav_position()).norm());
+                for k in 3..6 {
+                    let e = wrap_angle(sa.q[k] - sr.q[k]).abs().to_degrees();
+                    d.attitude_max_deg = d.attitude_max_deg.max(e);
+                }
+                for k in 6..8 {
+                    let e = wrap_angle(sa.q[k] - sr.q[k]).abs().to_degrees();
+                    d.swing_max_deg = d.swing_max_deg.max(e);
+                }
+                if x.step > 0 {
+                    d.tension_max_n = d
+                        .tension_max_n
+                        .max((x.tensions[i] - y.tensions[i]).norm());
+                }
+            }
+            d
+        })
+        .collect();
+    TeamDifferences {
+        dt,
+        load_position_max_m,
+        vehicles,
+    }
+}
+
+/// Validates a team scenario (see [`TeamValidation`]).
+pub fn validate_team(sc: &Scenario, progress: &mut dyn FnMut(&str)) -> Result<TeamValidation> {
+    let dt = sc.dt();
+    let mut rows = Vec::new();
+    let (mut label, mut costs) = (String::new(), (0.0, 0.0));
+    for (j, h) in [dt, dt / 2.0].into_iter().enumerate() {
+        progress(&format!("analytic and rapier at dt = {h}"));
+        let (a, l, ua) = team_samples(sc, PlantKind::Analytic, h)?;
+        let (r, _, ur) = team_samples(sc, PlantKind::Rapier, h)?;
+        if j == 0 {
+            label = l;
+            costs = (ua, ur);
+        }
+        rows.push(team_differences(h, &a, &r));
+    }
+    Ok(TeamValidation {
+        scenario: sc.name.clone(),
+        file: sc.file.display().to_string(),
+        duration: sc.duration,
+        vehicles: rows[0].vehicles.len(),
+        driver: label,
+        load_gap_ratio: rows[0].load_position_max_m / rows[1].load_position_max_m,
+        rapier_vs_analytic: rows,
+        analytic_us_per_step: costs.0,
+        rapier_us_per_step: costs.1,
+    })
+}
+
+impl TeamValidation {
+    /// The report as markdown.
+    pub fn to_markdown(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "# Validation of {} ({} vehicles, {}, {} s)\n",
+            self.scenario, self.vehicles, self.driver, self.duration
+        );
+        let _ = writeln!(
+            s,
+            "rapier (N UAV bodies on N ropes) against the analytic team model (docs/team.md 2), \
+             on the same run. Largest differences over the run:\n"
+        );
+        let _ = writeln!(
+            s,
+            "| dt [ms] | vehicle | UAV position [mm] | attitude [deg] | swing [deg] | cable force [N] |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|---|");
+        for row in &self.rapier_vs_analytic {
+            let _ = writeln!(
+                s,
+                "| {} | load | {:.4} | | | |",
+                row.dt * 1e3,
+                row.load_position_max_m * 1e3
+            );
+            for v in &row.vehicles {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {:.4} | {:.5} | {:.5} | {:.5} |",
+                    row.dt * 1e3,
+                    v.vehicle,
+                    v.position_max_m * 1e3,
+                    v.attitude_max_deg,
+                    v.swing_max_deg,
+                    v.tension_max_n
+                );
+            }
+        }
+        let _ = writeln!(
+            s,
+            "\nThe load's gap falls by {:.2}x when the step halves (rapier's error is of first \
+             order in the step: about 2). Cost: analytic {:.2} µs/step, rapier {:.2} µs/step.",
+            self.load_gap_ratio, self.analytic_us_per_step, self.rapier_us_per_step
+        );
+        s
+    }
+}
