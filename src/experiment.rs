@@ -277,15 +277,37 @@ pub struct TeamOutput {
 
 /// Runs the team scenario `sc` and writes `dir/trajectory.csv` and `dir/metrics.json`
 /// (docs/team.md 7).
+///
+/// With `rrd`, every vehicle is also recorded under its own root `vehicle{i}` of that file
+/// (`team_roots`): its UAV, its cable to the shared load, the load, their trails.
 pub fn run_team_to_dir(
     sc: &Scenario,
     o: &RunOptions,
     dir: &Path,
+    rrd: Option<(&RrdFile, RrdSettings)>,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<TeamOutput> {
     let mut run = assemble::team_run(sc, o)?;
     let label = run.driver.label();
     let mut samples = Vec::new();
+    let team = sc.team.as_ref().context("a team scenario")?;
+    let columns = crate::record::columns::for_run(crate::record::columns::RunKind {
+        closed_loop: true,
+        position_reference: sc.closed_loop().is_some_and(|c| c.position_reference()),
+        ..Default::default()
+    });
+    let mut scenes: Vec<RrdRecorder> = match rrd {
+        Some((file, settings)) => team_roots(team.params.len())
+            .iter()
+            .zip(&team.params.vehicles)
+            .map(|(root, v)| {
+                let mut p = v.clone();
+                p.load_mass = team.params.load_mass;
+                RrdRecorder::with_columns(file, root, &p, settings, columns.clone())
+            })
+            .collect(),
+        None => Vec::new(),
+    };
     let what = || {
         format!(
             "simulating {} ({label} team on {})",
@@ -295,12 +317,18 @@ pub fn run_team_to_dir(
     };
     run.run(
         &mut |s| {
+            for (i, scene) in scenes.iter_mut().enumerate() {
+                scene.record(&s.vehicle(i))?;
+            }
             samples.push(s);
             Ok(())
         },
         progress,
     )
     .with_context(what)?;
+    for scene in scenes {
+        scene.finish().context("recording the .rrd")?;
+    }
     ensure_dir(dir)?;
     crate::record::write_team_csv(&dir.join("trajectory.csv"), &samples)?;
     let limits: Vec<f64> = sc
@@ -324,4 +352,9 @@ pub fn run_team_to_dir(
         samples,
         metrics,
     })
+}
+
+/// The `.rrd` roots of a team of `n`: `vehicle0`, `vehicle1`, …
+pub fn team_roots(n: usize) -> Vec<String> {
+    (0..n).map(|i| format!("vehicle{i}")).collect()
 }

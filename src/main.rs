@@ -362,21 +362,35 @@ fn simulate(
     let o = run_options(sc, plant, dt, sample)?;
     let out = OutputDir::create(&out_dir(out, sc))?;
     let dir = out.path().to_path_buf();
-    if sc.team.is_some() {
-        if rrd.is_some() || sc.record.rrd {
-            bail!(
-                "{}: the .rrd of a team is not written yet (docs/team.md 8): drop --rrd or [record] rrd",
-                sc.file.display()
-            );
-        }
+    if let Some(team) = &sc.team {
+        let roots = uosl::experiment::team_roots(team.params.len());
+        let file = match rrd_path(sc, rrd, &out)? {
+            Some(p) => Some(RrdFile::create_at(
+                &p,
+                &format!("uosl-{}", sc.name),
+                &roots,
+                sc.record.open_at_end,
+            )?),
+            None => None,
+        };
         let steps = (sc.duration / o.dt).round() as u64;
         let bar = progress_bar(quiet || steps < 20_000, steps);
         bar.set_message(format!("{} (team) on {}", sc.name, o.plant.name()));
-        uosl::experiment::run_team_to_dir(sc, &o, &dir, &mut |k, _| bar.set_position(k))?;
+        let target = file.as_ref().map(|f| (f, assemble::rrd_settings(sc)));
+        let run = uosl::experiment::run_team_to_dir(sc, &o, &dir, target, &mut |k, _| {
+            bar.set_position(k)
+        })?;
         bar.finish_and_clear();
+        if sc.record.plots {
+            uosl::record::plots::write_team_plots(&dir.join("plots"), &run.samples)?;
+        }
+        let rrd_written = file.map(|f| f.finish()).transpose()?;
         let dest = out.finish("simulate", &sc.file)?;
         if !quiet {
             println!("wrote {}/trajectory.csv, metrics.json", dest.display());
+            if let Some(p) = rrd_written {
+                println!("wrote {}", moved(&p, &dir, &dest).display());
+            }
         }
         return Ok(());
     }
@@ -809,7 +823,10 @@ fn validate(sc: &Scenario, out: Option<PathBuf>, quiet: bool) -> Result<()> {
         write_atomic(&dir.join("validation.json"), json.as_bytes())?;
         let dest = out.finish("validate", &sc.file)?;
         if !quiet {
-            println!("\nwrote {}/validation.md and validation.json", dest.display());
+            println!(
+                "\nwrote {}/validation.md and validation.json",
+                dest.display()
+            );
         }
         return Ok(());
     }

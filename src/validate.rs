@@ -1083,9 +1083,7 @@ fn team_differences(
                     d.swing_max_deg = d.swing_max_deg.max(e);
                 }
                 if x.step > 0 {
-                    d.tension_max_n = d
-                        .tension_max_n
-                        .max((x.tensions[i] - y.tensions[i]).norm());
+                    d.tension_max_n = d.tension_max_n.max((x.tensions[i] - y.tensions[i]).norm());
                 }
             }
             d

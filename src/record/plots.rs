@@ -1062,3 +1062,23 @@ pub fn panels(
     super::rename_into_place(&tmp, path)?;
     Ok(())
 }
+
+/// Writes a team's figures into `dir` (docs/team.md 7): the one-vehicle figures with a curve
+/// per vehicle (its swing, attitude, cable tension and rotors; the load's velocity, position
+/// and path, which every vehicle shares, drawn under each).
+pub fn write_team_plots(dir: &Path, samples: &[super::TeamSample]) -> Result<Vec<PathBuf>> {
+    let n = samples.first().map_or(0, |s| s.states.len());
+    let per_vehicle: Vec<Vec<Sample>> = (0..n)
+        .map(|i| samples.iter().map(|s| s.vehicle(i)).collect())
+        .collect();
+    let labels: Vec<String> = (0..n).map(|i| format!("vehicle {i}")).collect();
+    let runs: Vec<PlotRun> = per_vehicle
+        .iter()
+        .zip(&labels)
+        .map(|(s, l)| PlotRun {
+            label: l,
+            samples: s,
+        })
+        .collect();
+    write_run_plots(dir, &runs, &[], None)
+}

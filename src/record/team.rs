@@ -35,6 +35,36 @@ pub struct TeamSample {
     pub energy: (f64, f64),
 }
 
+impl TeamSample {
+    /// Vehicle `i` as a one-vehicle sample (its state, its cable's force on the shared load,
+    /// its rotors and command), for the recorders of one vehicle (the `.rrd`'s scene).
+    pub fn vehicle(&self, i: usize) -> super::Sample {
+        super::Sample {
+            step: self.step,
+            time: self.time,
+            on_grid: true,
+            state: self.states[i],
+            load_position: self.load_position,
+            load_velocity: self.load_velocity,
+            cable_force: self.tensions[i],
+            energy: crate::model::Energy::default(),
+            input_work: 0.0,
+            rotor_thrusts: self.rotor_thrusts[i],
+            external: crate::model::ExternalWrench::default(),
+            pushing: false,
+            air: crate::environment::Air {
+                wind: self.wind,
+                ..Default::default()
+            },
+            command: self.commands.get(i).copied(),
+            reference: Some(self.reference),
+            cable: None,
+            contact: None,
+            form: None,
+        }
+    }
+}
+
 /// The one-vehicle state columns, in the order of `State::q` then `State::qdot`.
 const STATE: [&str; 16] = [
     "x_q",
