@@ -838,6 +838,35 @@ pub fn episode(sc: &Scenario, o: &EpisodeOptions) -> Result<Episode, AssembleErr
 /// (`plant::OneVehicle`), so it is bit for bit the same scenario written for one vehicle
 /// with a rope cable.
 pub fn team_run(sc: &Scenario, o: &RunOptions) -> Result<crate::sim::TeamRun, AssembleError> {
+    team_run_with(sc, o, None)
+}
+
+/// The team's run of `sc` with its rotor thrusts set from outside through the returned
+/// actions (one per vehicle, the hover's to start with): what `uosl.Simulator` steps.
+pub fn team_agent_run(
+    sc: &Scenario,
+    plant: PlantKind,
+) -> Result<
+    (
+        crate::sim::TeamRun,
+        std::sync::Arc<std::sync::Mutex<Vec<[f64; 4]>>>,
+    ),
+    AssembleError,
+> {
+    let actions = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let o = RunOptions {
+        plant,
+        ..RunOptions::of(sc)
+    };
+    let run = team_run_with(sc, &o, Some(actions.clone()))?;
+    Ok((run, actions))
+}
+
+fn team_run_with(
+    sc: &Scenario,
+    o: &RunOptions,
+    agent: Option<std::sync::Arc<std::sync::Mutex<Vec<[f64; 4]>>>>,
+) -> Result<crate::sim::TeamRun, AssembleError> {
     use crate::config::TeamLaw;
     use crate::drive::{Cooperative, Decentralised, Member, TeamClock};
     use crate::environment::TeamEnvironment;
@@ -857,8 +886,8 @@ pub fn team_run(sc: &Scenario, o: &RunOptions) -> Result<crate::sim::TeamRun, As
         })
     };
     let p = &ts.params;
-    let (initial, _) =
-        team::hover(p, ts.load_position, &ts.directions, &ts.yaws).ok_or_else(|| {
+    let (initial, hover_thrusts) = team::hover(p, ts.load_position, &ts.directions, &ts.yaws)
+        .ok_or_else(|| {
             fail(
                 "vehicles".into(),
                 "the cables' directions admit no hover".into(),
@@ -906,8 +935,12 @@ pub fn team_run(sc: &Scenario, o: &RunOptions) -> Result<crate::sim::TeamRun, As
         dt: o.dt,
     };
     let reference = reference_profile(cl, sc)?;
-    let driver: Box<dyn crate::drive::TeamDriver> = match &ts.law {
-        TeamLaw::Cooperative(named) => {
+    let driver: Box<dyn crate::drive::TeamDriver> = match (&ts.law, agent) {
+        (_, Some(actions)) => {
+            *actions.lock().unwrap_or_else(|e| e.into_inner()) = hover_thrusts;
+            Box::new(crate::drive::TeamAgent { actions, reference })
+        }
+        (TeamLaw::Cooperative(named), None) => {
             let mut gains = CooperativeGains::default();
             for (name, v) in named {
                 gains
@@ -930,7 +963,7 @@ pub fn team_run(sc: &Scenario, o: &RunOptions) -> Result<crate::sim::TeamRun, As
                 .collect();
             Box::new(Cooperative::new(law, followers, nominal, reference, clock))
         }
-        TeamLaw::Decentralised(kinds) => {
+        (TeamLaw::Decentralised(kinds), None) => {
             let mut members = Vec::with_capacity(kinds.len());
             for (i, (kind, v)) in kinds.iter().zip(&p.vehicles).enumerate() {
                 let setup = ControllerSetup {

@@ -269,6 +269,18 @@ fn simulate<'py>(
     python_controller: Option<Py<PyAny>>,
 ) -> PyResult<(Bound<'py, PyDict>, String)> {
     let sc = &scenario.inner;
+    if sc.team.is_some() {
+        if controller.is_some() || python_controller.is_some() {
+            return Err(PyValueError::new_err(
+                "controller: a team flies the law of its [team] table (and each vehicle's own in a decentralised team); step it with uosl.Simulator to fly your own",
+            ));
+        }
+        let o = RunOptions {
+            plant: plant_kind(plant, sc)?,
+            ..RunOptions::of(sc)
+        };
+        return simulate_team(py, sc, &o, out);
+    }
     let o = RunOptions {
         plant: plant_kind(plant, sc)?,
         controller: controller_kind(controller)?,
@@ -316,6 +328,62 @@ fn simulate<'py>(
         }
     };
     columns_and_metrics(py, sc, o.plant, &samples, &metrics)
+}
+
+/// [`simulate`] of a team: its columns (the team CSV's, `t` first) and metrics.
+fn simulate_team<'py>(
+    py: Python<'py>,
+    sc: &Scenario,
+    o: &RunOptions,
+    out: Option<PathBuf>,
+) -> PyResult<(Bound<'py, PyDict>, String)> {
+    let sim_err = |e: anyhow::Error| SimulationError::new_err(format!("{e:#}"));
+    let (samples, metrics) = match out {
+        Some(dest) => {
+            let out = uosl::record::output::OutputDir::create(&dest)
+                .map_err(|e| ConfigError::new_err(format!("out: {e:#}")))?;
+            let r = uosl::experiment::run_team_to_dir(sc, o, out.path(), None, &mut |_, _| {})
+                .map_err(sim_err)?;
+            out.finish("simulate", &sc.file).map_err(sim_err)?;
+            (r.samples, r.metrics)
+        }
+        None => {
+            let mut run = assemble::team_run(sc, o).map_err(assemble_error)?;
+            let label = run.driver.label();
+            let mut samples = Vec::new();
+            run.run(
+                &mut |s| {
+                    samples.push(s);
+                    Ok(())
+                },
+                &mut |_, _| {},
+            )
+            .map_err(|e| SimulationError::new_err(e.to_string()))?;
+            let limits: Vec<f64> = sc
+                .team
+                .as_ref()
+                .map(|t| {
+                    t.params
+                        .vehicles
+                        .iter()
+                        .map(|v| v.max_rotor_thrust)
+                        .collect()
+                })
+                .unwrap_or_default();
+            let m = uosl::metrics::team::team_metrics(&samples, &label, o.plant.name(), &limits);
+            (samples, m)
+        }
+    };
+    let n = samples.first().map_or(0, |s| s.states.len());
+    let rows: Vec<Vec<f64>> = samples.iter().map(uosl::record::team_row).collect();
+    let d = PyDict::new(py);
+    for (j, name) in uosl::record::team_columns(n).iter().enumerate() {
+        let v: Vec<f64> = rows.iter().map(|r| r[j]).collect();
+        d.set_item(name, PyArray1::from_vec(py, v))?;
+    }
+    let json =
+        serde_json::to_string(&metrics).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    Ok((d, json))
 }
 
 /// The columns of `samples` as float64 arrays by name, and the metrics as JSON.
@@ -449,19 +517,69 @@ fn state_dict<'py>(py: Python<'py>, p: &dyn uosl::plant::Plant) -> PyResult<Boun
     Ok(d)
 }
 
+/// A team plant's state as a dict of float64 arrays (N×8 `q`, `qdot`; N×3 `cable_force`).
+fn team_state_dict<'py>(
+    py: Python<'py>,
+    p: &dyn uosl::plant::TeamPlant,
+) -> PyResult<Bound<'py, PyDict>> {
+    let states = p.states();
+    let d = PyDict::new(py);
+    let rows = |f: &dyn Fn(&uosl::model::State) -> Vec<f64>| -> Vec<Vec<f64>> {
+        states.iter().map(f).collect()
+    };
+    d.set_item(
+        "q",
+        PyArray2::from_vec2(py, &rows(&|s| s.q.as_slice().to_vec()))?,
+    )?;
+    d.set_item(
+        "qdot",
+        PyArray2::from_vec2(py, &rows(&|s| s.qdot.as_slice().to_vec()))?,
+    )?;
+    set_array(&d, "load_position", p.load_position().as_slice())?;
+    set_array(&d, "load_velocity", p.load_velocity().as_slice())?;
+    let forces: Vec<Vec<f64>> = p
+        .cable_tensions()
+        .iter()
+        .map(|f| f.as_slice().to_vec())
+        .collect();
+    d.set_item("cable_force", PyArray2::from_vec2(py, &forces)?)?;
+    Ok(d)
+}
+
 /// One plant of a scenario with its environment (wind, drag, downwash, pushes, motors) and
 /// sensors, stepped from Python one plant step at a time.
 #[pyclass(name = "Simulator", module = "uosl", unsendable)]
 struct PySimulator {
     scenario: Scenario,
     plant: PlantKind,
-    run: Run<AgentDriver>,
+    run: SimRun,
+}
+
+/// What a [`PySimulator`] steps: one vehicle, or a team whose actions it sets.
+enum SimRun {
+    One(Box<Run<AgentDriver>>),
+    Team(Box<uosl::sim::TeamRun>, Arc<Mutex<Vec<[f64; 4]>>>),
 }
 
 impl PySimulator {
-    fn build(sc: &Scenario, plant: PlantKind) -> PyResult<Run<AgentDriver>> {
+    fn build(sc: &Scenario, plant: PlantKind) -> PyResult<SimRun> {
+        if sc.team.is_some() {
+            let (run, actions) = assemble::team_agent_run(sc, plant).map_err(assemble_error)?;
+            return Ok(SimRun::Team(Box::new(run), actions));
+        }
         assemble::agent_run(sc, plant, ActionKind::RotorThrusts, 1, PlantUse::default())
+            .map(|r| SimRun::One(Box::new(r)))
             .map_err(assemble_error)
+    }
+
+    /// The one-vehicle run, or a clear error for a team.
+    fn one(&mut self, what: &str) -> PyResult<&mut Run<AgentDriver>> {
+        match &mut self.run {
+            SimRun::One(r) => Ok(r),
+            SimRun::Team(..) => Err(PyValueError::new_err(format!(
+                "{what}: a team's vehicles have perfect state feedback here: read `state`"
+            ))),
+        }
     }
 }
 
@@ -494,13 +612,53 @@ impl PySimulator {
     /// One plant step, held over the step, then through the motors and with the environment's
     /// forces: either `rotor_thrusts` [N] (quad-X numbering), or `collective` thrust [N,
     /// positive up] with `body_torque` [N·m, FRD], mixed by the vehicle's exact allocation.
+    ///
+    /// A team takes `rotor_thrusts` only: one row of four per vehicle (N×4).
     #[pyo3(signature = (rotor_thrusts=None, collective=None, body_torque=None))]
     fn step(
         &mut self,
-        rotor_thrusts: Option<[f64; 4]>,
+        rotor_thrusts: Option<Bound<'_, PyAny>>,
         collective: Option<f64>,
         body_torque: Option<[f64; 3]>,
     ) -> PyResult<()> {
+        if let SimRun::Team(run, actions) = &mut self.run {
+            let n = run.plant.vehicles();
+            let rows: Vec<[f64; 4]> = match (&rotor_thrusts, collective, body_torque) {
+                (Some(f), None, None) => f.extract().map_err(|_| {
+                    PyValueError::new_err(format!(
+                        "rotor_thrusts: a team of {n} takes {n} rows of 4 thrusts [N]"
+                    ))
+                })?,
+                _ => {
+                    return Err(PyValueError::new_err(format!(
+                        "step: a team of {n} takes rotor_thrusts, {n} rows of 4 [N]"
+                    )))
+                }
+            };
+            if rows.len() != n {
+                return Err(PyValueError::new_err(format!(
+                    "rotor_thrusts: {} rows for a team of {n}",
+                    rows.len()
+                )));
+            }
+            if let Some((i, _)) = rows
+                .iter()
+                .enumerate()
+                .find(|(_, r)| r.iter().any(|x| !x.is_finite()))
+            {
+                return Err(PyValueError::new_err(format!(
+                    "rotor_thrusts[{i}]: not finite"
+                )));
+            }
+            *actions.lock().unwrap_or_else(|e| e.into_inner()) = rows;
+            return run
+                .step()
+                .map_err(|e| SimulationError::new_err(e.to_string()));
+        }
+        let rotor_thrusts: Option<[f64; 4]> = rotor_thrusts
+            .map(|f| f.extract())
+            .transpose()
+            .map_err(|_| PyValueError::new_err("rotor_thrusts: 4 numbers [N]"))?;
         let thrusts = match (rotor_thrusts, collective, body_torque) {
             (Some(f), None, None) => f,
             (None, Some(up), torque) => {
@@ -518,37 +676,78 @@ impl PySimulator {
                 ))
             }
         };
-        self.run.driver.set_action(thrusts);
-        self.run
-            .step()
+        let run = self.one("step")?;
+        run.driver.set_action(thrusts);
+        run.step()
             .map_err(|e| SimulationError::new_err(e.to_string()))
     }
 
     /// Simulated time [s].
     #[getter]
     fn time(&self) -> f64 {
-        self.run.time()
+        match &self.run {
+            SimRun::One(r) => r.time(),
+            SimRun::Team(r, _) => r.time(),
+        }
+    }
+
+    /// A team's rotor thrusts as last set, N×4 [N]: at the start, the hover's of the team model
+    /// (docs/team.md 3), which hold it still.
+    #[getter]
+    fn team_rotor_thrusts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        match &self.run {
+            SimRun::Team(_, actions) => {
+                let rows: Vec<Vec<f64>> = actions
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .iter()
+                    .map(|r| r.to_vec())
+                    .collect();
+                Ok(PyArray2::from_vec2(py, &rows)?)
+            }
+            SimRun::One(_) => Err(PyValueError::new_err(
+                "team_rotor_thrusts: a one-vehicle scenario has no team",
+            )),
+        }
+    }
+
+    /// Number of vehicles (1 for a one-vehicle scenario).
+    #[getter]
+    fn vehicles(&self) -> usize {
+        match &self.run {
+            SimRun::One(_) => 1,
+            SimRun::Team(r, _) => r.plant.vehicles(),
+        }
     }
 
     /// The true state: `q`, `qdot` (8 each: UAV position NED [m], ZYX Euler angles [rad], swing
     /// angles [rad], and their rates), `load_position`, `load_velocity` and `cable_force` (the
     /// cable's force on the load [N], NED, mean over the last step).
     #[getter]
+    ///
+    /// A team's: `q` and `qdot` are N×8 (each vehicle in the same coordinates),
+    /// `cable_force` N×3 (each cable's force on the shared load).
     fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        state_dict(py, self.run.plant.as_ref())
+        match &self.run {
+            SimRun::One(r) => state_dict(py, r.plant.as_ref()),
+            SimRun::Team(r, _) => team_state_dict(py, r.plant.as_ref()),
+        }
     }
 
     /// What the scenario's sensors give now (the estimate a controller gets: noise, biases,
     /// rates and delays of `[sensors]`), as a dict of float64 arrays.
     #[getter]
     fn estimate<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        estimate_dict(py, &uosl::episode::estimate_now(&mut self.run))
+        estimate_dict(py, &uosl::episode::estimate_now(self.one("estimate")?))
     }
 
     /// The scenario's reference now (a dict, as a Python controller gets it).
     #[getter]
     fn reference<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        reference_dict(py, &self.run.driver.reference.at(self.run.time()))
+        match &self.run {
+            SimRun::One(r) => reference_dict(py, &r.driver.reference.at(r.time())),
+            SimRun::Team(r, _) => reference_dict(py, &r.driver.reference(r.time())),
+        }
     }
 }
 

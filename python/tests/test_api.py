@@ -304,3 +304,36 @@ def test_model_form_runs_report_the_richer_bodies_and_bad_input_raises():
         uosl.load_scenario(SCENARIOS / "model_form.toml", set={"plant.rapier.cable_segments": 0})
     with pytest.raises(uosl.ConfigError, match="vehicle_overrides.cable.stiffness"):
         uosl.load_scenario(SCENARIOS / "model_form.toml", set={"vehicle_overrides.cable.stiffness": -1.0})
+
+
+def test_a_team_flies_from_python_and_bad_input_raises(tmp_path):
+    """A team scenario through uosl.simulate (the CLI's columns and metrics, and its output
+    directory) and uosl.Simulator (one row of thrusts per vehicle; held at the team model's
+    hover, the team stays put); a wrong action is an exception naming it."""
+    sc = uosl.load_scenario(uosl.bundled_scenario("team_line"), set={"duration": 2.0})
+    r = uosl.simulate(sc, plant="analytic", out=tmp_path / "team")
+    assert r.metrics["vehicles"] == 2 and r.metrics["label"] == "cooperative"
+    assert {"xp_x", "v0_x_q", "v1_beta", "v1_tension"} <= set(r.trajectory)
+    assert len(r.trajectory["t"]) == 201
+    assert (tmp_path / "team" / "trajectory.csv").is_file()
+    shares = [s["tension_share"] for s in r.metrics["shares"]]
+    assert abs(sum(shares) - 1.0) < 1e-12 and min(shares) > 0.45
+    with pytest.raises(ValueError, match="team"):
+        uosl.simulate(sc, controller="pid")
+
+    sim = uosl.Simulator(sc, plant="analytic")
+    assert sim.vehicles == 2
+    start = sim.state
+    assert start["q"].shape == (2, 8) and start["cable_force"].shape == (2, 3)
+    hover = sim.team_rotor_thrusts
+    assert hover.shape == (2, 4)
+    for _ in range(500):
+        sim.step(rotor_thrusts=hover)
+    # The hover is an equilibrium of the team model: 0.5 s later the load has not moved.
+    assert np.abs(sim.state["load_position"] - start["load_position"]).max() < 1e-9
+    with pytest.raises(ValueError, match="rows"):
+        sim.step(rotor_thrusts=[[4.0] * 4])
+    with pytest.raises(ValueError, match="not finite"):
+        sim.step(rotor_thrusts=[[4.0] * 4, [float("nan")] * 4])
+    with pytest.raises(ValueError, match="perfect state"):
+        sim.estimate

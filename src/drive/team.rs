@@ -210,3 +210,31 @@ impl TeamDriver for Cooperative {
         "cooperative".into()
     }
 }
+
+/// The rotor thrusts come from outside (a Python agent, `uosl.Simulator`): each vehicle's
+/// thrusts as last set, held until set again.
+pub struct TeamAgent {
+    /// Each vehicle's rotor thrusts [N], shared with whoever sets them.
+    pub actions: std::sync::Arc<std::sync::Mutex<Vec<[f64; 4]>>>,
+    /// The load's reference (what the agent is asked to do).
+    pub reference: ReferenceProfile,
+}
+
+impl TeamDriver for TeamAgent {
+    fn drive(&mut self, _k: u64, _t: f64, _states: &[State], out: &mut Vec<Command>) {
+        let actions = self.actions.lock().unwrap_or_else(|e| e.into_inner());
+        out.clear();
+        out.extend(actions.iter().map(|&rotor_thrusts| Command {
+            rotor_thrusts,
+            ..Command::default()
+        }));
+    }
+
+    fn reference(&self, t: f64) -> Reference {
+        self.reference.at(t)
+    }
+
+    fn label(&self) -> String {
+        "agent".into()
+    }
+}

@@ -9,7 +9,7 @@ mod sample;
 mod team;
 
 pub use sample::{shared, Recorder, Sample, Tee, Trajectory};
-pub use team::{team_columns, write_team_csv, TeamSample};
+pub use team::{team_columns, team_row, write_team_csv, TeamSample};
 
 use std::fs::File;
 use std::io::{BufWriter, Write};

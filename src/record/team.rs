@@ -138,7 +138,7 @@ pub fn team_columns(n: usize) -> Vec<String> {
 }
 
 /// One sample's row, in the order of [`team_columns`].
-fn row(s: &TeamSample) -> Vec<f64> {
+pub fn team_row(s: &TeamSample) -> Vec<f64> {
     let r = &s.reference;
     let p_d = r.load_position.unwrap_or(Vector3::repeat(f64::NAN));
     let mut v = vec![s.time];
@@ -173,7 +173,7 @@ pub fn write_team_csv(file: &Path, samples: &[TeamSample]) -> anyhow::Result<()>
     let mut text = team_columns(n).join(",");
     text.push('\n');
     for s in samples {
-        for (j, x) in row(s).iter().enumerate() {
+        for (j, x) in team_row(s).iter().enumerate() {
             if j > 0 {
                 text.push(',');
             }

@@ -63,6 +63,11 @@ impl TeamRun {
         states
     }
 
+    /// Simulated time [s] at the current step.
+    pub fn time(&self) -> f64 {
+        self.k as f64 * self.timing.dt
+    }
+
     /// One step, nothing recorded (what the benchmarks time).
     pub fn step(&mut self) -> Result<(), SimError> {
         self.prepare(self.k);
