@@ -846,13 +846,7 @@ pub fn team_run(sc: &Scenario, o: &RunOptions) -> Result<crate::sim::TeamRun, As
 pub fn team_agent_run(
     sc: &Scenario,
     plant: PlantKind,
-) -> Result<
-    (
-        crate::sim::TeamRun,
-        std::sync::Arc<std::sync::Mutex<Vec<[f64; 4]>>>,
-    ),
-    AssembleError,
-> {
+) -> Result<(crate::sim::TeamRun, crate::drive::TeamActions), AssembleError> {
     let actions = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
     let o = RunOptions {
         plant,
@@ -865,7 +859,7 @@ pub fn team_agent_run(
 fn team_run_with(
     sc: &Scenario,
     o: &RunOptions,
-    agent: Option<std::sync::Arc<std::sync::Mutex<Vec<[f64; 4]>>>>,
+    agent: Option<crate::drive::TeamActions>,
 ) -> Result<crate::sim::TeamRun, AssembleError> {
     use crate::config::TeamLaw;
     use crate::drive::{Cooperative, Decentralised, Member, TeamClock};

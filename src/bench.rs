@@ -92,6 +92,9 @@ pub fn bench(sc: &Scenario, plant: PlantKind) -> BenchRow {
     };
     let steps = (sc.duration / sc.dt()).round() as u64;
     let row = BenchRow::new(&sc.name, plant.name(), steps);
+    if sc.team.is_some() {
+        return row.time_passes(sc.dt(), || team_pass(sc, &o, steps));
+    }
     row.time_passes(sc.dt(), || {
         let mut run = assemble::run(sc, &o).map_err(|e| format!("{e:#}"))?;
         let t0 = std::time::Instant::now();
@@ -324,4 +327,213 @@ fn interleaved(variants: &[(String, Scenario)], rounds: usize) -> Vec<BenchRow> 
             row
         })
         .collect()
+}
+
+/// One timed pass of `steps` steps of a team's whole loop.
+fn team_pass(sc: &Scenario, o: &RunOptions, steps: u64) -> Result<f64, String> {
+    let mut run = assemble::team_run(sc, o).map_err(|e| format!("{e:#}"))?;
+    let t0 = std::time::Instant::now();
+    for _ in 0..steps {
+        run.step().map_err(|e| e.to_string())?;
+    }
+    Ok(t0.elapsed().as_secs_f64())
+}
+
+/// Team sizes of [`team_cost`].
+pub const TEAM_SIZES: [usize; 4] = [1, 2, 4, 8];
+
+/// Rounds of [`team_cost`].
+const TEAM_ROUNDS: usize = 5;
+
+/// `sc`'s team (its first vehicle's airframe and hook) as `n` vehicles evenly around a load of
+/// 0.4 kg each, cables 30° in (straight down for one), hovering under the cooperative law.
+fn team_of(sc: &Scenario, n: usize) -> Option<Scenario> {
+    let mut out = sc.clone();
+    let t = out.team.as_mut()?;
+    let lead = t.params.vehicles.first()?.clone();
+    t.params.vehicles = vec![lead; n];
+    t.params.load_mass = 0.4 * n as f64;
+    let tilt = if n == 1 { 0.0 } else { 30f64.to_radians() };
+    t.directions = (0..n)
+        .map(|i| {
+            let b = i as f64 * std::f64::consts::TAU / n as f64;
+            nalgebra::Vector3::new(-tilt.sin() * b.cos(), -tilt.sin() * b.sin(), tilt.cos())
+        })
+        .collect();
+    t.yaws = vec![0.0; n];
+    t.faults = vec![None; n];
+    t.law = crate::config::TeamLaw::Cooperative(Vec::new());
+    let (tensions, _) = crate::model::team::hover_tensions(&t.params, &t.directions)?;
+    let g = t.params.gravity;
+    for ((v, tension), d) in t
+        .params
+        .vehicles
+        .iter_mut()
+        .zip(tensions)
+        .zip(&t.directions)
+    {
+        v.load_mass = tension * d.z / g;
+    }
+    out.disturbances = Default::default();
+    out.duration = out.duration.min(3.0);
+    Some(out)
+}
+
+/// What a team costs (docs/team.md 7.3): for 1, 2, 4 and 8 vehicles of `sc`'s team hovering
+/// ([`team_of`]), the plant step alone (the hover's thrusts held) on both plants, today's
+/// one-vehicle plants at the same hover, and the team's whole loop under the cooperative law,
+/// each timed over 3 s of flight, interleaved over 5 rounds, the median of each. A team of one
+/// flies today's plant (`plant::OneVehicle`); its generic N-vehicle plants are timed at N = 1
+/// too. Rows are labelled `team: ...`; `vs_engine` holds each plant row's cost over today's
+/// one-vehicle plant on the same plant.
+pub fn team_cost(sc: &Scenario) -> Vec<BenchRow> {
+    use crate::plant::{AnalyticPlant, RapierTeamPlant, TeamAnalyticPlant, TeamPlant};
+    let dt = 1e-3;
+    let steps = 3000u64;
+    type Make = Box<dyn Fn() -> Result<Box<dyn FnMut() -> Result<(), String>>, String>>;
+    let mut variants: Vec<(String, String, Make)> = Vec::new();
+    for plant in [PlantKind::Analytic, PlantKind::Rapier] {
+        // Today's plant at the one-vehicle hover.
+        let p = match &sc.team {
+            Some(t) => {
+                let mut p = t.params.vehicles[0].clone();
+                p.load_mass = 0.4;
+                p
+            }
+            None => return Vec::new(),
+        };
+        let (s0, input) = trimmed_hover(&p, 10.0);
+        variants.push((
+            "team: one vehicle, today's plant alone".into(),
+            plant.name().into(),
+            Box::new(move || {
+                let mut plant: Box<dyn Plant> = match plant {
+                    PlantKind::Analytic => {
+                        Box::new(AnalyticPlant::new(p.clone(), s0).without_input_work())
+                    }
+                    PlantKind::Rapier => Box::new(RapierPlant::new(
+                        p.clone(),
+                        s0,
+                        RapierOptions {
+                            cable: crate::plant::CableKind::Rope,
+                            ..Default::default()
+                        },
+                    )),
+                };
+                Ok(Box::new(move || {
+                    plant
+                        .step(&input, dt)
+                        .map(|_| ())
+                        .map_err(|e| e.to_string())
+                }))
+            }),
+        ));
+        for n in TEAM_SIZES {
+            let Some(team) = team_of(sc, n) else {
+                return Vec::new();
+            };
+            let t = team.team.clone().expect("a team");
+            let (initial, thrusts) =
+                crate::model::team::hover(&t.params, t.load_position, &t.directions, &t.yaws)
+                    .expect("a hover");
+            let input = crate::plant::TeamInput {
+                rotor_thrusts: thrusts,
+                ..crate::plant::TeamInput::zero(n)
+            };
+            let params = t.params.clone();
+            variants.push((
+                format!(
+                    "team: {n} vehicle{}, the team plant alone",
+                    if n == 1 { "" } else { "s" }
+                ),
+                plant.name().into(),
+                Box::new(move || {
+                    let mut plant: Box<dyn TeamPlant> = match plant {
+                        PlantKind::Analytic => {
+                            Box::new(TeamAnalyticPlant::new(params.clone(), initial.clone()))
+                        }
+                        PlantKind::Rapier => Box::new(RapierTeamPlant::new(
+                            params.clone(),
+                            &initial,
+                            RapierOptions::default(),
+                        )),
+                    };
+                    let input = input.clone();
+                    Ok(Box::new(move || {
+                        plant.step(&input, dt).map_err(|e| e.to_string())
+                    }))
+                }),
+            ));
+            let o = RunOptions {
+                plant,
+                dt,
+                ..RunOptions::of(&team)
+            };
+            variants.push((
+                format!(
+                    "team: {n} vehicle{}, whole loop (cooperative)",
+                    if n == 1 { "" } else { "s" }
+                ),
+                plant.name().into(),
+                Box::new(move || {
+                    let mut run = assemble::team_run(&team, &o).map_err(|e| format!("{e:#}"))?;
+                    Ok(Box::new(move || run.step().map_err(|e| e.to_string())))
+                }),
+            ));
+        }
+    }
+    let mut times = vec![Vec::with_capacity(TEAM_ROUNDS); variants.len()];
+    let mut skipped = None;
+    'rounds: for _ in 0..TEAM_ROUNDS {
+        for ((_, _, make), t) in variants.iter().zip(&mut times) {
+            let pass = make().and_then(|mut step| {
+                let t0 = std::time::Instant::now();
+                for _ in 0..steps {
+                    step()?;
+                }
+                Ok(t0.elapsed().as_secs_f64())
+            });
+            match pass {
+                Ok(x) => t.push(x),
+                Err(e) => {
+                    skipped = Some(e);
+                    break 'rounds;
+                }
+            }
+        }
+    }
+    let mut rows: Vec<BenchRow> = variants
+        .iter()
+        .zip(times)
+        .map(|((name, plant, _), mut t)| {
+            let mut row = BenchRow::new(name, plant, steps);
+            if let Some(why) = &skipped {
+                row.skipped = Some(why.clone());
+                return row;
+            }
+            t.sort_by(f64::total_cmp);
+            let wall = t[t.len() / 2];
+            row.passes = t.len();
+            row.steps_per_s = steps as f64 / wall;
+            row.us_per_step = wall * 1e6 / steps as f64;
+            row.real_time_factor = steps as f64 * dt / wall;
+            row
+        })
+        .collect();
+    // Each plant row over today's plant on the same plant.
+    for plant in ["analytic", "rapier"] {
+        let base = rows
+            .iter()
+            .find(|r| r.plant == plant && r.scenario.contains("today's"))
+            .map(|r| r.us_per_step);
+        if let Some(base) = base {
+            for r in rows
+                .iter_mut()
+                .filter(|r| r.plant == plant && r.scenario.contains("alone"))
+            {
+                r.vs_engine = Some(r.us_per_step / base);
+            }
+        }
+    }
+    rows
 }

@@ -697,6 +697,12 @@ fn bench_cmd(scenarios: Vec<PathBuf>, json: bool, quiet: bool) -> Result<()> {
         .find(|sc| !sc.params.form.is_paper())
         .map(uosl::bench::cable_cost)
         .unwrap_or_default();
+    // Teams of 1, 2, 4 and 8, for the first team scenario.
+    let team = scenarios
+        .iter()
+        .find(|sc| sc.team.is_some())
+        .map(uosl::bench::team_cost)
+        .unwrap_or_default();
     bar.finish_and_clear();
     if json {
         let out = serde_json::json!({
@@ -705,6 +711,7 @@ fn bench_cmd(scenarios: Vec<PathBuf>, json: bool, quiet: bool) -> Result<()> {
             "downwash_stage": stage,
             "contact_cost": contact,
             "cable_cost": cable,
+            "team_cost": team,
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
@@ -797,6 +804,25 @@ fn bench_cmd(scenarios: Vec<PathBuf>, json: bool, quiet: bool) -> Result<()> {
                 r.steps,
                 r.us_per_step,
                 r.vs_engine.map_or("1".into(), |x| format!("{x:.2}"))
+            );
+        }
+    }
+    if let Some(first) = team.first().filter(|r| r.skipped.is_none()) {
+        println!(
+            "\nTeams of 1 to 8 vehicles (docs/team.md 7.3), 3 s of hover, interleaved over {} \
+             rounds; a team of one flies today's one-vehicle plant:\n",
+            first.passes
+        );
+        println!("| run | plant | µs/step | × today's plant | real-time factor |");
+        println!("|---|---|---|---|---|");
+        for r in &team {
+            println!(
+                "| {} | {} | {:.2} | {} | {:.0} |",
+                r.scenario,
+                r.plant,
+                r.us_per_step,
+                r.vs_engine.map_or("–".into(), |x| format!("{x:.2}")),
+                r.real_time_factor
             );
         }
     }

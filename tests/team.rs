@@ -599,3 +599,66 @@ fn bad_team_files_are_named_errors() {
         .to_string();
     assert!(e.contains("vehicles"), "{e}");
 }
+
+#[test]
+fn a_team_of_one_flies_bit_for_bit_as_one_vehicle() {
+    // The same vehicle, load, rope, hover and controller written both ways: a [[vehicles]]
+    // entry of one, decentralised, and today's one-vehicle format. A team of one is today's
+    // plant (docs/team.md 3.3), so every state of every sample is the same bits.
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios");
+    let p = common::paper_params();
+    let l = p.suspension_point;
+    let load = Vector3::new(0.0, 0.0, -10.0);
+    let uav = load - (l + Vector3::z() * p.cable_length);
+    let common_part = "vehicle = \"../vehicles/paper_quad.toml\"\nduration = 3.0\n\n[plant]\nkind = \"rapier\"\ndt = 0.001\n\n[plant.rapier]\ncable = \"rope\"\n\n[controller]\nkind = \"proposed\"\n\n[[reference]]\nt_start = 0.0\nload_velocity = [0.5, 0.0, 0.0]\n";
+    let one = format!(
+        "name = \"one\"\n{common_part}\n[initial]\nposition = [{}, {}, {}]\n",
+        uav.x, uav.y, uav.z
+    );
+    let team = format!(
+        "name = \"team_of_one\"\n{common_part}\n[team]\nload_mass = {}\nload_position = [0.0, 0.0, -10.0]\ncontroller = \"decentralised\"\n\n[[vehicles]]\n",
+        p.load_mass
+    );
+    let pid = std::process::id();
+    let (f1, f2) = (
+        dir.join(format!(".one-{pid}.toml")),
+        dir.join(format!(".team-of-one-{pid}.toml")),
+    );
+    std::fs::write(&f1, one).unwrap();
+    std::fs::write(&f2, team).unwrap();
+    let (s1, s2) = (Scenario::load(&f1), Scenario::load(&f2));
+    let _ = (std::fs::remove_file(&f1), std::fs::remove_file(&f2));
+    let (s1, s2) = (s1.expect("one vehicle"), s2.expect("a team of one"));
+    for plant in [PlantKind::Rapier, PlantKind::Analytic] {
+        let o = RunOptions {
+            plant,
+            ..RunOptions::of(&s1)
+        };
+        let mut run = assemble::run(&s1, &o).expect("assembles");
+        let mut traj = uosl::record::Trajectory::default();
+        run.run(&mut traj, &mut |_, _| {}).expect("flies");
+        let o = RunOptions {
+            plant,
+            ..RunOptions::of(&s2)
+        };
+        let mut team_run = assemble::team_run(&s2, &o).expect("assembles");
+        let mut states = Vec::new();
+        team_run
+            .run(
+                &mut |s| {
+                    states.push((s.states[0], s.load_position));
+                    Ok(())
+                },
+                &mut |_, _| {},
+            )
+            .expect("flies");
+        let grid: Vec<_> = traj.samples.iter().filter(|s| s.on_grid).collect();
+        assert_eq!(grid.len(), states.len());
+        for (a, (b, load)) in grid.iter().zip(&states) {
+            assert_eq!(a.state, *b, "{} at t = {}", plant.name(), a.time);
+            assert_eq!(a.load_position, *load);
+        }
+        let moved = (grid.last().unwrap().load_position - grid[0].load_position).norm();
+        assert!(moved > 1.0, "it flew: {moved}");
+    }
+}

@@ -237,9 +237,16 @@ pub(crate) fn team_settings(
             ),
         ));
     }
-    // Each vehicle models its share: its cable's vertical pull at the hover.
+    // Each vehicle models its share: its cable's vertical pull at the hover (the whole load,
+    // exactly, for a team of one).
+    let whole = params.load_mass;
+    let alone = params.vehicles.len() == 1;
     for ((v, t), n) in params.vehicles.iter_mut().zip(&tensions).zip(&directions) {
-        v.load_mass = (t * n.z / params.gravity).max(1e-6);
+        v.load_mass = if alone {
+            whole
+        } else {
+            (t * n.z / params.gravity).max(1e-6)
+        };
     }
     let law = match team.controller {
         TeamLawSpec::Cooperative => {

@@ -17,7 +17,7 @@ pub use position::PositionTracking;
 pub use reference::{ReferenceProfile, ReferenceSegment};
 pub use registry::{ControllerKind, ControllerSetup, NamedGains};
 pub use schedule::{InputSchedule, InputSegment, SegmentInput};
-pub use team::{Cooperative, Decentralised, Member, TeamAgent, TeamClock, TeamDriver};
+pub use team::{Cooperative, Decentralised, Member, TeamActions, TeamAgent, TeamClock, TeamDriver};
 pub use trajectory::{LoadPathSettings, LoadTrajectory, PathKind, PathPoint, PathRow};
 
 use crate::environment::{perfect_estimate, Sensors};

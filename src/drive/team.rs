@@ -5,9 +5,10 @@
 
 use nalgebra::Vector3;
 
+use super::measure;
 use super::ReferenceProfile;
-use crate::environment::perfect_estimate;
 use crate::model::State;
+use crate::plant::CableReport;
 use uosl_controllers::kinematics::{
     body_to_inertial, euler_rate_matrix, load_velocity, swing_jacobian,
 };
@@ -19,7 +20,14 @@ use uosl_controllers::{Command, Controller, Estimate, Reference, VehicleModel};
 pub trait TeamDriver: Send {
     /// Each vehicle's rotor thrusts for the step that starts at step `k` (time `t`), and its
     /// controller's command, into `out` (one per vehicle).
-    fn drive(&mut self, k: u64, t: f64, states: &[State], out: &mut Vec<Command>);
+    fn drive(
+        &mut self,
+        k: u64,
+        t: f64,
+        states: &[State],
+        cables: &[Option<CableReport>],
+        out: &mut Vec<Command>,
+    );
     /// The load's reference at `t`.
     fn reference(&self, t: f64) -> Reference;
     /// A short name for reports: `decentralised_<law>` or `cooperative`.
@@ -82,18 +90,25 @@ impl Decentralised {
 }
 
 impl TeamDriver for Decentralised {
-    fn drive(&mut self, k: u64, t: f64, states: &[State], out: &mut Vec<Command>) {
+    fn drive(
+        &mut self,
+        k: u64,
+        t: f64,
+        states: &[State],
+        cables: &[Option<CableReport>],
+        out: &mut Vec<Command>,
+    ) {
         if self.clock.ticks(k, &self.held) {
             let r = self.reference.at(t);
             let period = self.clock.period();
             self.held = self
                 .members
                 .iter_mut()
-                .zip(states)
-                .map(|(m, s)| {
+                .zip(states.iter().zip(cables))
+                .map(|(m, (s, c))| {
                     let mut mine = r;
                     mine.load_acceleration += m.internal_acceleration;
-                    m.controller.update(&perfect_estimate(s), &mine, period)
+                    m.controller.update(&measure(None, t, s, *c), &mine, period)
                 })
                 .collect();
         }
@@ -176,10 +191,21 @@ fn load_seen(v: &VehicleModel, e: &Estimate) -> (Vector3<f64>, Vector3<f64>) {
 }
 
 impl TeamDriver for Cooperative {
-    fn drive(&mut self, k: u64, t: f64, states: &[State], out: &mut Vec<Command>) {
+    fn drive(
+        &mut self,
+        k: u64,
+        t: f64,
+        states: &[State],
+        cables: &[Option<CableReport>],
+        out: &mut Vec<Command>,
+    ) {
         if self.clock.ticks(k, &self.held) {
             let r = self.reference.at(t);
-            let estimates: Vec<Estimate> = states.iter().map(perfect_estimate).collect();
+            let estimates: Vec<Estimate> = states
+                .iter()
+                .zip(cables)
+                .map(|(s, c)| measure(None, t, s, *c))
+                .collect();
             // The load as the vehicles see it, averaged (each sees it through its cable).
             let n = estimates.len() as f64;
             let (mut p, mut v) = (Vector3::zeros(), Vector3::zeros());
@@ -211,17 +237,27 @@ impl TeamDriver for Cooperative {
     }
 }
 
+/// Each vehicle's rotor thrusts [N], shared between a [`TeamAgent`] and whoever sets them.
+pub type TeamActions = std::sync::Arc<std::sync::Mutex<Vec<[f64; 4]>>>;
+
 /// The rotor thrusts come from outside (a Python agent, `uosl.Simulator`): each vehicle's
 /// thrusts as last set, held until set again.
 pub struct TeamAgent {
     /// Each vehicle's rotor thrusts [N], shared with whoever sets them.
-    pub actions: std::sync::Arc<std::sync::Mutex<Vec<[f64; 4]>>>,
+    pub actions: TeamActions,
     /// The load's reference (what the agent is asked to do).
     pub reference: ReferenceProfile,
 }
 
 impl TeamDriver for TeamAgent {
-    fn drive(&mut self, _k: u64, _t: f64, _states: &[State], out: &mut Vec<Command>) {
+    fn drive(
+        &mut self,
+        _k: u64,
+        _t: f64,
+        _states: &[State],
+        _cables: &[Option<CableReport>],
+        out: &mut Vec<Command>,
+    ) {
         let actions = self.actions.lock().unwrap_or_else(|e| e.into_inner());
         out.clear();
         out.extend(actions.iter().map(|&rotor_thrusts| Command {

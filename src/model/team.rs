@@ -115,7 +115,9 @@ impl TeamState {
 pub struct MemberKinematics {
     /// The vehicle's state in the paper's coordinates (its CoM from the load's position).
     pub state: State,
-    /// Its kinematics.
+    /// Its kinematics, with the CoM at the origin: every rotation, rate, Jacobian and bias is
+    /// the vehicle's (they depend on `η`, `σ` and their rates alone), its positions and
+    /// velocities are relative to the CoM (those of `state` are absolute).
     pub kinematics: Kinematics,
     /// `P_i = [J_L,i | l_i N_σ,i]` (3×5): `ξ̇_p − ξ̇_i = P_i ν_i` (docs/team.md 2.1).
     pub jacobian: Matrix3x5,
@@ -136,13 +138,12 @@ pub fn members(p: &TeamParams, s: &TeamState) -> Vec<MemberKinematics> {
                 .copy_from(&s.qdot.fixed_rows::<5>(o));
             // With the CoM at the origin, the paper's load position and velocity are the
             // load's relative to the CoM: R L + l n and P ν (docs/model.md 2.1).
-            let relative = Kinematics::new(v, &State::new(q, qd));
+            let kinematics = Kinematics::new(v, &State::new(q, qd));
             q.fixed_rows_mut::<3>(0)
-                .copy_from(&(xp - relative.load_position));
+                .copy_from(&(xp - kinematics.load_position));
             qd.fixed_rows_mut::<3>(0)
-                .copy_from(&(vp - relative.load_velocity));
+                .copy_from(&(vp - kinematics.load_velocity));
             let state = State::new(q, qd);
-            let kinematics = Kinematics::new(v, &state);
             let mut jacobian = Matrix3x5::zeros();
             jacobian
                 .fixed_view_mut::<3, 3>(0, 0)

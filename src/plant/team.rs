@@ -78,6 +78,11 @@ pub trait TeamPlant: Send {
     fn energy(&self) -> (Energy, f64);
     /// Advances by `dt` with `input` held.
     fn step(&mut self, input: &TeamInput, dt: f64) -> Result<(), PlantError>;
+    /// Each cable's mode and hook-load distance, for cables that can go slack (rapier's
+    /// ropes); `None` each for rigid links.
+    fn cables(&self) -> Vec<Option<super::CableReport>> {
+        vec![None; self.vehicles()]
+    }
 }
 
 /// The team model (`crate::model::team`) integrated by classical RK4, the rotor thrusts held
@@ -87,6 +92,8 @@ pub struct TeamAnalyticPlant {
     params: TeamParams,
     state: TeamState,
     members: Vec<State>,
+    /// The members' kinematics at `state`: the next step's first stage.
+    here: Option<Vec<team::MemberKinematics>>,
     tensions: Vec<Vector3<f64>>,
     input_work: f64,
     time: f64,
@@ -101,6 +108,7 @@ impl TeamAnalyticPlant {
         let tensions = model_tensions(&params, &initial, &TeamInput::zero(n));
         Self {
             members: m.iter().map(|k| k.state).collect(),
+            here: Some(m),
             params,
             state: initial,
             tensions,
@@ -206,7 +214,10 @@ impl TeamPlant for TeamAnalyticPlant {
             .into_iter()
             .enumerate()
         {
-            let m = team::members(p, &stage);
+            let m = match (j, self.here.take()) {
+                (0, Some(here)) => here,
+                _ => team::members(p, &stage),
+            };
             let f = forces(p, &m, input);
             let a = team::accelerations_at(p, &stage, &m, &f).map_err(|_| diverged.clone())?;
             acc_q.axpy(weight, &stage.qdot, 1.0);
@@ -236,6 +247,7 @@ impl TeamPlant for TeamAnalyticPlant {
         }
         let m = team::members(p, &self.state);
         self.members = m.iter().map(|k| k.state).collect();
+        self.here = Some(m);
         let load_velocity = self.state.load_velocity();
         for (now, was) in self.members.iter().zip(&before) {
             check_domain(
@@ -289,5 +301,9 @@ impl TeamPlant for OneVehicle {
 
     fn step(&mut self, input: &TeamInput, dt: f64) -> Result<(), PlantError> {
         self.0.step(&input.vehicle(0), dt)
+    }
+
+    fn cables(&self) -> Vec<Option<super::CableReport>> {
+        vec![self.0.cable()]
     }
 }

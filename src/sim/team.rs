@@ -49,7 +49,9 @@ impl TeamRun {
     fn prepare(&mut self, k: u64) -> Vec<State> {
         let t = k as f64 * self.timing.dt;
         let states = self.plant.states();
-        self.driver.drive(k, t, &states, &mut self.commands);
+        let cables = self.plant.cables();
+        self.driver
+            .drive(k, t, &states, &cables, &mut self.commands);
         let commanded: Vec<[f64; 4]> = self.commands.iter().map(|c| c.rotor_thrusts).collect();
         self.environment.apply(
             t,

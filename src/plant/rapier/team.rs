@@ -258,6 +258,30 @@ impl TeamPlant for RapierTeamPlant {
         self.tensions.clone()
     }
 
+    /// Each rope's hook-load distance, taut while it pulls the load with more than
+    /// [`super::ROPE_TAUT_PULL`] of the load's weight (the one-vehicle rule, on each cable's
+    /// force from its UAV's momentum balance).
+    fn cables(&self) -> Vec<Option<crate::plant::CableReport>> {
+        let load = self.load_position();
+        let weight = self.params.load_mass * self.params.gravity;
+        self.reported
+            .iter()
+            .zip(&self.params.vehicles)
+            .zip(&self.tensions)
+            .map(|((s, v), t)| {
+                let hook = s.uav_position()
+                    + crate::model::kinematics::body_to_inertial(&s.attitude())
+                        * v.suspension_point;
+                let d = load - hook;
+                Some(crate::plant::CableReport {
+                    taut: -t.dot(&d) / d.norm().max(f64::MIN_POSITIVE)
+                        > super::ROPE_TAUT_PULL * weight,
+                    distance: d.norm(),
+                })
+            })
+            .collect()
+    }
+
     fn energy(&self) -> (Energy, f64) {
         let g = self.params.gravity;
         let v = self.velocities();
