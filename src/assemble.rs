@@ -880,19 +880,28 @@ fn team_run_with(
         })
     };
     let p = &ts.params;
-    let (initial, hover_thrusts) = team::hover(p, ts.load_position, &ts.directions, &ts.yaws)
-        .ok_or_else(|| {
+    let no_hover = || {
+        fail(
+            "vehicles".into(),
+            "the cables' directions admit no hover".into(),
+        )
+    };
+    let (states, hover_thrusts) = team::hover_states(
+        p,
+        ts.load_position,
+        &ts.directions,
+        ts.attachments(),
+        &ts.yaws,
+    )
+    .ok_or_else(no_hover)?;
+    let initial = team::TeamState::new(ts.load_position, Vector3::zeros(), &states);
+    let (tensions, _) =
+        team::hover_tensions(p, &ts.directions, ts.attachments()).ok_or_else(|| {
             fail(
                 "vehicles".into(),
                 "the cables' directions admit no hover".into(),
             )
         })?;
-    let (tensions, _) = team::hover_tensions(p, &ts.directions).ok_or_else(|| {
-        fail(
-            "vehicles".into(),
-            "the cables' directions admit no hover".into(),
-        )
-    })?;
     // Each cable's force on the load at the hover: μ_i0 = −T_i n_i.
     let nominal: Vec<Vector3<f64>> = tensions
         .iter()
@@ -901,8 +910,21 @@ fn team_run_with(
         .collect();
     let mut options = sc.plant.rapier;
     options.cable = CableKind::Rope;
-    let plant: Box<dyn TeamPlant> = match (p.len(), o.plant) {
-        (1, kind) => {
+    let plant: Box<dyn TeamPlant> = match (p.len(), o.plant, &ts.rigid_load) {
+        (_, PlantKind::Analytic, Some(_)) => {
+            return Err(fail(
+                "team.load_shape".into(),
+                "the analytic team model carries a point load: a rigid shared load flies on rapier (--plant rapier; docs/team.md 3.5)".into(),
+            ))
+        }
+        (_, PlantKind::Rapier, Some((_, rigid))) => Box::new(RapierTeamPlant::with_rigid_load(
+                p.clone(),
+                ts.load_position,
+                rigid,
+                &states,
+                options,
+            )),
+        (1, kind, None) => {
             let mut one = p.vehicles[0].clone();
             one.load_mass = p.load_mass;
             let state = team::members(p, &initial)[0].state;
@@ -912,8 +934,10 @@ fn team_run_with(
             };
             Box::new(OneVehicle(single))
         }
-        (_, PlantKind::Rapier) => Box::new(RapierTeamPlant::new(p.clone(), &initial, options)),
-        (_, PlantKind::Analytic) => Box::new(TeamAnalyticPlant::new(p.clone(), initial)),
+        (_, PlantKind::Rapier, None) => {
+            Box::new(RapierTeamPlant::new(p.clone(), &initial, options))
+        }
+        (_, PlantKind::Analytic, None) => Box::new(TeamAnalyticPlant::new(p.clone(), initial)),
     };
     let Drive::ClosedLoop(cl) = &sc.drive else {
         return Err(fail(

@@ -363,7 +363,7 @@ fn team_of(sc: &Scenario, n: usize) -> Option<Scenario> {
     t.yaws = vec![0.0; n];
     t.faults = vec![None; n];
     t.law = crate::config::TeamLaw::Cooperative(Vec::new());
-    let (tensions, _) = crate::model::team::hover_tensions(&t.params, &t.directions)?;
+    let (tensions, _) = crate::model::team::hover_tensions(&t.params, &t.directions, None)?;
     let g = t.params.gravity;
     for ((v, tension), d) in t
         .params

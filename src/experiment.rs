@@ -300,9 +300,18 @@ pub fn run_team_to_dir(
         Some((file, settings)) => team_roots(team.params.len())
             .iter()
             .zip(&team.params.vehicles)
-            .map(|(root, v)| {
+            .enumerate()
+            .map(|(i, (root, v))| {
                 let mut p = v.clone();
                 p.load_mass = team.params.load_mass;
+                // A rigid load is drawn as its shape, its cable to this vehicle's attachment.
+                if let Some((shape, rigid)) = &team.rigid_load {
+                    p.shapes.load = *shape;
+                    p.form.rigid_load = Some(crate::model::RigidLoad {
+                        inertia: rigid.inertia,
+                        attachment: rigid.attachments[i],
+                    });
+                }
                 RrdRecorder::with_columns(file, root, &p, settings, columns.clone())
             })
             .collect(),

@@ -662,3 +662,218 @@ fn a_team_of_one_flies_bit_for_bit_as_one_vehicle() {
         assert!(moved > 1.0, "it flew: {moved}");
     }
 }
+
+/// Two vehicles held still on vertical ropes of `l` from the ends of a 0.6 m bar (`mass` kg,
+/// `inertia`), started moving at `velocity` and `spin`; its yaw and x position over `t` s.
+fn bifilar(
+    l: f64,
+    mass: f64,
+    inertia: Vector3<f64>,
+    velocity: Vector3<f64>,
+    spin: Vector3<f64>,
+    t: f64,
+) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    use uosl::model::team::{hover_states, SharedRigidLoad};
+    let base = common::paper_params();
+    let vehicles: Vec<Params> = (0..2)
+        .map(|_| {
+            let mut v = base.clone();
+            v.cable_length = l;
+            v
+        })
+        .collect();
+    let p = TeamParams {
+        vehicles,
+        load_mass: mass,
+        gravity: base.gravity,
+    };
+    let rigid = SharedRigidLoad {
+        inertia,
+        attachments: vec![
+            Vector3::new(0.3, 0.0, -0.03),
+            Vector3::new(-0.3, 0.0, -0.03),
+        ],
+    };
+    let load = Vector3::new(0.0, 0.0, -10.0);
+    let down = vec![Vector3::z(); 2];
+    let (states, _) =
+        hover_states(&p, load, &down, Some(&rigid.attachments), &[0.0, 0.0]).expect("a hover");
+    let mut plant =
+        RapierTeamPlant::with_rigid_load(p, load, &rigid, &states, RapierOptions::default())
+            .with_uavs_held()
+            .with_load_motion(velocity, spin);
+    let input = TeamInput::zero(2);
+    let dt = 1e-3;
+    let (mut times, mut yaw, mut x) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..(t / dt).round() as usize {
+        plant.step(&input, dt).expect("in the domain");
+        times.push((k + 1) as f64 * dt);
+        yaw.push(plant.load_attitude().expect("a rigid load").z);
+        x.push(plant.load_position().x);
+    }
+    (times, yaw, x)
+}
+
+/// The mean period of `x`'s oscillation about 0 from its upward zero crossings [s].
+fn period(t: &[f64], x: &[f64]) -> f64 {
+    let ups: Vec<f64> = (1..x.len())
+        .filter(|&i| x[i - 1] < 0.0 && x[i] >= 0.0)
+        .map(|i| t[i - 1] + (t[i] - t[i - 1]) * (-x[i - 1]) / (x[i] - x[i - 1]))
+        .collect();
+    (ups[ups.len() - 1] - ups[0]) / (ups.len() - 1) as f64
+}
+
+#[test]
+fn a_rigid_shared_load_swings_as_a_bifilar_pendulum() {
+    // Two ropes of l from the ends of a bar (attachments 2a = 0.6 m apart), their tops held.
+    // Closed forms: its twist about the vertical, Ω² = m g a² / (I_zz l) (each rope carries
+    // m g / 2 and leans by a θ / l); its swing along the bar, where the ropes stay parallel and
+    // the bar only translates, Ω² = g / l whatever its inertia. At these amplitudes (0.01 rad
+    // of twist, 0.025 rad of swing) a pendulum's own amplitude correction, θ²/16, is 6e-6 and
+    // 3.9e-5: measured 1.1e-5 and 6.8e-6 (twist, 1× and 3× the inertia) and 3.9e-5 (swing), so
+    // 1e-4 is the tolerance, a tenth of what a 10 % error in the inertia would show.
+    let g = common::paper_params().gravity;
+    let (l, m, a) = (1.0, 0.5, 0.3);
+    let bar = Vector3::new(
+        0.06f64.powi(2) * 2.0,
+        0.6f64.powi(2) + 0.06f64.powi(2),
+        0.6f64.powi(2) + 0.06f64.powi(2),
+    ) * (m / 12.0);
+    for factor in [1.0, 3.0] {
+        let inertia = bar * factor;
+        let omega = (m * g * a * a / (inertia.z * l)).sqrt();
+        let (t, yaw, _) = bifilar(
+            l,
+            m,
+            inertia,
+            Vector3::zeros(),
+            Vector3::z() * 0.01 * omega,
+            12.0,
+        );
+        let got = 2.0 * std::f64::consts::PI / period(&t, &yaw);
+        let e = (got / omega - 1.0).abs();
+        eprintln!(
+            "twist, {factor}× the bar's inertia: {got:.5} rad/s against {omega:.5} ({e:.2e})"
+        );
+        assert!(e < 1e-4, "{e:e}");
+    }
+    let omega = (g / l).sqrt();
+    let (t, _, x) = bifilar(
+        l,
+        m,
+        bar * 2.0,
+        Vector3::x() * 0.025 * omega,
+        Vector3::zeros(),
+        12.0,
+    );
+    let got = 2.0 * std::f64::consts::PI / period(&t, &x);
+    let e = (got / omega - 1.0).abs();
+    eprintln!("swing along the bar: {got:.5} rad/s against {omega:.5} ({e:.2e})");
+    assert!(e < 1e-4, "{e:e}");
+}
+
+#[test]
+fn a_rigid_shared_load_is_checked_field_by_field_and_flies_on_rapier() {
+    let base = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios/team_line.toml"),
+    )
+    .unwrap();
+    // A 0.8 m bar, each cable tied at an end of its top; the cables lean 30° in along the bar.
+    let bar = base
+        .replace(
+            "controller = \"cooperative\"",
+            "controller = \"cooperative\"\nload_shape = { kind = \"box\", size = [0.8, 0.06, 0.06] }",
+        )
+        .replace(
+            "suspension_point = [0.0, 0.0, 0.05]",
+            "suspension_point = [0.0, 0.0, 0.05]\nattachment = [0.4, 0.0, -0.03]",
+        )
+        .replace(
+            "suspension_point = [0.1, 0.0, 0.05]",
+            "suspension_point = [0.1, 0.0, 0.05]\nattachment = [-0.4, 0.0, -0.03]",
+        )
+        .replace("duration = 16.0", "duration = 4.0");
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios");
+    let load = |text: &str, tag: &str| {
+        let file = dir.join(format!(".team-rigid-{tag}-{}.toml", std::process::id()));
+        std::fs::write(&file, text).unwrap();
+        let r = Scenario::load(&file);
+        let _ = std::fs::remove_file(&file);
+        r
+    };
+    let sc = load(&bar, "ok").expect("a rigid shared load");
+    let (shape, rigid) = sc.team.as_ref().unwrap().rigid_load.clone().expect("rigid");
+    assert!(matches!(shape, uosl::contact::LoadShape::Box { .. }));
+    assert!((rigid.inertia.z - 0.5 * (0.64 + 0.0036) / 12.0).abs() < 1e-12);
+    // It flies its path on rapier, the bar staying level within a few degrees.
+    let o = RunOptions::of(&sc);
+    let mut run = assemble::team_run(&sc, &o).expect("assembles");
+    let mut worst_tilt = 0.0f64;
+    let mut last = Vector3::zeros();
+    run.run(
+        &mut |s| {
+            let a = s.load_attitude.expect("a rigid load");
+            worst_tilt = worst_tilt.max(a.x.abs().max(a.y.abs()));
+            last = s.load_position;
+            Ok(())
+        },
+        &mut |_, _| {},
+    )
+    .expect("flies");
+    eprintln!(
+        "the bar tilted at most {:.2}°, ended at {last:?}",
+        worst_tilt.to_degrees()
+    );
+    assert!(
+        worst_tilt.to_degrees() < 10.0 && last.y > 0.5,
+        "{worst_tilt} {last:?}"
+    );
+    // The analytic team carries a point load: a named error, not a silent point.
+    let o = RunOptions {
+        plant: PlantKind::Analytic,
+        ..RunOptions::of(&sc)
+    };
+    let e = assemble::team_run(&sc, &o)
+        .err()
+        .expect("analytic")
+        .to_string();
+    assert!(
+        e.contains("team.load_shape") && e.contains("point load"),
+        "{e}"
+    );
+    let cases = [
+        (
+            bar.replace(
+                "attachment = [0.4, 0.0, -0.03]",
+                "attachment = [0.4, 0.0, -0.2]",
+            ),
+            "vehicles[0].attachment",
+            "outside the load's surface",
+        ),
+        (
+            bar.replace("attachment = [-0.4, 0.0, -0.03]\n", ""),
+            "vehicles[1].attachment",
+            "needs each cable's attachment",
+        ),
+        (
+            base.replace(
+                "suspension_point = [0.0, 0.0, 0.05]",
+                "suspension_point = [0.0, 0.0, 0.05]\nattachment = [0.4, 0.0, -0.03]",
+            ),
+            "vehicles[0].attachment",
+            "load_shape",
+        ),
+        (
+            bar.replace(
+                "attachment = [0.4, 0.0, -0.03]",
+                "attachment = [0.4, 0.03, 0.0]",
+            ),
+            "vehicles",
+            "moments",
+        ),
+    ];
+    for (i, (text, field, reason)) in cases.iter().enumerate() {
+        let e = load(text, &i.to_string()).expect_err(field).to_string();
+        assert!(e.contains(field) && e.contains(reason), "case {i}: {e}");
+    }
+}

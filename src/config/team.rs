@@ -9,7 +9,7 @@ use serde::Deserialize;
 use super::error::{Checker, ConfigError};
 use crate::drive::{ControllerKind, NamedGains};
 use crate::environment::RotorFault;
-use crate::model::team::TeamParams;
+use crate::model::team::{SharedRigidLoad, TeamParams};
 use uosl_controllers::team::CooperativeGains;
 use uosl_controllers::Tunable;
 
@@ -30,6 +30,12 @@ pub(crate) struct TeamSpec {
     pub controller: TeamLawSpec,
     /// Gains of the cooperative law by name.
     pub gains: toml::Table,
+    /// The load's shape, when it is a rigid body (each vehicle then gives its `attachment`).
+    pub load_shape: Option<crate::contact::LoadShape>,
+    /// Its principal inertia [kg·m²]; default the solid shape's.
+    pub load_inertia: Option<[f64; 3]>,
+    /// Its inertia as a multiple of the solid shape's.
+    pub load_inertia_factor: Option<f64>,
 }
 
 /// Which law drives the team.
@@ -66,6 +72,9 @@ pub(crate) struct VehicleEntrySpec {
     pub controller: Option<ControllerKind>,
     /// A rotor that weakens in flight.
     pub rotor_fault: Option<RotorFaultSpec>,
+    /// Where its cable is tied on a rigid load, from the load's centre of mass in its frame
+    /// (the NED axes at the start) [m], on its surface.
+    pub attachment: Option<[f64; 3]>,
 }
 
 /// `rotor_fault` as written.
@@ -107,6 +116,17 @@ pub struct TeamSettings {
     pub law: TeamLaw,
     /// Each vehicle's weakening rotor.
     pub faults: Vec<Option<RotorFault>>,
+    /// The load's shape and rigid body, when it is one (docs/team.md 3.5); `None`: a point.
+    pub rigid_load: Option<(crate::contact::LoadShape, SharedRigidLoad)>,
+}
+
+impl TeamSettings {
+    /// Where each cable is tied on a rigid load, if the load is one.
+    pub fn attachments(&self) -> Option<&[Vector3<f64>]> {
+        self.rigid_load
+            .as_ref()
+            .map(|(_, r)| r.attachments.as_slice())
+    }
 }
 
 /// Reads `[team]` and `[[vehicles]]` of `file` (`default_vehicle` is the scenario's vehicle
@@ -219,6 +239,88 @@ pub(crate) fn team_settings(
         );
         vehicles.push(p);
     }
+    let rigid_load = match team.load_shape {
+        None => {
+            if let Some(i) = entries.iter().position(|e| e.attachment.is_some()) {
+                return Err(c.fail(
+                    format!("vehicles[{i}].attachment"),
+                    "an attachment is where a cable is tied on a rigid load: give the load's shape in [team] load_shape",
+                ));
+            }
+            if team.load_inertia.is_some() || team.load_inertia_factor.is_some() {
+                return Err(c.fail(
+                    "team.load_inertia",
+                    "a point load has no inertia: give [team] load_shape",
+                ));
+            }
+            None
+        }
+        Some(shape) => {
+            for (name, v) in shape.sizes() {
+                let field = format!("team.load_shape.{name}");
+                c.positive(&field, v)?;
+                c.within(&field, v, 0.0, 100.0, "m")?;
+            }
+            let inertia = match (team.load_inertia, team.load_inertia_factor) {
+                (Some(_), Some(_)) => {
+                    return Err(c.fail(
+                        "team.load_inertia",
+                        "give load_inertia or load_inertia_factor, not both",
+                    ))
+                }
+                (Some(i), None) => {
+                    for (k, x) in i.iter().enumerate() {
+                        let f = format!("team.load_inertia[{k}]");
+                        c.within(&f, c.positive(&f, *x)?, 1e-12, 1e6, "kg·m²")?;
+                    }
+                    Vector3::from(i)
+                }
+                (None, factor) => {
+                    let k = factor.unwrap_or(1.0);
+                    c.within(
+                        "team.load_inertia_factor",
+                        c.positive("team.load_inertia_factor", k)?,
+                        1e-3,
+                        1e3,
+                        "",
+                    )?;
+                    shape.solid_inertia(load_mass) * k
+                }
+            };
+            let mut attachments = Vec::with_capacity(entries.len());
+            for (i, e) in entries.iter().enumerate() {
+                let field = format!("vehicles[{i}].attachment");
+                let a = e.attachment.ok_or_else(|| {
+                    c.fail(&field, "a rigid load needs each cable's attachment, a point on its surface [m], load frame")
+                })?;
+                c.bounded_all(&field, &a, 100.0, "m")?;
+                let a = Vector3::from(a);
+                let off = shape.surface_distance(&a);
+                if off.abs() > super::form::ATTACHMENT_TOLERANCE_M {
+                    return Err(c.fail(
+                        &field,
+                        format!(
+                            "{:?} is {:.4} m {} the load's surface: a cable is tied on it (within {} mm)",
+                            [a.x, a.y, a.z],
+                            off.abs(),
+                            if off > 0.0 { "outside" } else { "inside" },
+                            super::form::ATTACHMENT_TOLERANCE_M * 1e3
+                        ),
+                    ));
+                }
+                attachments.push(a);
+            }
+            Some((
+                shape,
+                SharedRigidLoad {
+                    inertia,
+                    attachments,
+                },
+            ))
+        }
+    };
+    let attachments: Option<Vec<Vector3<f64>>> =
+        rigid_load.as_ref().map(|(_, r)| r.attachments.clone());
     let mut params = TeamParams {
         gravity: default_vehicle.gravity,
         vehicles,
@@ -227,13 +329,15 @@ pub(crate) fn team_settings(
     if params.vehicles.iter().any(|v| v.gravity != params.gravity) {
         return Err(c.fail("vehicles", "every vehicle file must have the same gravity"));
     }
-    let (tensions, residual) = crate::model::team::hover_tensions(&params, &directions)
+    let (tensions, residual) = crate::model::team::hover_tensions(&params, &directions, attachments.as_deref())
         .ok_or_else(|| c.fail("vehicles", "the cables' directions (tilt_deg, bearing_deg) hold the load only if a cable pushes: no hover"))?;
-    if residual > 1e-6 * params.total_mass() * params.gravity {
+    if residual > crate::model::team::HOVER_RESIDUAL * params.total_mass() * params.gravity {
         return Err(c.fail(
             "vehicles",
             format!(
-                "the cables' directions (tilt_deg, bearing_deg) cannot hold the load still: their pulls leave {residual:.3} N unbalanced (e.g. two cables must lean towards each other, three around the load)"
+                "the cables' directions (tilt_deg, bearing_deg{}) cannot hold the load still: their pulls leave {residual:.3e} N unbalanced (e.g. two cables must lean towards each other, three around the load{})",
+                if attachments.is_some() { ", attachment" } else { "" },
+                if attachments.is_some() { ", and their pulls' moments about the load's centre must cancel" } else { "" },
             ),
         ));
     }
@@ -287,5 +391,6 @@ pub(crate) fn team_settings(
         yaws,
         law,
         faults,
+        rigid_load,
     })
 }

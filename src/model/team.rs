@@ -307,50 +307,79 @@ pub fn energy(p: &TeamParams, m: &[MemberKinematics], s: &TeamState) -> Energy {
     Energy { kinetic, potential }
 }
 
+/// A shared load that is a rigid body (docs/team.md 3.5): its principal inertia [kg·m²] in its
+/// own frame (the NED axes at the start) and where each cable is tied on it, from its centre
+/// of mass in that frame [m]. The analytic team model has a point load; rapier flies this one.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SharedRigidLoad {
+    /// Principal inertia [kg·m²].
+    pub inertia: Vector3<f64>,
+    /// Each cable's attachment [m], load frame.
+    pub attachments: Vec<Vector3<f64>>,
+}
+
+/// Largest force a hover may leave unbalanced, over the team's weight: least squares on exact
+/// data leaves round-off (~1e-15), an inconsistent formation far more.
+pub const HOVER_RESIDUAL: f64 = 1e-9;
+
 /// The tensions `T_i ≥ 0` [N] that hold the load still under cables along `directions`
-/// (unit, hook to load): the least-norm solution of `Σ T_i n_i = m_p g e3`, and the residual
-/// force [N] it leaves (zero when the directions admit an equilibrium). Returns `None` when
-/// the solution needs a cable to push. (docs/team.md 3.)
-pub fn hover_tensions(p: &TeamParams, directions: &[Vector3<f64>]) -> Option<(Vec<f64>, f64)> {
+/// (unit, hook to load): the least-norm solution of `Σ T_i n_i = m_p g e3` and, for cables tied
+/// at `attachments` of a rigid load, of `Σ ρ_i × T_i n_i = 0` too; and the residual [N] it
+/// leaves (zero when the directions admit an equilibrium). `None` when the solution needs a
+/// cable to push. (docs/team.md 3.1.)
+pub fn hover_tensions(
+    p: &TeamParams,
+    directions: &[Vector3<f64>],
+    attachments: Option<&[Vector3<f64>]>,
+) -> Option<(Vec<f64>, f64)> {
     let n = directions.len();
-    let a = nalgebra::DMatrix::from_fn(3, n, |r, c| directions[c][r]);
-    let b = Vector3::z() * (p.load_mass * p.gravity);
-    let svd = a.clone().svd(true, true);
-    let t = svd
-        .solve(&nalgebra::DVector::from_column_slice(b.as_slice()), 1e-9)
-        .ok()?;
+    let rows = if attachments.is_some() { 6 } else { 3 };
+    let a = nalgebra::DMatrix::from_fn(rows, n, |r, c| {
+        let d = directions[c];
+        match (r, attachments) {
+            (0..=2, _) => d[r],
+            (_, Some(at)) => at[c].cross(&d)[r - 3],
+            _ => 0.0,
+        }
+    });
+    let mut b = nalgebra::DVector::zeros(rows);
+    b[2] = p.load_mass * p.gravity;
+    let t = a.clone().svd(true, true).solve(&b, 1e-9).ok()?;
     if t.iter().any(|&x| x < 0.0) {
         return None;
     }
-    let residual = (&a * &t - nalgebra::DVector::from_column_slice(b.as_slice())).norm();
+    let residual = (&a * &t - b).norm();
     Some((t.iter().copied().collect(), residual))
 }
 
 /// A team at rest in hover: the load at `load_position`, cable `i` along `directions[i]`
-/// (unit, hook to load), each UAV turned so that its thrust alone balances its weight and its
-/// cable's pull (heading `yaws[i]` [rad]), and the rotor thrusts [N] that hold it there, the
-/// hook's torque cancelled (docs/team.md 3). An equilibrium of the model: what the team's
-/// open-loop checks and the controllers' nominal forces start from. `None` when the
-/// directions admit no equilibrium with pulling cables.
-pub fn hover(
+/// (unit, hook to load) to the load's centre or, for a rigid load, to its attachment, each UAV
+/// turned so that its thrust alone balances its weight and its cable's pull (heading `yaws[i]`
+/// [rad]); each vehicle's state, and the rotor thrusts [N] that hold it there, the hook's torque
+/// cancelled (docs/team.md 3.1). An equilibrium: what the plants start from and the
+/// controllers' nominal forces. `None` when the directions admit no equilibrium with pulling
+/// cables.
+pub fn hover_states(
     p: &TeamParams,
     load_position: Vector3<f64>,
     directions: &[Vector3<f64>],
+    attachments: Option<&[Vector3<f64>]>,
     yaws: &[f64],
-) -> Option<(TeamState, Vec<[f64; 4]>)> {
+) -> Option<(Vec<State>, Vec<[f64; 4]>)> {
     use uosl_controllers::kinematics::{attitude_from_axis, euler_from_rotation};
     use uosl_controllers::Wrench;
-    let (tensions, residual) = hover_tensions(p, directions)?;
-    if residual > 1e-9 * p.total_mass() * p.gravity {
+    let (tensions, residual) = hover_tensions(p, directions, attachments)?;
+    if residual > HOVER_RESIDUAL * p.total_mass() * p.gravity {
         return None;
     }
     let mut states = Vec::with_capacity(p.len());
     let mut thrusts = Vec::with_capacity(p.len());
-    for ((v, n), (&t, &yaw)) in p
+    for (i, ((v, n), (&t, &yaw))) in p
         .vehicles
         .iter()
         .zip(directions)
         .zip(tensions.iter().zip(yaws))
+        .enumerate()
     {
         let n = n.normalize();
         // The thrust balances the weight and the cable's pull on the UAV, t n.
@@ -362,6 +391,11 @@ pub fn hover(
         q.fixed_rows_mut::<3>(3).copy_from(&eta);
         q.fixed_rows_mut::<2>(6)
             .copy_from(&super::kinematics::swing_from_direction(&n));
+        // Its CoM from where its cable ends: ξ_i = end − (R L + l n).
+        let relative = Kinematics::new(v, &State::new(q, Vector8::zeros()));
+        let end = load_position + attachments.map_or(Vector3::zeros(), |a| a[i]);
+        q.fixed_rows_mut::<3>(0)
+            .copy_from(&(end - relative.load_position));
         states.push(State::new(q, Vector8::zeros()));
         let pull_on_uav = r.transpose() * n * t;
         thrusts.push(v.mixer().thrusts(&Wrench {
@@ -369,6 +403,17 @@ pub fn hover(
             torque: -v.suspension_point.cross(&pull_on_uav),
         }));
     }
+    Some((states, thrusts))
+}
+
+/// [`hover_states`] of a point load, as the team model's state.
+pub fn hover(
+    p: &TeamParams,
+    load_position: Vector3<f64>,
+    directions: &[Vector3<f64>],
+    yaws: &[f64],
+) -> Option<(TeamState, Vec<[f64; 4]>)> {
+    let (states, thrusts) = hover_states(p, load_position, directions, None, yaws)?;
     Some((
         TeamState::new(load_position, Vector3::zeros(), &states),
         thrusts,

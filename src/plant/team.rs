@@ -78,6 +78,15 @@ pub trait TeamPlant: Send {
     fn energy(&self) -> (Energy, f64);
     /// Advances by `dt` with `input` held.
     fn step(&mut self, input: &TeamInput, dt: f64) -> Result<(), PlantError>;
+    /// Where each cable ends on the load [m], NED: the load's centre, or a rigid load's
+    /// attachment.
+    fn cable_ends(&self) -> Vec<Vector3<f64>> {
+        vec![self.load_position(); self.vehicles()]
+    }
+    /// A rigid load's attitude, ZYX Euler angles of its frame [rad]; `None` for a point load.
+    fn load_attitude(&self) -> Option<Vector3<f64>> {
+        None
+    }
     /// Each cable's mode and hook-load distance, for cables that can go slack (rapier's
     /// ropes); `None` each for rigid links.
     fn cables(&self) -> Vec<Option<super::CableReport>> {

@@ -23,6 +23,11 @@ pub struct TeamSample {
     pub load_velocity: Vector3<f64>,
     /// Each cable's force on the load [N], averaged over the last step.
     pub tensions: Vec<Vector3<f64>>,
+    /// Where each cable ends on the load [m], NED (the load's centre, or a rigid load's
+    /// attachment).
+    pub cable_ends: Vec<Vector3<f64>>,
+    /// A rigid load's attitude, ZYX Euler angles [rad]; `None` for a point load.
+    pub load_attitude: Option<Vector3<f64>>,
     /// Each vehicle's rotor thrusts as the plant gets them over the step that starts here [N].
     pub rotor_thrusts: Vec<[f64; 4]>,
     /// Each vehicle's controller command.
@@ -60,7 +65,10 @@ impl TeamSample {
             reference: Some(self.reference),
             cable: None,
             contact: None,
-            form: None,
+            // A rigid load: its attitude, and the cable drawn to its attachment.
+            form: self
+                .load_attitude
+                .map(|a| crate::plant::FormReport::new(Some(a), None, 0.0, self.cable_ends[i])),
         }
     }
 }

@@ -88,6 +88,8 @@ impl TeamRun {
             load_position: self.plant.load_position(),
             load_velocity: self.plant.load_velocity(),
             tensions: self.plant.cable_tensions(),
+            cable_ends: self.plant.cable_ends(),
+            load_attitude: self.plant.load_attitude(),
             rotor_thrusts: self.input.rotor_thrusts.clone(),
             commands: self.commands.clone(),
             reference: self.driver.reference(t),

@@ -15,7 +15,8 @@ use rapier3d_f64::prelude::{
 };
 
 use super::{
-    empty_world, to_glam, to_na, uav_body, uav_wrench, vehicle_state, RapierOptions, RapierPlant,
+    empty_world, quat_to_rotation, to_glam, to_na, uav_body, uav_wrench, vehicle_state,
+    RapierOptions, RapierPlant,
 };
 use crate::model::team::{self, TeamParams, TeamState};
 use crate::model::{Energy, ExternalWrench, Kinematics, State};
@@ -30,6 +31,7 @@ struct Velocities {
     uav_lin: Vec<DVec3>,
     uav_ang: Vec<DVec3>,
     load_lin: DVec3,
+    load_ang: DVec3,
 }
 
 impl Velocities {
@@ -39,6 +41,7 @@ impl Velocities {
             uav_lin: zip(&self.uav_lin, &o.uav_lin),
             uav_ang: zip(&self.uav_ang, &o.uav_ang),
             load_lin: f(self.load_lin, o.load_lin),
+            load_ang: f(self.load_ang, o.load_ang),
         }
     }
 }
@@ -50,6 +53,10 @@ pub struct RapierTeamPlant {
     world: Box<PhysicsWorld>,
     uavs: Vec<RigidBodyHandle>,
     load: RigidBodyHandle,
+    /// Where each cable is tied on the load, in its frame [m] (its centre, for a point load).
+    attachments: Vec<Vector3<f64>>,
+    /// Whether the load is a rigid body (else a point, whose attitude means nothing).
+    rigid: bool,
     last_yaw: Vec<f64>,
     /// Raw velocities at the start of the last engine step, and its length [s].
     previous: Option<(Velocities, f64)>,
@@ -64,17 +71,66 @@ impl RapierTeamPlant {
     /// The world at `initial` (NED gravity, no colliders, nothing can sleep). `options` are
     /// the one-vehicle plant's, its cable kind aside (a team's cables are ropes).
     pub fn new(params: TeamParams, initial: &TeamState, options: RapierOptions) -> Self {
+        let members = team::members(&params, initial);
+        let states: Vec<State> = members.iter().map(|m| m.state).collect();
+        // No step has happened yet: the tensions at t = 0 are the model's at zero input.
+        let tensions = model_tensions(&params, initial, &TeamInput::zero(params.len()));
+        let inertia = Vector3::repeat(params.vehicles[0].load_inertia);
+        let at_centre = vec![Vector3::zeros(); params.len()];
+        let mut plant = Self::build(
+            params,
+            (initial.load_position(), initial.load_velocity()),
+            inertia,
+            at_centre,
+            &states,
+            options,
+        );
+        plant.tensions = tensions;
+        plant
+    }
+
+    /// The team with a rigid shared load (docs/team.md 3.5): the load at rest at
+    /// `load_position`, its frame along the NED axes, each cable tied at its attachment, the
+    /// vehicles at `states` (their hover, `model::team::hover_states`).
+    pub fn with_rigid_load(
+        params: TeamParams,
+        load_position: Vector3<f64>,
+        rigid: &team::SharedRigidLoad,
+        states: &[State],
+        options: RapierOptions,
+    ) -> Self {
+        let mut plant = Self::build(
+            params,
+            (load_position, Vector3::zeros()),
+            rigid.inertia,
+            rigid.attachments.clone(),
+            states,
+            options,
+        );
+        plant.rigid = true;
+        plant
+    }
+
+    /// The world: the load (`motion` its position and velocity), the UAVs at `states`, a rope
+    /// from each hook to its attachment on the load.
+    fn build(
+        params: TeamParams,
+        motion: (Vector3<f64>, Vector3<f64>),
+        inertia: Vector3<f64>,
+        attachments: Vec<Vector3<f64>>,
+        states: &[State],
+        options: RapierOptions,
+    ) -> Self {
         let lead = &params.vehicles[0];
         let mut world = empty_world(lead, &options);
-        let members = team::members(&params, initial);
         let load = world.bodies.insert(
             RigidBodyBuilder::dynamic()
-                .translation(to_glam(&initial.load_position()))
-                .linvel(to_glam(&initial.load_velocity()))
+                .translation(to_glam(&motion.0))
+                .linvel(to_glam(&motion.1))
                 .additional_mass_properties(MassProperties::new(
                     DVec3::ZERO,
                     params.load_mass,
-                    DVec3::splat(lead.load_inertia),
+                    to_glam(&inertia),
                 ))
                 .can_sleep(false)
                 .linear_damping(0.0)
@@ -82,34 +138,68 @@ impl RapierTeamPlant {
                 .build(),
         );
         let mut uavs = Vec::with_capacity(params.len());
-        for (v, m) in params.vehicles.iter().zip(&members) {
-            let k = Kinematics::new(v, &m.state);
-            let uav = world.bodies.insert(uav_body(v, &m.state, &k));
+        for ((v, s), a) in params.vehicles.iter().zip(states).zip(&attachments) {
+            let k = Kinematics::new(v, s);
+            let uav = world.bodies.insert(uav_body(v, s, &k));
             let rope = RopeJointBuilder::new(v.cable_length)
                 .local_anchor1(to_glam(&v.suspension_point))
-                .local_anchor2(DVec3::ZERO)
+                .local_anchor2(to_glam(a))
                 .contacts_enabled(false);
             world.impulse_joints.insert(uav, load, rope, true);
             uavs.push(uav);
         }
-        // No step has happened yet: the tensions at t = 0 are the model's at zero input.
-        let zero = TeamInput::zero(params.len());
-        let tensions = model_tensions(&params, initial, &zero);
-        let reported: Vec<State> = members.iter().map(|m| m.state).collect();
+        let reported = states.to_vec();
         Self {
             last_yaw: reported.iter().map(|s| s.q[5]).collect(),
+            tensions: vec![Vector3::zeros(); params.len()],
             reported,
             params,
             options,
             world: Box::new(world),
             uavs,
             load,
+            attachments,
+            rigid: false,
             previous: None,
-            tensions,
             input_work: 0.0,
             steps: 0,
             time: 0.0,
         }
+    }
+
+    /// Holds every UAV still (fixed bodies), for checks of the load's own motion against
+    /// closed forms.
+    pub fn with_uavs_held(mut self) -> Self {
+        for &h in &self.uavs {
+            let body = &mut self.world.bodies[h];
+            body.set_linvel(DVec3::ZERO, true);
+            body.set_angvel(DVec3::ZERO, true);
+            body.set_body_type(rapier3d_f64::prelude::RigidBodyType::Fixed, true);
+        }
+        self
+    }
+
+    /// Sets the load moving (before the first step): its velocity [m/s] and angular velocity
+    /// [rad/s], world axes.
+    pub fn with_load_motion(mut self, velocity: Vector3<f64>, angular: Vector3<f64>) -> Self {
+        let body = &mut self.world.bodies[self.load];
+        body.set_linvel(to_glam(&velocity), true);
+        body.set_angvel(to_glam(&angular), true);
+        self
+    }
+
+    /// Where each cable ends on the load [m], NED, and that point's velocity [m/s].
+    fn cable_end_motion(&self, v: &Velocities) -> Vec<(Vector3<f64>, Vector3<f64>)> {
+        let load = &self.world.bodies[self.load];
+        let r = quat_to_rotation(load.rotation());
+        let (x, w) = (to_na(load.translation()), to_na(v.load_ang));
+        self.attachments
+            .iter()
+            .map(|a| {
+                let arm = r * a;
+                (x + arm, to_na(v.load_lin) + w.cross(&arm))
+            })
+            .collect()
     }
 
     fn raw(&self) -> Velocities {
@@ -118,6 +208,7 @@ impl RapierTeamPlant {
             uav_lin: self.uavs.iter().map(|&h| b[h].linvel()).collect(),
             uav_ang: self.uavs.iter().map(|&h| b[h].angvel()).collect(),
             load_lin: b[self.load].linvel(),
+            load_ang: b[self.load].angvel(),
         }
     }
 
@@ -127,7 +218,9 @@ impl RapierTeamPlant {
             body.set_linvel(v.uav_lin[i], true);
             body.set_angvel(v.uav_ang[i], true);
         }
-        self.world.bodies[self.load].set_linvel(v.load_lin, true);
+        let load = &mut self.world.bodies[self.load];
+        load.set_linvel(v.load_lin, true);
+        load.set_angvel(v.load_ang, true);
     }
 
     /// Velocities at the current time: the raw ones moved forward by `a h_sub/2`, as the
@@ -212,8 +305,7 @@ impl RapierTeamPlant {
 
     fn read_states(&self) -> Vec<State> {
         let v = self.velocities();
-        let load = &self.world.bodies[self.load];
-        let hung = Some((to_na(load.translation()), to_na(v.load_lin)));
+        let ends = self.cable_end_motion(&v);
         self.uavs
             .iter()
             .enumerate()
@@ -226,7 +318,7 @@ impl RapierTeamPlant {
                     self.last_yaw[i],
                     to_na(v.uav_lin[i]),
                     to_na(v.uav_ang[i]),
-                    hung,
+                    Some(ends[i]),
                 )
             })
             .collect()
@@ -258,21 +350,36 @@ impl TeamPlant for RapierTeamPlant {
         self.tensions.clone()
     }
 
+    fn cable_ends(&self) -> Vec<Vector3<f64>> {
+        self.cable_end_motion(&self.velocities())
+            .into_iter()
+            .map(|(p, _)| p)
+            .collect()
+    }
+
+    fn load_attitude(&self) -> Option<Vector3<f64>> {
+        self.rigid.then(|| {
+            crate::model::kinematics::euler_from_rotation(&quat_to_rotation(
+                self.world.bodies[self.load].rotation(),
+            ))
+        })
+    }
+
     /// Each rope's hook-load distance, taut while it pulls the load with more than
     /// [`super::ROPE_TAUT_PULL`] of the load's weight (the one-vehicle rule, on each cable's
     /// force from its UAV's momentum balance).
     fn cables(&self) -> Vec<Option<crate::plant::CableReport>> {
-        let load = self.load_position();
+        let ends = self.cable_ends();
         let weight = self.params.load_mass * self.params.gravity;
         self.reported
             .iter()
             .zip(&self.params.vehicles)
-            .zip(&self.tensions)
-            .map(|((s, v), t)| {
+            .zip(self.tensions.iter().zip(&ends))
+            .map(|((s, v), (t, end))| {
                 let hook = s.uav_position()
                     + crate::model::kinematics::body_to_inertial(&s.attitude())
                         * v.suspension_point;
-                let d = load - hook;
+                let d = end - hook;
                 Some(crate::plant::CableReport {
                     taut: -t.dot(&d) / d.norm().max(f64::MIN_POSITIVE)
                         > super::ROPE_TAUT_PULL * weight,
