@@ -7,6 +7,8 @@ use serde::Serialize;
 use crate::assemble::{self, RunOptions};
 use crate::config::Scenario;
 use crate::model::Params;
+use nalgebra::Vector3;
+
 use crate::plant::{trimmed_hover, Plant, PlantKind, RapierOptions, RapierPlant};
 
 /// One row of `uosl bench`.
@@ -464,6 +466,47 @@ pub fn team_cost(sc: &Scenario) -> Vec<BenchRow> {
                     }))
                 }),
             ));
+            if n == 2 && plant == PlantKind::Rapier {
+                // The same two vehicles with a rigid bar for their load, tied at its ends.
+                let rigid = crate::model::team::SharedRigidLoad {
+                    inertia: Vector3::new(0.0024, 0.0962, 0.0962) * (t.params.load_mass / 0.8),
+                    attachments: vec![
+                        Vector3::new(0.6, 0.0, -0.03),
+                        Vector3::new(-0.6, 0.0, -0.03),
+                    ],
+                };
+                let (states, thrusts) = crate::model::team::hover_states(
+                    &t.params,
+                    t.load_position,
+                    &t.directions,
+                    Some(&rigid.attachments),
+                    &t.yaws,
+                )
+                .expect("a symmetric hover");
+                let params = t.params.clone();
+                let load = t.load_position;
+                let held = crate::plant::TeamInput {
+                    rotor_thrusts: thrusts,
+                    ..crate::plant::TeamInput::zero(2)
+                };
+                variants.push((
+                    "team: 2 vehicles and a rigid 1.2 m bar, the team plant alone".into(),
+                    plant.name().into(),
+                    Box::new(move || {
+                        let mut plant = RapierTeamPlant::with_rigid_load(
+                            params.clone(),
+                            load,
+                            &rigid,
+                            &states,
+                            RapierOptions::default(),
+                        );
+                        let input = held.clone();
+                        Ok(Box::new(move || {
+                            plant.step(&input, dt).map_err(|e| e.to_string())
+                        }))
+                    }),
+                ));
+            }
             let o = RunOptions {
                 plant,
                 dt,
