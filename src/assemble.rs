@@ -158,7 +158,7 @@ fn plant_with(
         return Err(ConfigError::Invalid {
             file: sc.file.clone(),
             field: "vehicles".into(),
-            reason: "a team of vehicles flies through `uosl simulate` (and `uosl validate` once it reads teams); this command flies one vehicle".into(),
+            reason: "a team of vehicles flies through `uosl simulate`, `uosl validate`, `uosl bench` and `uosl.simulate`/`uosl.Simulator` in Python; this command flies one vehicle (docs/team.md 8)".into(),
         });
     }
     let input_work = used.input_work;
@@ -896,12 +896,7 @@ fn team_run_with(
     .ok_or_else(no_hover)?;
     let initial = team::TeamState::new(ts.load_position, Vector3::zeros(), &states);
     let (tensions, _) =
-        team::hover_tensions(p, &ts.directions, ts.attachments()).ok_or_else(|| {
-            fail(
-                "vehicles".into(),
-                "the cables' directions admit no hover".into(),
-            )
-        })?;
+        team::hover_tensions(p, &ts.directions, ts.attachments()).ok_or_else(no_hover)?;
     // Each cable's force on the load at the hover: μ_i0 = −T_i n_i.
     let nominal: Vec<Vector3<f64>> = tensions
         .iter()
