@@ -110,16 +110,14 @@ pub fn run_recorded(
     if let Some(r) = rrd_rec {
         r.finish().context("recording the .rrd")?;
     }
-    let mut metrics = run_metrics(&traj.samples, &sc.metrics, &label, o.plant.name());
-    metrics.controller_model = assemble::model_record(sc);
-    metrics.contact = contact_log.map(|c| c.metrics());
-    metrics.columns = std::iter::once("t")
-        .chain(columns_written.iter().map(|c| c.csv))
-        .map(str::to_string)
-        .collect();
-    write_atomic(
-        &dir.join("metrics.json"),
-        serde_json::to_string_pretty(&metrics)?.as_bytes(),
+    let metrics = write_metrics(
+        sc,
+        o.plant,
+        &label,
+        &traj.samples,
+        &columns_written,
+        contact_log.map(|c| c.metrics()),
+        dir,
     )?;
     Ok(RunOutput {
         label,
@@ -366,4 +364,49 @@ pub fn run_team_to_dir(
 /// The `.rrd` roots of a team of `n`: `vehicle0`, `vehicle1`, …
 pub fn team_roots(n: usize) -> Vec<String> {
     (0..n).map(|i| format!("vehicle{i}")).collect()
+}
+
+/// Writes a run's `samples` (of `sc` on `plant`, driven by `label`) into `dir` as
+/// [`run_recorded`] writes them as it runs: `trajectory.csv` (the grid's samples) and
+/// `metrics.json`. For a run stepped from outside (`uosl.Simulator` with `record=True`).
+pub fn write_run(
+    sc: &Scenario,
+    plant: PlantKind,
+    label: &str,
+    samples: &[crate::record::Sample],
+    dir: &Path,
+) -> Result<RunMetrics> {
+    ensure_dir(dir)?;
+    let columns = crate::record::columns::for_run(assemble::run_kind(sc, plant));
+    let mut csv = CsvRecorder::create_with(&dir.join("trajectory.csv"), columns.clone())?;
+    for s in samples {
+        csv.record(s)?;
+    }
+    csv.finish()?;
+    write_metrics(sc, plant, label, samples, &columns, None, dir)
+}
+
+/// A run's metrics (with its controller model, its contact metrics if it has contact, and the
+/// names of its CSV columns), written to `dir/metrics.json`.
+fn write_metrics(
+    sc: &Scenario,
+    plant: PlantKind,
+    label: &str,
+    samples: &[crate::record::Sample],
+    columns: &[&'static crate::record::columns::Column],
+    contact: Option<crate::metrics::contact::ContactMetrics>,
+    dir: &Path,
+) -> Result<RunMetrics> {
+    let mut metrics = run_metrics(samples, &sc.metrics, label, plant.name());
+    metrics.controller_model = assemble::model_record(sc);
+    metrics.contact = contact;
+    metrics.columns = std::iter::once("t")
+        .chain(columns.iter().map(|c| c.csv))
+        .map(str::to_string)
+        .collect();
+    write_atomic(
+        &dir.join("metrics.json"),
+        serde_json::to_string_pretty(&metrics)?.as_bytes(),
+    )?;
+    Ok(metrics)
 }

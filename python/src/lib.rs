@@ -553,6 +553,10 @@ struct PySimulator {
     scenario: Scenario,
     plant: PlantKind,
     run: SimRun,
+    /// The samples of a one-vehicle run recorded as it steps (`record=True`), for `write`.
+    recording: Option<uosl::record::Trajectory>,
+    /// Whether `write` took the run's last sample (it may step no more).
+    ended: bool,
 }
 
 /// What a [`PySimulator`] steps: one vehicle, or a team whose actions it sets.
@@ -586,16 +590,56 @@ impl PySimulator {
 #[pymethods]
 impl PySimulator {
     #[new]
-    #[pyo3(signature = (scenario, plant=None))]
-    fn new(scenario: &PyScenario, plant: Option<&str>) -> PyResult<Self> {
+    #[pyo3(signature = (scenario, plant=None, record=false))]
+    fn new(scenario: &PyScenario, plant: Option<&str>, record: bool) -> PyResult<Self> {
         let sc = scenario.inner.clone();
         let plant = plant_kind(plant, &sc)?;
         let run = Self::build(&sc, plant)?;
+        if record && sc.team.is_some() {
+            return Err(PyValueError::new_err(
+                "record: a team's run is recorded by uosl.simulate (a stepped team is not recorded yet)",
+            ));
+        }
         Ok(Self {
             scenario: sc,
             plant,
             run,
+            recording: record.then(uosl::record::Trajectory::default),
+            ended: false,
         })
+    }
+
+    /// Writes the run so far into the directory `out` as `uosl simulate` writes one:
+    /// `trajectory.csv` (the scenario's sample grid, its last sample the state now),
+    /// `metrics.json` and `manifest.json`, as a whole or not at all (the CLI's rules: a
+    /// directory uosl did not write is refused). Needs `record=True`; the run steps no more.
+    /// The last row's rotor thrusts are the last ones set (the CLI's controller ticks once more
+    /// there).
+    fn write(&mut self, out: PathBuf) -> PyResult<()> {
+        let (SimRun::One(run), Some(traj)) = (&mut self.run, self.recording.as_mut()) else {
+            return Err(PyValueError::new_err(
+                "write: make the Simulator with record=True",
+            ));
+        };
+        if !self.ended {
+            run.record_end(traj)
+                .map_err(|e| SimulationError::new_err(e.to_string()))?;
+            self.ended = true;
+        }
+        let sim_err = |e: anyhow::Error| SimulationError::new_err(format!("{e:#}"));
+        let dir = uosl::record::output::OutputDir::create(&out)
+            .map_err(|e| ConfigError::new_err(format!("out: {e:#}")))?;
+        uosl::experiment::write_run(
+            &self.scenario,
+            self.plant,
+            "python",
+            &traj.samples,
+            dir.path(),
+        )
+        .map_err(sim_err)?;
+        dir.finish("simulate", &self.scenario.file)
+            .map_err(sim_err)?;
+        Ok(())
     }
 
     /// Back to the scenario's initial state; `seed` replaces the scenario's seed (every random
@@ -606,6 +650,10 @@ impl PySimulator {
             self.scenario.seed = s;
         }
         self.run = Self::build(&self.scenario, self.plant)?;
+        if let Some(t) = self.recording.as_mut() {
+            *t = uosl::record::Trajectory::default();
+        }
+        self.ended = false;
         Ok(())
     }
 
@@ -676,10 +724,21 @@ impl PySimulator {
                 ))
             }
         };
-        let run = self.one("step")?;
+        if self.ended {
+            return Err(PyValueError::new_err(
+                "step: the run was written and has ended (reset() starts it again)",
+            ));
+        }
+        let recording = self.recording.as_mut();
+        let SimRun::One(run) = &mut self.run else {
+            unreachable!("a team stepped above");
+        };
         run.driver.set_action(thrusts);
-        run.step()
-            .map_err(|e| SimulationError::new_err(e.to_string()))
+        match recording {
+            Some(traj) => run.step_recorded(traj),
+            None => run.step().map_err(Into::into),
+        }
+        .map_err(|e| SimulationError::new_err(e.to_string()))
     }
 
     /// Simulated time [s].

@@ -337,3 +337,41 @@ def test_a_team_flies_from_python_and_bad_input_raises(tmp_path):
         sim.step(rotor_thrusts=[[4.0] * 4, [float("nan")] * 4])
     with pytest.raises(ValueError, match="perfect state"):
         sim.estimate
+
+
+def test_a_stepped_run_is_written_as_the_cli_writes_it(tmp_path):
+    """A run stepped from Python with record=True, flown by the built-in controller through the
+    Simulator's estimate and reference, writes the CLI's directory: the same columns and rows,
+    the states the CLI's own run has (within 1e-12, as a Python controller in the loop), its
+    metrics and manifest; after writing, the run steps no more."""
+    sc = uosl.load_scenario(
+        SCENARIOS / "hover_swing.toml", set={"plant.kind": "analytic", "duration": 1.0}
+    )
+    uosl.simulate(sc, out=tmp_path / "cli")
+    inner = uosl.BuiltinController(sc, "proposed")
+    sim = uosl.Simulator(sc, record=True)
+    for _ in range(1000):
+        sim.step(rotor_thrusts=inner(sim.estimate, sim.reference, sim.time))
+    sim.write(tmp_path / "py")
+
+    def read(d):
+        with open(d / "trajectory.csv") as f:
+            rows = list(csv.reader(f))
+        return rows[0], np.array([[float(x) if x else np.nan for x in r] for r in rows[1:]])
+
+    h_cli, cli = read(tmp_path / "cli")
+    h_py, py = read(tmp_path / "py")
+    assert h_cli == h_py and cli.shape == py.shape == (101, len(h_cli))
+    for name in ["t", "x_q", "z_q", "phi", "theta", "alpha", "beta", "xp_x", "f1", "f4"]:
+        j = h_cli.index(name)
+        # The last row's rotor thrusts are the ones applied from then on: the CLI's controller
+        # ticks once more there, a stepped run's last command holds.
+        rows = slice(None, -1) if name.startswith("f") else slice(None)
+        d = np.max(np.abs(cli[rows, j] - py[rows, j]))
+        assert d <= 1e-12, (name, d)
+    assert json.loads((tmp_path / "py" / "metrics.json").read_text())["plant"] == "analytic"
+    assert (tmp_path / "py" / "manifest.json").is_file()
+    with pytest.raises(ValueError, match="ended"):
+        sim.step(rotor_thrusts=[3.0] * 4)
+    with pytest.raises(ValueError, match="record=True"):
+        uosl.Simulator(sc).write(tmp_path / "none")

@@ -228,6 +228,24 @@ impl<D: Driver + ?Sized> Run<D> {
         Ok(())
     }
 
+    /// Hands `recorder` the sample of the step the run is at, without stepping, as [`Run::run`]
+    /// records a run's last step: for a run stepped from outside ([`Run::step_recorded`])
+    /// that ends here. It prepares that step's input (the driver and the disturbances move on
+    /// by one step), so the run should not step again after it.
+    pub fn record_end(&mut self, recorder: &mut dyn Recorder) -> Result<(), SimError> {
+        let k = self.k;
+        let (state, command) = self.prepare_at(k)?;
+        let on_grid = k.is_multiple_of(self.timing.sample_every);
+        if on_grid {
+            let dt = self.timing.dt;
+            let pushing = self.pushing(k as f64 * dt, dt);
+            recorder
+                .record(&self.sample(k, state, command, on_grid, pushing))
+                .map_err(SimError::Recorder)?;
+        }
+        Ok(())
+    }
+
     /// Runs to the end from where it is, handing `recorder` a sample every `sample_every`
     /// steps (and wherever it or a push asks for one); `progress(k, n)` every few hundred
     /// steps.
