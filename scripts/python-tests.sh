@@ -29,7 +29,11 @@ done
 
 # The environment, made once and brought up to date when this list changes.
 venv=target/python-venv
-requirements=("numpy>=1.23" "pytest>=7" "gymnasium>=1.1" "dask[distributed]>=2024.1")
+# The ROS 2 client and messages (rclpy 9.1.2, Fast DDS) for the node's two-process tests
+# (python/tests/test_ros.py): the wheels of PyPI, about 270 MB, 15 s from the local cache.
+ros=("ros-rclpy" "ros-rmw-fastrtps-cpp" "ros-std-msgs" "ros-geometry-msgs" "ros-sensor-msgs"
+     "ros-nav-msgs" "ros-visualization-msgs" "ros-rosgraph-msgs")
+requirements=("numpy>=1.23" "pytest>=7" "gymnasium>=1.1" "dask[distributed]>=2024.1" "${ros[@]}")
 if [ ! -x "$venv/bin/python" ]; then
   python3 -m venv "$venv"
 fi

@@ -1,0 +1,104 @@
+"""The ROS 2 node (python/uosl/ros.py), issue 33 in progress: its command checks (pure), and, where
+rclpy is installed, the node and the example controller in two processes over DDS, confined to
+the machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, a domain id of this process's own)."""
+
+import csv
+import os
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import uosl
+from uosl.ros import check_command
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+SCENARIO = ROOT / "assets" / "scenarios" / "hover_swing.toml"
+
+
+def test_a_bad_command_is_refused_naming_its_field():
+    ok, why = check_command("rotor_thrusts", [3.0, 3.0, 3.0, 3.0], 10.0)
+    assert why is None and np.array_equal(ok, [3.0] * 4)
+    for data, field, words in [
+        ([3.0, 3.0, 3.0], "cmd.data", "takes 4 numbers, got 3"),
+        ([3.0, float("nan"), 3.0, 3.0], "cmd.data[1]", "not a finite"),
+        ([3.0, 3.0, 11.0, 3.0], "cmd.data[2]", "rotor 3's thrust 11.0 N is outside [0, 10.0]"),
+        ([3.0, -0.5, 3.0, 3.0], "cmd.data[1]", "outside"),
+    ]:
+        values, why = check_command("rotor_thrusts", data, 10.0)
+        assert values is None and why.startswith(field) and words in why, why
+    assert check_command("wrench", [50.0, 0, 0, 0], 10.0)[1].startswith("cmd.data[0]")
+    assert check_command("load_position", [0.0, 0.0], 10.0)[1] == (
+        "cmd.data: load_position takes 3 numbers, got 2"
+    )
+
+
+def _env(domain: int) -> dict:
+    env = dict(os.environ)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["ROS_DOMAIN_ID"] = str(domain)
+    env["RMW_IMPLEMENTATION"] = "rmw_fastrtps_cpp"
+    return env
+
+
+def _read(d: pathlib.Path):
+    with open(d / "trajectory.csv") as f:
+        rows = list(csv.reader(f))
+    return rows[0], np.array([[float(x) if x else np.nan for x in r] for r in rows[1:]])
+
+
+def test_an_external_controller_flies_the_node_in_lockstep(tmp_path):
+    """The example PD controller in its own process flies hover_swing through ROS in lockstep;
+    its trajectory is the in-process one's within 1e-12 (the frame conversions and the
+    quaternion round trip cost round-off only: measured 1e-16), and the node writes the CLI's
+    directory."""
+    pytest.importorskip("rclpy")
+    env = _env(100 + os.getpid() % 100)
+    node = subprocess.Popen(
+        [sys.executable, "-m", "uosl.ros", str(SCENARIO), "--plant", "analytic", "--lockstep",
+         "--set", "duration=1.0", "--out", str(tmp_path / "ros")],
+        env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )
+    ctrl = subprocess.run(
+        [sys.executable, str(ROOT / "python" / "examples" / "ros_pd_controller.py"), str(SCENARIO),
+         "--timeout", "3"],
+        env=env, cwd=ROOT, capture_output=True, text=True, timeout=120,
+    )
+    out, _ = node.communicate(timeout=120)
+    assert node.returncode == 0, out
+    assert "flew 1001 control periods" in ctrl.stdout, ctrl.stdout + ctrl.stderr
+
+    sys.path.insert(0, str(ROOT / "python" / "examples"))
+    from pd_controller import make_pd_controller
+
+    sc = uosl.load_scenario(SCENARIO, set={"duration": 1.0})
+    sim = uosl.Simulator(sc, plant="analytic", record=True)
+    pd = make_pd_controller(sc)
+    ref = sim.reference
+    for _ in range(1000):
+        sim.step(rotor_thrusts=[float(x) for x in pd(sim.estimate, ref, sim.time)])
+    sim.write(tmp_path / "in_process")
+    h_ros, ros = _read(tmp_path / "ros")
+    h_in, inproc = _read(tmp_path / "in_process")
+    assert h_ros == h_in and ros.shape == inproc.shape
+    for name in ["x_q", "y_q", "z_q", "phi", "theta", "psi", "alpha", "beta", "f1", "f4"]:
+        j = h_in.index(name)
+        d = np.max(np.abs(ros[:-1, j] - inproc[:-1, j]))
+        assert d <= 1e-12, (name, d)
+    assert (tmp_path / "ros" / "manifest.json").is_file()
+
+
+def test_no_command_in_lockstep_is_a_clear_error_and_the_output_stays_whole(tmp_path):
+    pytest.importorskip("rclpy")
+    env = _env(100 + (os.getpid() + 37) % 100)
+    r = subprocess.run(
+        [sys.executable, "-m", "uosl.ros", str(SCENARIO), "--plant", "analytic", "--lockstep",
+         "--timeout", "1", "--set", "duration=0.5", "--out", str(tmp_path / "ros")],
+        env=env, cwd=ROOT, capture_output=True, text=True, timeout=60,
+    )
+    assert r.returncode == 3, r.stdout + r.stderr
+    assert "no subscriber within 1.0 s" in (r.stdout + r.stderr)
+    assert (tmp_path / "ros" / "manifest.json").is_file()
+    assert (tmp_path / "ros" / "trajectory.csv").is_file()
