@@ -19,6 +19,7 @@ import numpy as np
 
 import uosl
 from uosl import frames
+from uosl.ros import answer_layout
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from pd_controller import make_pd_controller  # noqa: E402
@@ -74,9 +75,12 @@ def main(argv=None) -> int:
         while cmd.get_subscription_count() == 0:
             time.sleep(0.001)
         t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+        if seen and t == seen[-1]:
+            return  # the same state published again while the node waited: answered already
         f = controller(estimate_of(m), reference, t)
         out = Float64MultiArray()
         out.data = [float(x) for x in f]
+        answer_layout(out.layout, m.header.stamp)  # this answers the state stamped t
         cmd.publish(out)
         seen.append(t)
 

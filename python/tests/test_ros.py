@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import uosl
+import uosl.frames
 from uosl.ros import check_command
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -54,8 +55,35 @@ def test_an_external_controller_flies_the_node_in_lockstep(tmp_path):
     its trajectory is the in-process one's within 1e-12 (the frame conversions and the
     quaternion round trip cost round-off only: measured 1e-16), and the node writes the CLI's
     directory."""
-    pytest.importorskip("rclpy")
-    env = _env(100 + os.getpid() % 100)
+    domain = 100 + os.getpid() % 100
+    env = _env(domain)
+    # An independent subscriber (this process): every odometry the node publishes, by stamp.
+    os.environ.update(
+        {k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID", "RMW_IMPLEMENTATION")}
+    )
+    rclpy = pytest.importorskip("rclpy")
+    from nav_msgs.msg import Odometry
+    import threading
+    import time
+
+    rclpy.init()
+    listener = rclpy.create_node("uosl_test_listener")
+    heard = {}
+
+    def on_odom(m):
+        t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+        p, q = m.pose.pose.position, m.pose.pose.orientation
+        heard[round(t, 9)] = (np.array([p.x, p.y, p.z]), np.array([q.x, q.y, q.z, q.w]))
+
+    listener.create_subscription(Odometry, "/uosl/vehicle0/odom", on_odom, 100)
+    stop = threading.Event()
+    def spin():
+        while not stop.is_set():
+            rclpy.spin_once(listener, timeout_sec=0.01)
+
+    spinner = threading.Thread(target=spin)
+    spinner.start()
+    time.sleep(1.0)
     node = subprocess.Popen(
         [sys.executable, "-m", "uosl.ros", str(SCENARIO), "--plant", "analytic", "--lockstep",
          "--set", "duration=1.0", "--out", str(tmp_path / "ros")],
@@ -67,8 +95,30 @@ def test_an_external_controller_flies_the_node_in_lockstep(tmp_path):
         env=env, cwd=ROOT, capture_output=True, text=True, timeout=120,
     )
     out, _ = node.communicate(timeout=120)
+    time.sleep(0.5)
+    stop.set()
+    spinner.join()
+    listener.destroy_node()
+    rclpy.shutdown()
     assert node.returncode == 0, out
     assert "flew 1001 control periods" in ctrl.stdout, ctrl.stdout + ctrl.stderr
+    # The published odometry is the CSV's state at its stamps, after the frame conversion.
+    h, rows = _read(tmp_path / "ros")
+    cols = [h.index(c) for c in ["x_q", "y_q", "z_q", "phi", "theta", "psi"]]
+    rates = [h.index(c) for c in ["x_q_dot", "y_q_dot", "z_q_dot", "phi_dot", "theta_dot", "psi_dot"]]
+    matched = 0
+    for r in rows:
+        t = round(r[0], 9)
+        if t not in heard:
+            continue
+        q = np.r_[r[cols], 0.0, 0.0]
+        qd = np.r_[r[rates], 0.0, 0.0]
+        want = uosl.frames.odometry_enu(q, qd)
+        position, orientation = heard[t]
+        assert np.max(np.abs(position - want["position"])) <= 1e-12, t
+        assert np.max(np.abs(orientation - want["orientation"])) <= 1e-12, t
+        matched += 1
+    assert matched >= 95, f"{matched} of {len(rows)} samples heard ({len(heard)} messages, e.g. {list(heard)[:3]})"
 
     sys.path.insert(0, str(ROOT / "python" / "examples"))
     from pd_controller import make_pd_controller

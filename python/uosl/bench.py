@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import pathlib
 import sys
 import time
 
@@ -160,6 +161,46 @@ def run(plants=("analytic", "rapier"), sizes=(16, 64, 256), min_s: float = 1.0, 
     return rows
 
 
+def ros_rows(domain: int = 91) -> list[dict]:
+    """The ROS 2 node's cost (needs rclpy, ``pip install "./python[ros]"``): its free-running
+    real-time factor on E3 (flight_L012, analytic, the built-in controller, as fast as it goes)
+    and the lockstep round trip per control period with the example PD controller in another
+    process (hover_swing, analytic), each less the processes' start (a run of one period)."""
+    import subprocess
+
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain),
+               RMW_IMPLEMENTATION="rmw_fastrtps_cpp")
+    e3 = str(bundled_scenario("flight_L012"))
+    hover = str(bundled_scenario("hover_swing"))
+    # The example is not installed with the package: run from a checkout's root.
+    example = pathlib.Path("python") / "examples" / "ros_pd_controller.py"
+
+    def report(out: str) -> tuple[float, float]:
+        # The node's own last line: its real-time factor and wall per control period, from
+        # after discovery to the end (process start and discovery left out).
+        line = next(x for x in reversed(out.splitlines()) if "x real time" in x)
+        factor = float(line.split("x real time")[0].split()[-1])
+        per = float(line.split(" us a period")[0].split()[-1])
+        return factor, per
+
+    free = subprocess.run([sys.executable, "-m", "uosl.ros", e3, "--plant", "analytic", "--rate",
+                           "1e9", "--command", "load_position"],
+                          env=env, check=True, capture_output=True, text=True)
+    factor, _ = report(free.stdout + free.stderr)
+    node = subprocess.Popen([sys.executable, "-m", "uosl.ros", hover, "--plant", "analytic",
+                             "--lockstep", "--set", "duration=5.0"],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    ctrl = subprocess.Popen([sys.executable, str(example), hover, "--timeout", "5"],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    out, _ = node.communicate()
+    ctrl.wait()
+    _, round_trip_us = report(out)
+    return [
+        {"what": "ROS node, free-running on E3 (real-time factor)", "value": factor},
+        {"what": "ROS node, lockstep round trip per control period [µs]", "value": round_trip_us},
+    ]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m uosl.bench", description=__doc__.split("\n\n")[0])
     ap.add_argument("--plants", default="analytic,rapier", help="comma-separated plants")
@@ -167,7 +208,12 @@ def main(argv=None) -> int:
     ap.add_argument("--seconds", type=float, default=1.0, help="timed wall per row [s]")
     ap.add_argument("--scenario", default=None, help="scenario file (default: bundled hover_swing)")
     ap.add_argument("--json", action="store_true", help="rows as JSON")
+    ap.add_argument("--ros", action="store_true", help="the ROS 2 node's rows only (needs rclpy)")
     a = ap.parse_args(argv)
+    if a.ros:
+        for r in ros_rows():
+            print(f"{r['what']:60} {r['value']:12,.1f}")
+        return 0
     rows = run(
         plants=tuple(a.plants.split(",")),
         sizes=tuple(int(s) for s in a.sizes.split(",")),

@@ -12,7 +12,11 @@ sim time, in ROS's frames (REP 103/105: ENU world ``world``, FLU body; ``uosl.fr
 * ``/uosl/vehicle0/rotor_thrusts`` (std_msgs/Float64MultiArray) [N];
 * ``/uosl/vehicle0/cable_tension`` (geometry_msgs/Vector3Stamped): the cable's force on the load
   [N], ENU;
-* ``/uosl/load/odom`` (nav_msgs/Odometry of the load).
+* ``/uosl/vehicle0/imu`` (sensor_msgs/Imu): orientation and angular velocity from the scenario's
+  sensors (their noise, rates and delays), the specific force from the true acceleration over
+  the control period, in FLU;
+* ``/uosl/load/odom`` (nav_msgs/Odometry of the load);
+* ``/uosl/markers`` (visualization_msgs/MarkerArray): the UAV, its rotors, the cable and the load.
 
 It takes the vehicle's input on ``/uosl/vehicle0/cmd`` (std_msgs/Float64MultiArray), in the form
 ``--command`` names:
@@ -21,13 +25,17 @@ It takes the vehicle's input on ``/uosl/vehicle0/cmd`` (std_msgs/Float64MultiArr
 * ``wrench``: ``[thrust_up, τ_x, τ_y, τ_z]``, the collective thrust [N, up] and the body torque
   [N·m] in FLU;
 * ``load_position``: ``[x, y, z]``, the load's desired position [m] in ENU, flown by the
-  scenario's built-in controller.
+  scenario's built-in controller (on the scenario's own reference until one arrives).
 
 A command of the wrong size, with a NaN, or a thrust outside ``[0, max_rotor_thrust]`` is refused
 with a warning naming it; the last valid one holds. With ``--lockstep`` the simulation advances
 one control period only when that period's command has arrived; none within ``--timeout``
-seconds ends the run with an error (what ran is still written whole with ``--out``). Without it,
-the node runs free at ``--rate`` times real time and takes commands as they come.
+seconds ends the run with an error (what ran is still written whole with ``--out``). A command
+answers a state by carrying its stamp in ``layout.dim[0]`` (``label = "stamp"``, ``size`` the
+seconds, ``stride`` the nanoseconds, as ``answer_layout`` makes it); one that carries another
+stamp is stale and dropped, so the node may publish a state again while it waits (every 0.2 s,
+for a controller that joined late) without a late answer landing in the wrong period. Without
+``--lockstep`` the node runs free at ``--rate`` times real time and takes commands as they come.
 """
 
 from __future__ import annotations
@@ -69,6 +77,21 @@ def check_command(form: str, data, max_thrust: float) -> tuple[np.ndarray | None
     return values, None
 
 
+def answer_stamp(msg) -> tuple[int, int] | None:
+    """The stamp ``(sec, nanosec)`` a command answers, if it carries one."""
+    dims = msg.layout.dim
+    if dims and dims[0].label == "stamp":
+        return int(dims[0].size), int(dims[0].stride)
+    return None
+
+
+def answer_layout(layout, stamp) -> None:
+    """Marks a command's ``layout`` as the answer to the state stamped ``stamp``."""
+    from std_msgs.msg import MultiArrayDimension
+
+    layout.dim = [MultiArrayDimension(label="stamp", size=int(stamp.sec), stride=int(stamp.nanosec))]
+
+
 def _parse(argv):
     p = argparse.ArgumentParser(prog="python -m uosl.ros", description=__doc__.split("\n\n")[0])
     p.add_argument("scenario")
@@ -79,6 +102,8 @@ def _parse(argv):
     p.add_argument("--rate", type=float, default=1.0)
     p.add_argument("--command", choices=COMMANDS, default="rotor_thrusts")
     p.add_argument("--timeout", type=float, default=10.0)
+    p.add_argument("--publish-hz", type=float, default=100.0,
+                   help="free-running: how often the state is published [Hz of sim time]")
     a = p.parse_args(argv)
     sets = {}
     for kv in a.set:
@@ -90,16 +115,20 @@ def _parse(argv):
         p.error(f"--rate {a.rate}: a positive factor of real time")
     if not (a.timeout > 0.0 and math.isfinite(a.timeout)):
         p.error(f"--timeout {a.timeout}: a positive number of seconds")
+    if not (a.publish_hz > 0.0 and math.isfinite(a.publish_hz)):
+        p.error(f"--publish-hz {a.publish_hz}: a positive rate")
     return a, sets
 
 
 def main(argv=None) -> int:
     a, sets = _parse(sys.argv[1:] if argv is None else argv)
     import rclpy
-    from geometry_msgs.msg import Vector3Stamped
+    from geometry_msgs.msg import Point, Vector3Stamped
     from nav_msgs.msg import Odometry
     from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu
     from std_msgs.msg import Float64MultiArray
+    from visualization_msgs.msg import Marker, MarkerArray
 
     sc = load_scenario(a.scenario, set=sets)
     sim = Simulator(sc, plant=a.plant, record=a.out is not None)
@@ -118,7 +147,15 @@ def main(argv=None) -> int:
         "thrusts": node.create_publisher(Float64MultiArray, "/uosl/vehicle0/rotor_thrusts", 10),
         "tension": node.create_publisher(Vector3Stamped, "/uosl/vehicle0/cable_tension", 10),
         "load": node.create_publisher(Odometry, "/uosl/load/odom", 10),
+        "imu": node.create_publisher(Imu, "/uosl/vehicle0/imu", 10),
+        "markers": node.create_publisher(MarkerArray, "/uosl/markers", 10),
     }
+    veh = sc.vehicle
+    hook = np.asarray(veh["suspension_point"], dtype=float)
+    arm = veh["arm_length"] / math.sqrt(2.0)
+    rotors_frd = [np.array([sx * arm, sy * arm, 0.0]) for sx, sy in ((1, 1), (-1, -1), (1, -1), (-1, 1))]
+    # The true velocity at the last period's state and the acceleration since (for the IMU).
+    imu_state = {"velocity": None, "acceleration": np.zeros(3), "t": None}
     inbox: list = []
     node.create_subscription(Float64MultiArray, "/uosl/vehicle0/cmd", lambda m: inbox.append(m), 10)
     held = None
@@ -162,9 +199,66 @@ def main(argv=None) -> int:
         lo.pose.pose.orientation.w = 1.0
         lo.twist.twist.linear.x, lo.twist.twist.linear.y, lo.twist.twist.linear.z = map(float, frames.ned_to_enu(s["load_velocity"]))
         pub["load"].publish(lo)
+        # The IMU: the sensors' attitude and rates; the specific force from the true
+        # acceleration over the last control period, f = Rᵀ (a − g e3), in FLU.
+        e = sim.estimate
+        r_est = frames.rotation_from_euler(*e["attitude"])
+        r_true = frames.rotation_from_euler(*s["q"][3:6])
+        vel = np.asarray(s["qdot"][0:3], dtype=float)
+        if imu_state["t"] != t:  # a new period's state (not the same one published again)
+            if imu_state["velocity"] is not None:
+                imu_state["acceleration"] = (vel - imu_state["velocity"]) / (every * sc.dt)
+            imu_state["velocity"], imu_state["t"] = vel, t
+        acc = imu_state["acceleration"]
+        specific = r_true.T @ (acc - np.array([0.0, 0.0, veh["gravity"]]))
+        imu = Imu()
+        stamp(imu.header.stamp, t)
+        imu.header.frame_id = "vehicle0/base_link"
+        qi = frames.quaternion_xyzw(frames.attitude_to_enu_flu(r_est))
+        imu.orientation.x, imu.orientation.y, imu.orientation.z, imu.orientation.w = map(float, qi)
+        w_est = frames.odometry_enu(np.r_[np.zeros(3), e["attitude"], np.zeros(2)],
+                                    np.r_[np.zeros(3), e["attitude_rates"], np.zeros(2)])["angular"]
+        imu.angular_velocity.x, imu.angular_velocity.y, imu.angular_velocity.z = map(float, w_est)
+        f = frames.frd_to_flu(specific)
+        imu.linear_acceleration.x, imu.linear_acceleration.y, imu.linear_acceleration.z = map(float, f)
+        pub["imu"].publish(imu)
+        # Markers for RViz and Foxglove: the UAV, its rotors, the cable, the load.
+        p_enu = frames.ned_to_enu(s["q"][0:3])
+        hook_enu = frames.ned_to_enu(s["q"][0:3] + r_true @ hook)
+        load_enu = frames.ned_to_enu(s["load_position"])
+        arr = MarkerArray()
 
-    def take(msg):
+        def marker(i, kind, scale, rgba):
+            mk = Marker()
+            stamp(mk.header.stamp, t)
+            mk.header.frame_id = "world"
+            mk.ns, mk.id, mk.type, mk.action = "uosl", i, kind, Marker.ADD
+            mk.scale.x, mk.scale.y, mk.scale.z = scale
+            mk.color.r, mk.color.g, mk.color.b, mk.color.a = rgba
+            mk.pose.orientation.w = 1.0
+            return mk
+
+        def point(x):
+            return Point(x=float(x[0]), y=float(x[1]), z=float(x[2]))
+
+        body = marker(0, Marker.CUBE, (0.16, 0.16, 0.06), (0.2, 0.4, 0.9, 1.0))
+        body.pose.position = point(p_enu)
+        body.pose.orientation.x, body.pose.orientation.y = float(q[0]), float(q[1])
+        body.pose.orientation.z, body.pose.orientation.w = float(q[2]), float(q[3])
+        rotors = marker(1, Marker.SPHERE_LIST, (0.12, 0.12, 0.02), (0.6, 0.6, 0.6, 0.8))
+        rotors.points = [point(frames.ned_to_enu(s["q"][0:3] + r_true @ rp)) for rp in rotors_frd]
+        cable = marker(2, Marker.LINE_STRIP, (0.01, 0.0, 0.0), (0.9, 0.9, 0.9, 1.0))
+        cable.points = [point(hook_enu), point(load_enu)]
+        load = marker(3, Marker.SPHERE, (0.08, 0.08, 0.08), (0.9, 0.5, 0.1, 1.0))
+        load.pose.position = point(load_enu)
+        arr.markers = [body, rotors, cable, load]
+        pub["markers"].publish(arr)
+
+    def take(msg, period_stamp=None):
         nonlocal held
+        answered = answer_stamp(msg)
+        if period_stamp is not None and answered is not None and answered != period_stamp:
+            return False  # a late answer to an earlier state: stale
         values, why = check_command(a.command, msg.data, max_thrust)
         if why is not None:
             log.warning(f"refused: {why}; the last valid command holds")
@@ -173,16 +267,21 @@ def main(argv=None) -> int:
         return True
 
     def thrusts_now():
+        if a.command == "load_position":
+            # The built-in controller, on the scenario's reference until a position arrives.
+            ref = dict(sim.reference)
+            if held is not None:
+                ref["load_position"] = frames.enu_to_ned(held)
+            return [float(x) for x in builtin(sim.estimate, ref, sim.time)]
         if held is None:
             return None
         if a.command == "rotor_thrusts":
             return [float(x) for x in held]
-        if a.command == "wrench":
-            return ("wrench", float(held[0]), frames.flu_to_frd(held[1:4]))
-        ref = dict(sim.reference)
-        ref["load_position"] = frames.enu_to_ned(held)
-        return [float(x) for x in builtin(sim.estimate, ref, sim.time)]
+        return ("wrench", float(held[0]), frames.flu_to_frd(held[1:4]))
 
+    # Free-running, the state goes out at --publish-hz of sim time (a whole number of control
+    # periods); in lockstep, every control period.
+    publish_every = every * max(1, round(1.0 / (a.publish_hz * every * sc.dt)))
     status = 0
     try:
         if a.lockstep:
@@ -199,19 +298,26 @@ def main(argv=None) -> int:
         for k in range(steps):
             t = k * sc.dt
             if k % every == 0:
-                publish(t)
+                if a.lockstep or k % publish_every == 0:
+                    publish(t)
                 if a.lockstep:
                     deadline = time.monotonic() + a.timeout
+                    again = time.monotonic() + 0.2
+                    wanted = (int(t), int(round((t - int(t)) * 1e9)))
                     while True:
                         while inbox:
-                            if take(inbox.pop(0)):
+                            if take(inbox.pop(0), wanted):
                                 break
                         else:
-                            if time.monotonic() > deadline:
+                            now = time.monotonic()
+                            if now > deadline:
                                 raise TimeoutError(
                                     f"/uosl/vehicle0/cmd: no valid command for t = {t:.4f} s within "
                                     f"{a.timeout} s (--lockstep)"
                                 )
+                            if now > again:
+                                publish(t)
+                                again = now + 0.2
                             rclpy.spin_once(node, timeout_sec=0.01)
                             continue
                         break
@@ -225,8 +331,7 @@ def main(argv=None) -> int:
             cmd = thrusts_now()
             if cmd is None:
                 # Before the first command: the vehicle's weight shared by its rotors.
-                v = sc.vehicle
-                cmd = [(v["uav_mass"] + v["load_mass"]) * v["gravity"] / 4.0] * 4
+                cmd = [(veh["uav_mass"] + veh["load_mass"]) * veh["gravity"] / 4.0] * 4
             if isinstance(cmd, tuple):
                 _, up, tau = cmd
                 sim.step(collective=up, body_torque=[float(x) for x in tau])
@@ -234,6 +339,11 @@ def main(argv=None) -> int:
                 thrusts = cmd
                 sim.step(rotor_thrusts=cmd)
         publish(steps * sc.dt)
+        wall = time.monotonic() - started
+        log.info(
+            f"ran {steps} steps ({steps // every} control periods) in {wall:.3f} s: "
+            f"{steps * sc.dt / wall:.2f}x real time, {wall / max(1, steps // every) * 1e6:.1f} us a period"
+        )
     except TimeoutError as e:
         log.error(str(e))
         status = 3
