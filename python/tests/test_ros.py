@@ -3,10 +3,12 @@ rclpy is installed, the node and the example controller in two processes over DD
 the machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, a domain id of this process's own)."""
 
 import csv
+import json
 import os
 import pathlib
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -36,6 +38,28 @@ def test_a_bad_command_is_refused_naming_its_field():
     )
 
 
+LISTENER = """
+import json, sys, time
+import rclpy
+from nav_msgs.msg import Odometry
+rclpy.init()
+node = rclpy.create_node("uosl_test_listener")
+heard = []
+def on_odom(m):
+    p, q = m.pose.pose.position, m.pose.pose.orientation
+    heard.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
+                  [p.x, p.y, p.z], [q.x, q.y, q.z, q.w]))
+node.create_subscription(Odometry, "/uosl/vehicle0/odom", on_odom, 1000)
+start, last, count = time.monotonic(), time.monotonic(), 0
+while time.monotonic() - last < 2.0 and time.monotonic() - start < 60.0:
+    rclpy.spin_once(node, timeout_sec=0.05)
+    if len(heard) != count or count == 0 and time.monotonic() - start < 10.0:
+        count, last = len(heard), time.monotonic()
+json.dump(heard, open(sys.argv[1], "w"))
+print("heard", len(heard))
+"""
+
+
 def _env(domain: int) -> dict:
     env = dict(os.environ)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -55,34 +79,17 @@ def test_an_external_controller_flies_the_node_in_lockstep(tmp_path):
     its trajectory is the in-process one's within 1e-12 (the frame conversions and the
     quaternion round trip cost round-off only: measured 1e-16), and the node writes the CLI's
     directory."""
-    domain = 100 + os.getpid() % 100
-    env = _env(domain)
-    # An independent subscriber (this process): every odometry the node publishes, by stamp.
-    os.environ.update(
-        {k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID", "RMW_IMPLEMENTATION")}
+    pytest.importorskip("rclpy")
+    env = _env(100 + os.getpid() % 100)
+    # An independent subscriber, a process of its own: every odometry the node publishes, by
+    # stamp, into a JSON file once the node has been quiet for 2 s.
+    listener_script = tmp_path / "listener.py"
+    listener_script.write_text(LISTENER)
+    heard_file = tmp_path / "heard.json"
+    listener = subprocess.Popen(
+        [sys.executable, str(listener_script), str(heard_file)],
+        env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )
-    rclpy = pytest.importorskip("rclpy")
-    from nav_msgs.msg import Odometry
-    import threading
-    import time
-
-    rclpy.init()
-    listener = rclpy.create_node("uosl_test_listener")
-    heard = {}
-
-    def on_odom(m):
-        t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
-        p, q = m.pose.pose.position, m.pose.pose.orientation
-        heard[round(t, 9)] = (np.array([p.x, p.y, p.z]), np.array([q.x, q.y, q.z, q.w]))
-
-    listener.create_subscription(Odometry, "/uosl/vehicle0/odom", on_odom, 100)
-    stop = threading.Event()
-    def spin():
-        while not stop.is_set():
-            rclpy.spin_once(listener, timeout_sec=0.01)
-
-    spinner = threading.Thread(target=spin)
-    spinner.start()
     time.sleep(1.0)
     node = subprocess.Popen(
         [sys.executable, "-m", "uosl.ros", str(SCENARIO), "--plant", "analytic", "--lockstep",
@@ -95,12 +102,12 @@ def test_an_external_controller_flies_the_node_in_lockstep(tmp_path):
         env=env, cwd=ROOT, capture_output=True, text=True, timeout=120,
     )
     out, _ = node.communicate(timeout=120)
-    time.sleep(0.5)
-    stop.set()
-    spinner.join()
-    listener.destroy_node()
-    rclpy.shutdown()
+    listened, _ = listener.communicate(timeout=60)
     assert node.returncode == 0, out
+    heard = {
+        round(t, 9): (np.array(p), np.array(q))
+        for t, p, q in json.loads(heard_file.read_text())
+    }
     assert "flew 1001 control periods" in ctrl.stdout, ctrl.stdout + ctrl.stderr
     # The published odometry is the CSV's state at its stamps, after the frame conversion.
     h, rows = _read(tmp_path / "ros")
@@ -118,7 +125,7 @@ def test_an_external_controller_flies_the_node_in_lockstep(tmp_path):
         assert np.max(np.abs(position - want["position"])) <= 1e-12, t
         assert np.max(np.abs(orientation - want["orientation"])) <= 1e-12, t
         matched += 1
-    assert matched >= 95, f"{matched} of {len(rows)} samples heard ({len(heard)} messages, e.g. {list(heard)[:3]})"
+    assert matched >= 95, f"{matched} of {len(rows)} samples heard: {listened}"
 
     sys.path.insert(0, str(ROOT / "python" / "examples"))
     from pd_controller import make_pd_controller

@@ -328,10 +328,11 @@ def main(argv=None) -> int:
                     behind = started + t / a.rate - time.monotonic()
                     if behind > 0:
                         time.sleep(behind)
-            cmd = thrusts_now()
-            if cmd is None:
-                # Before the first command: the vehicle's weight shared by its rotors.
-                cmd = [(veh["uav_mass"] + veh["load_mass"]) * veh["gravity"] / 4.0] * 4
+                # The command of this control period, held until the next.
+                cmd = thrusts_now()
+                if cmd is None:
+                    # Before the first command: the vehicle's weight shared by its rotors.
+                    cmd = [(veh["uav_mass"] + veh["load_mass"]) * veh["gravity"] / 4.0] * 4
             if isinstance(cmd, tuple):
                 _, up, tau = cmd
                 sim.step(collective=up, body_torque=[float(x) for x in tau])
