@@ -57,7 +57,8 @@ def estimate_of(odom) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("scenario")
-    ap.add_argument("--timeout", type=float, default=10.0, help="seconds without odometry to stop")
+    ap.add_argument("--timeout", type=float, default=10.0,
+                    help="seconds without odometry to stop, once it has come (the first may take a minute)")
     a = ap.parse_args(argv)
     import rclpy
     from nav_msgs.msg import Odometry
@@ -87,9 +88,9 @@ def main(argv=None) -> int:
     seen: list = []
     node.create_subscription(Odometry, "/uosl/vehicle0/odom", on_odom, 10)
 
-    last = time.monotonic()
+    start = last = time.monotonic()
     count = 0
-    while time.monotonic() - last < a.timeout:
+    while (count == 0 and time.monotonic() - start < 60.0) or time.monotonic() - last < a.timeout:
         rclpy.spin_once(node, timeout_sec=0.05)
         if len(seen) != count:
             count, last = len(seen), time.monotonic()

@@ -53,7 +53,7 @@ node.create_subscription(Odometry, "/uosl/vehicle0/odom", on_odom, 1000)
 start, last, count = time.monotonic(), time.monotonic(), 0
 while time.monotonic() - last < 2.0 and time.monotonic() - start < 60.0:
     rclpy.spin_once(node, timeout_sec=0.05)
-    if len(heard) != count or count == 0 and time.monotonic() - start < 10.0:
+    if len(heard) != count or count == 0 and time.monotonic() - start < 40.0:
         count, last = len(heard), time.monotonic()
 json.dump(heard, open(sys.argv[1], "w"))
 print("heard", len(heard))
@@ -93,7 +93,8 @@ def test_an_external_controller_flies_the_node_in_lockstep(tmp_path):
     time.sleep(1.0)
     node = subprocess.Popen(
         [sys.executable, "-m", "uosl.ros", str(SCENARIO), "--plant", "analytic", "--lockstep",
-         "--set", "duration=1.0", "--out", str(tmp_path / "ros")],
+         "--subscribers", "2", "--timeout", "30", "--set", "duration=1.0",
+         "--out", str(tmp_path / "ros")],
         env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )
     ctrl = subprocess.run(

@@ -102,6 +102,8 @@ def _parse(argv):
     p.add_argument("--rate", type=float, default=1.0)
     p.add_argument("--command", choices=COMMANDS, default="rotor_thrusts")
     p.add_argument("--timeout", type=float, default=10.0)
+    p.add_argument("--subscribers", type=int, default=1,
+                   help="lockstep: start once this many nodes listen to the odometry")
     p.add_argument("--publish-hz", type=float, default=100.0,
                    help="free-running: how often the state is published [Hz of sim time]")
     a = p.parse_args(argv)
@@ -115,6 +117,8 @@ def _parse(argv):
         p.error(f"--rate {a.rate}: a positive factor of real time")
     if not (a.timeout > 0.0 and math.isfinite(a.timeout)):
         p.error(f"--timeout {a.timeout}: a positive number of seconds")
+    if a.subscribers < 1:
+        p.error(f"--subscribers {a.subscribers}: at least 1")
     if not (a.publish_hz > 0.0 and math.isfinite(a.publish_hz)):
         p.error(f"--publish-hz {a.publish_hz}: a positive rate")
     return a, sets
@@ -286,12 +290,17 @@ def main(argv=None) -> int:
     try:
         if a.lockstep:
             # A state published before its controller listens is lost (volatile QoS): wait for
-            # a subscriber of the odometry first.
+            # the odometry's subscribers first (the controller, and any recorder that must hear
+            # every state: --subscribers).
             deadline = time.monotonic() + a.timeout
-            while pub["odom"].get_subscription_count() == 0:
+            while pub["odom"].get_subscription_count() < a.subscribers:
                 if time.monotonic() > deadline:
+                    found = pub["odom"].get_subscription_count()
                     raise TimeoutError(
-                        f"/uosl/vehicle0/odom: no subscriber within {a.timeout} s (--lockstep)"
+                        f"/uosl/vehicle0/odom: {found} of {a.subscribers} subscribers within "
+                        f"{a.timeout} s (--lockstep)"
+                        if found
+                        else f"/uosl/vehicle0/odom: no subscriber within {a.timeout} s (--lockstep)"
                     )
                 rclpy.spin_once(node, timeout_sec=0.01)
         started = time.monotonic()
