@@ -2,7 +2,7 @@
 
     python -m uosl.ros SCENARIO [--plant P] [--set K=V ...] [--out DIR] [--lockstep]
                                 [--rate R] [--command rotor_thrusts|wrench|load_position]
-                                [--timeout S]
+                                [--timeout S] [--subscribers N] [--publish-hz HZ]
 
 It steps the scenario's plant in simulated time (``uosl.Simulator``) and publishes, stamped with
 sim time, in ROS's frames (REP 103/105: ENU world ``world``, FLU body; ``uosl.frames``):
