@@ -73,6 +73,11 @@ impl BenchRow {
                 }
             }
         }
+        self.with_median(times, dt)
+    }
+
+    /// The row's figures from the median of `times` (each a pass of `steps` steps of `dt` [s]).
+    fn with_median(mut self, mut times: Vec<f64>, dt: f64) -> Self {
         times.sort_by(f64::total_cmp);
         let wall = times[times.len() / 2];
         self.passes = times.len();
@@ -313,20 +318,14 @@ fn interleaved(variants: &[(String, Scenario)], rounds: usize) -> Vec<BenchRow> 
     variants
         .iter()
         .zip(times)
-        .map(|((name, s), mut t)| {
+        .map(|((name, s), t)| {
             let steps = (s.duration / s.dt()).round() as u64;
             let mut row = BenchRow::new(name, "rapier", steps);
             if let Some(why) = &skipped {
                 row.skipped = Some(why.clone());
                 return row;
             }
-            t.sort_by(f64::total_cmp);
-            let wall = t[t.len() / 2];
-            row.passes = t.len();
-            row.steps_per_s = steps as f64 / wall;
-            row.us_per_step = wall * 1e6 / steps as f64;
-            row.real_time_factor = steps as f64 * s.dt() / wall;
-            row
+            row.with_median(t, s.dt())
         })
         .collect()
 }
@@ -548,19 +547,13 @@ pub fn team_cost(sc: &Scenario) -> Vec<BenchRow> {
     let mut rows: Vec<BenchRow> = variants
         .iter()
         .zip(times)
-        .map(|((name, plant, _), mut t)| {
+        .map(|((name, plant, _), t)| {
             let mut row = BenchRow::new(name, plant, steps);
             if let Some(why) = &skipped {
                 row.skipped = Some(why.clone());
                 return row;
             }
-            t.sort_by(f64::total_cmp);
-            let wall = t[t.len() / 2];
-            row.passes = t.len();
-            row.steps_per_s = steps as f64 / wall;
-            row.us_per_step = wall * 1e6 / steps as f64;
-            row.real_time_factor = steps as f64 * dt / wall;
-            row
+            row.with_median(t, dt)
         })
         .collect();
     // Each plant row over today's plant on the same plant.

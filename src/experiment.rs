@@ -338,18 +338,7 @@ pub fn run_team_to_dir(
     }
     ensure_dir(dir)?;
     crate::record::write_team_csv(&dir.join("trajectory.csv"), &samples)?;
-    let limits: Vec<f64> = sc
-        .team
-        .as_ref()
-        .map(|t| {
-            t.params
-                .vehicles
-                .iter()
-                .map(|v| v.max_rotor_thrust)
-                .collect()
-        })
-        .unwrap_or_default();
-    let metrics = crate::metrics::team::team_metrics(&samples, &label, o.plant.name(), &limits);
+    let metrics = team_metrics_of(sc, o.plant, &label, &samples);
     write_atomic(
         &dir.join("metrics.json"),
         serde_json::to_string_pretty(&metrics)?.as_bytes(),
@@ -409,4 +398,20 @@ fn write_metrics(
         serde_json::to_string_pretty(&metrics)?.as_bytes(),
     )?;
     Ok(metrics)
+}
+
+/// The team metrics of `samples` of `sc` on `plant`, driven by `label`, each vehicle's rotors
+/// against its own limit.
+pub fn team_metrics_of(
+    sc: &Scenario,
+    plant: PlantKind,
+    label: &str,
+    samples: &[crate::record::TeamSample],
+) -> crate::metrics::team::TeamMetrics {
+    let limits: Vec<f64> = sc
+        .team
+        .iter()
+        .flat_map(|t| t.params.vehicles.iter().map(|v| v.max_rotor_thrust))
+        .collect();
+    crate::metrics::team::team_metrics(samples, label, plant.name(), &limits)
 }

@@ -838,31 +838,19 @@ fn validate(sc: &Scenario, out: Option<PathBuf>, quiet: bool) -> Result<()> {
     } else {
         ProgressBar::new_spinner()
     };
-    if sc.team.is_some() {
+    // The report as markdown and JSON, whichever kind the scenario has.
+    let (md, json) = if sc.team.is_some() {
         let report = uosl::validate::validate_team(sc, &mut |m| bar.set_message(m.to_string()))
             .with_context(|| format!("validating {}", file.display()))?;
-        bar.finish_and_clear();
-        let md = report.to_markdown();
-        print!("{md}");
-        write_atomic(&dir.join("validation.md"), md.as_bytes())?;
-        let json = serde_json::to_string_pretty(&report)?;
-        write_atomic(&dir.join("validation.json"), json.as_bytes())?;
-        let dest = out.finish("validate", &sc.file)?;
-        if !quiet {
-            println!(
-                "\nwrote {}/validation.md and validation.json",
-                dest.display()
-            );
-        }
-        return Ok(());
-    }
-    let report = uosl::validate::validate(sc, &mut |m| bar.set_message(m.to_string()))
-        .with_context(|| format!("validating {}", file.display()))?;
+        (report.to_markdown(), serde_json::to_string_pretty(&report)?)
+    } else {
+        let report = uosl::validate::validate(sc, &mut |m| bar.set_message(m.to_string()))
+            .with_context(|| format!("validating {}", file.display()))?;
+        (report.to_markdown(), serde_json::to_string_pretty(&report)?)
+    };
     bar.finish_and_clear();
-    let md = report.to_markdown();
     print!("{md}");
     write_atomic(&dir.join("validation.md"), md.as_bytes())?;
-    let json = serde_json::to_string_pretty(&report)?;
     write_atomic(&dir.join("validation.json"), json.as_bytes())?;
     let dest = out.finish("validate", &sc.file)?;
     if !quiet {

@@ -359,18 +359,7 @@ fn simulate_team<'py>(
                 &mut |_, _| {},
             )
             .map_err(|e| SimulationError::new_err(e.to_string()))?;
-            let limits: Vec<f64> = sc
-                .team
-                .as_ref()
-                .map(|t| {
-                    t.params
-                        .vehicles
-                        .iter()
-                        .map(|v| v.max_rotor_thrust)
-                        .collect()
-                })
-                .unwrap_or_default();
-            let m = uosl::metrics::team::team_metrics(&samples, &label, o.plant.name(), &limits);
+            let m = uosl::experiment::team_metrics_of(sc, o.plant, &label, &samples);
             (samples, m)
         }
     };

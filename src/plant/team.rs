@@ -133,6 +133,24 @@ impl TeamAnalyticPlant {
     }
 }
 
+/// The one-vehicle domain check ([`check_domain`]) of every vehicle of a team after a step from
+/// `before` to `now`: the same bounds and singularities, failing the same way.
+#[allow(clippy::too_many_arguments)] // one check, every fact it reads
+pub(crate) fn check_team_domain(
+    plant: &'static str,
+    time: f64,
+    now: &[State],
+    before: &[State],
+    dt: f64,
+    load_velocity: &Vector3<f64>,
+    input_work: f64,
+) -> Result<(), PlantError> {
+    for (s, was) in now.iter().zip(before) {
+        check_domain(plant, time, s, was, dt, load_velocity, input_work, None)?;
+    }
+    Ok(())
+}
+
 /// The model's cable forces on the load at `s` under `input` [N]: what a plant reports before
 /// its first step, when no step exists to measure them by (NaN outside the model's domain).
 pub fn model_tensions(p: &TeamParams, s: &TeamState, input: &TeamInput) -> Vec<Vector3<f64>> {
@@ -257,19 +275,15 @@ impl TeamPlant for TeamAnalyticPlant {
         let m = team::members(p, &self.state);
         self.members = m.iter().map(|k| k.state).collect();
         self.here = Some(m);
-        let load_velocity = self.state.load_velocity();
-        for (now, was) in self.members.iter().zip(&before) {
-            check_domain(
-                "analytic",
-                self.time,
-                now,
-                was,
-                dt,
-                &load_velocity,
-                self.input_work,
-                None,
-            )?;
-        }
+        check_team_domain(
+            "analytic",
+            self.time,
+            &self.members,
+            &before,
+            dt,
+            &self.state.load_velocity(),
+            self.input_work,
+        )?;
         Ok(())
     }
 }

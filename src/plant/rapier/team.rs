@@ -20,8 +20,8 @@ use super::{
 };
 use crate::model::team::{self, TeamParams, TeamState};
 use crate::model::{Energy, ExternalWrench, Kinematics, State};
-use crate::plant::team::{model_tensions, TeamInput, TeamPlant};
-use crate::plant::{check_domain, PlantError};
+use crate::plant::team::{check_team_domain, model_tensions, TeamInput, TeamPlant};
+use crate::plant::PlantError;
 use uosl_controllers::kinematics::wrap_angle;
 
 /// The bodies' raw velocities (rapier's own, half a substep behind): per UAV linear and
@@ -460,25 +460,14 @@ impl TeamPlant for RapierTeamPlant {
         }
         let now = self.read_states();
         let before = std::mem::replace(&mut self.reported, now);
-        let load_velocity = self.load_velocity();
-        for (now, was) in self.reported.iter().zip(&before) {
-            if !now.is_finite() {
-                return Err(PlantError::Diverged {
-                    plant: "rapier",
-                    time: self.time,
-                });
-            }
-            check_domain(
-                "rapier",
-                self.time,
-                now,
-                was,
-                dt,
-                &load_velocity,
-                self.input_work,
-                None,
-            )?;
-        }
-        Ok(())
+        check_team_domain(
+            "rapier",
+            self.time,
+            &self.reported,
+            &before,
+            dt,
+            &self.load_velocity(),
+            self.input_work,
+        )
     }
 }
