@@ -421,11 +421,22 @@ pub fn controller(
     sc: &Scenario,
     kind: ControllerKind,
 ) -> Result<Box<dyn uosl_controllers::Controller>, AssembleError> {
+    controller_with(cl, sc, kind, cl.position_reference())
+}
+
+/// [`controller`], wrapped in the position loop when `position_loop` (which passes a reference
+/// without a position through unchanged, docs/controller.md 9).
+fn controller_with(
+    cl: &crate::config::ClosedLoop,
+    sc: &Scenario,
+    kind: ControllerKind,
+    position_loop: bool,
+) -> Result<Box<dyn uosl_controllers::Controller>, AssembleError> {
     let setup = ControllerSetup {
         model: controller_model(sc),
         options: &cl.options,
         gains: cl.gains_of(kind),
-        position_loop: cl.position_reference(),
+        position_loop,
     };
     let built = kind.build(&setup).map_err(|reason| {
         AssembleError::Config(ConfigError::Invalid {
@@ -456,10 +467,21 @@ pub fn controllers(
     sc: &Scenario,
     kind: Option<ControllerKind>,
 ) -> Result<ControllerSchedule, AssembleError> {
+    controllers_with(cl, sc, kind, cl.position_reference())
+}
+
+/// [`controllers`], each wrapped in the position loop when `position_loop`.
+fn controllers_with(
+    cl: &crate::config::ClosedLoop,
+    sc: &Scenario,
+    kind: Option<ControllerKind>,
+    position_loop: bool,
+) -> Result<ControllerSchedule, AssembleError> {
     let first = kind.unwrap_or(cl.controller);
-    let mut s = ControllerSchedule::single(controller(cl, sc, first)?);
+    let mut s = ControllerSchedule::single(controller_with(cl, sc, first, position_loop)?);
     if let (None, Some(sw)) = (kind, cl.switch) {
-        s.stages.push((sw.at, controller(cl, sc, sw.to)?));
+        s.stages
+            .push((sw.at, controller_with(cl, sc, sw.to, position_loop)?));
     }
     Ok(s)
 }
@@ -584,9 +606,6 @@ fn driver_with(
             })
         }
         Drive::ClosedLoop(cl) => {
-            let every = sample_ratio(1.0 / cl.rate_hz, dt).map_err(|e| {
-                AssembleError::Options(format!("{}: controller period: {e}", sc.file.display()))
-            })?;
             let schedule = match controller {
                 None => controllers(cl, sc, None)?,
                 Some(Chosen::Kind(k)) => controllers(cl, sc, Some(k))?,
@@ -600,11 +619,27 @@ fn driver_with(
                     c
                 }),
             };
-            let mut d = ClosedLoopDriver::new(schedule, reference_profile(cl, sc)?, every, dt);
-            d.sensors = (!sc.sensors.is_perfect()).then(|| Sensors::new(sc.sensors, sc.seed));
-            Box::new(d)
+            Box::new(closed_loop_driver(cl, sc, schedule, dt)?)
         }
     })
+}
+
+/// The closed-loop driver of `sc` flying `schedule` at the scenario's rate behind its sensors
+/// and reference.
+fn closed_loop_driver(
+    cl: &crate::config::ClosedLoop,
+    sc: &Scenario,
+    schedule: ControllerSchedule,
+    dt: f64,
+) -> Result<ClosedLoopDriver, AssembleError> {
+    let every = sample_ratio(1.0 / cl.rate_hz, dt).map_err(|e| {
+        AssembleError::Options(format!("{}: controller period: {e}", sc.file.display()))
+    })?;
+    let mut d = ClosedLoopDriver::new(schedule, reference_profile(cl, sc)?, every, dt);
+    d.sensors = crate::drive::StepSensors::new(
+        (!sc.sensors.is_perfect()).then(|| Sensors::new(sc.sensors, sc.seed)),
+    );
+    Ok(d)
 }
 
 /// The whole run of `sc` with options `o`: plant, driver, environment and timing.
@@ -617,6 +652,34 @@ pub fn run(sc: &Scenario, o: &RunOptions) -> Result<Run, AssembleError> {
     Ok(Run::new(
         plant_with(sc, o.plant, o.plant_use())?,
         driver,
+        environment(sc),
+        timing,
+    ))
+}
+
+/// [`run`] with its driver's type kept, for a load position commanded from outside the scenario
+/// (`ClosedLoopDriver::load_position_hold`, the ROS node's `load_position` command, docs/ros.md
+/// 3): the scenario's own controllers, each wrapped in the position loop even when the
+/// scenario's reference has no position (the loop passes such a reference through unchanged,
+/// so until a position is commanded the run is [`run`]'s bit for bit).
+pub fn commanded_run(
+    sc: &Scenario,
+    o: &RunOptions,
+) -> Result<Run<ClosedLoopDriver>, AssembleError> {
+    let timing = RunTiming::new(sc.duration, o.dt, o.sample)
+        .map_err(|e| AssembleError::Options(format!("sample period: {e}")))?;
+    sc.check_work(o.dt, o.sample)
+        .map_err(|e| AssembleError::Options(format!("{}: {e}", sc.file.display())))?;
+    let Some(cl) = sc.closed_loop() else {
+        return Err(AssembleError::Options(format!(
+            "{}: an open-loop scenario has no controller to command",
+            sc.file.display()
+        )));
+    };
+    let driver = closed_loop_driver(cl, sc, controllers_with(cl, sc, None, true)?, o.dt)?;
+    Ok(Run::new(
+        plant_with(sc, o.plant, o.plant_use())?,
+        Box::new(driver),
         environment(sc),
         timing,
     ))

@@ -82,11 +82,7 @@ pub fn run_recorded(
     let columns_written = columns.clone();
     let mut csv = CsvRecorder::create_with(&dir.join("trajectory.csv"), columns.clone())?;
     let mut traj = Trajectory::default();
-    let mut rrd_rec = rrd.map(|r| {
-        RrdRecorder::with_columns(r.file, &r.root, &sc.params, r.settings, columns)
-            .with_wake(assemble::downwash(sc), &sc.params)
-            .with_contact(assemble::has_contact(sc, o.plant).then(|| sc.terrain.clone()))
-    });
+    let mut rrd_rec = rrd.map(|r| rrd_recorder(sc, o.plant, &r));
     let mut contact_log = assemble::has_contact(sc, o.plant).then(ContactLog::default);
     let mut recorders: Vec<&mut dyn Recorder> = vec![&mut csv, &mut traj];
     if let Some(r) = rrd_rec.as_mut() {
@@ -355,24 +351,140 @@ pub fn team_roots(n: usize) -> Vec<String> {
     (0..n).map(|i| format!("vehicle{i}")).collect()
 }
 
-/// Writes a run's `samples` (of `sc` on `plant`, driven by `label`) into `dir` as
-/// [`run_recorded`] writes them as it runs: `trajectory.csv` (the grid's samples) and
-/// `metrics.json`. For a run stepped from outside (`uosl.Simulator` with `record=True`).
-pub fn write_run(
-    sc: &Scenario,
-    plant: PlantKind,
-    label: &str,
-    samples: &[crate::record::Sample],
-    dir: &Path,
-) -> Result<RunMetrics> {
-    ensure_dir(dir)?;
-    let columns = crate::record::columns::for_run(assemble::run_kind(sc, plant));
-    let mut csv = CsvRecorder::create_with(&dir.join("trajectory.csv"), columns.clone())?;
-    for s in samples {
-        csv.record(s)?;
+/// What `uosl simulate` records of a run, for a run stepped from outside (`uosl.Simulator`
+/// with `record=True`, the ROS node's `--out`): its samples, its contact log where it has
+/// contact, and its `.rrd` where the scenario asks for one (`[record] rrd`), written into a
+/// private scratch directory until [`SteppedRecording::write`] places it. Hand it every step
+/// ([`crate::sim::Run::step_recorded`]); it wants what the CLI's recorders want.
+pub struct SteppedRecording {
+    trajectory: Trajectory,
+    contact: Option<ContactLog>,
+    /// The recorder before its file: the recorder's worker sends into the file's stream.
+    rrd: Option<(RrdRecorder, RrdFile)>,
+    scratch: Option<PathBuf>,
+}
+
+impl SteppedRecording {
+    /// The recorders of `sc` on `plant` as `uosl simulate` has them (its `.rrd` under the root
+    /// `root`, the CLI's run label).
+    pub fn new(sc: &Scenario, plant: PlantKind, root: &str) -> Result<Self> {
+        let mut out = Self {
+            trajectory: Trajectory::default(),
+            contact: assemble::has_contact(sc, plant).then(ContactLog::default),
+            rrd: None,
+            scratch: None,
+        };
+        if sc.record.rrd {
+            use std::sync::atomic::{AtomicU64, Ordering};
+            static NEXT: AtomicU64 = AtomicU64::new(0);
+            let scratch = std::env::temp_dir().join(format!(
+                "uosl-recording-{}-{}",
+                std::process::id(),
+                NEXT.fetch_add(1, Ordering::Relaxed)
+            ));
+            std::fs::create_dir_all(&scratch)
+                .with_context(|| format!("cannot create {}", scratch.display()))?;
+            out.scratch = Some(scratch.clone());
+            let file = RrdFile::create_at(
+                &scratch.join("run.rrd"),
+                &format!("uosl-{}", sc.name),
+                &[root.to_string()],
+                sc.record.open_at_end,
+            )?;
+            let target = RrdTarget {
+                file: &file,
+                root: root.to_string(),
+                settings: assemble::rrd_settings(sc),
+            };
+            let recorder = rrd_recorder(sc, plant, &target);
+            out.rrd = Some((recorder, file));
+        }
+        Ok(out)
     }
-    csv.finish()?;
-    write_metrics(sc, plant, label, samples, &columns, None, dir)
+
+    /// The samples on the grid so far.
+    pub fn samples(&self) -> &[crate::record::Sample] {
+        &self.trajectory.samples
+    }
+
+    /// Writes the run into `dir` as [`run_recorded`] does: `trajectory.csv`, `metrics.json`
+    /// (labelled `label`), `run.rrd` where asked and `plots/` where asked. Once: the `.rrd` is
+    /// moved, not copied, and a second call writes none.
+    pub fn write(
+        &mut self,
+        sc: &Scenario,
+        plant: PlantKind,
+        label: &str,
+        dir: &Path,
+    ) -> Result<()> {
+        ensure_dir(dir)?;
+        let columns = crate::record::columns::for_run(assemble::run_kind(sc, plant));
+        let mut csv = CsvRecorder::create_with(&dir.join("trajectory.csv"), columns.clone())?;
+        for s in &self.trajectory.samples {
+            csv.record(s)?;
+        }
+        csv.finish()?;
+        let samples = &self.trajectory.samples;
+        let contact = self.contact.as_ref().map(ContactLog::metrics);
+        write_metrics(sc, plant, label, samples, &columns, contact, dir)?;
+        if let Some((recorder, file)) = self.rrd.take() {
+            recorder.finish().context("recording the .rrd")?;
+            let done = file.finish()?;
+            std::fs::copy(&done, dir.join("run.rrd"))
+                .with_context(|| format!("cannot write {}", dir.join("run.rrd").display()))?;
+        }
+        if sc.record.plots {
+            crate::record::plots::write_run_plots(
+                &dir.join("plots"),
+                &[PlotRun { label, samples }],
+                &plot_windows(sc),
+                paper_layout(sc),
+            )?;
+        }
+        Ok(())
+    }
+}
+
+impl Recorder for SteppedRecording {
+    fn record(&mut self, sample: &crate::record::Sample) -> Result<()> {
+        self.trajectory.record(sample)?;
+        if let Some(c) = self.contact.as_mut() {
+            c.record(sample)?;
+        }
+        if let Some((r, _)) = self.rrd.as_mut() {
+            r.record(sample)?;
+        }
+        Ok(())
+    }
+
+    fn wants(&self, step: u64, time: f64) -> bool {
+        self.contact.as_ref().is_some_and(|c| c.wants(step, time))
+            || self.rrd.as_ref().is_some_and(|(r, _)| r.wants(step, time))
+    }
+}
+
+impl Drop for SteppedRecording {
+    fn drop(&mut self) {
+        // The recorder and its file go first (an unfinished file removes itself).
+        drop(self.rrd.take());
+        if let Some(dir) = self.scratch.take() {
+            let _ = std::fs::remove_dir_all(dir);
+        }
+    }
+}
+
+/// The `.rrd` recorder of a run of `sc` on `plant` into `target`.
+fn rrd_recorder(sc: &Scenario, plant: PlantKind, target: &RrdTarget<'_>) -> RrdRecorder {
+    let columns = crate::record::columns::for_run(assemble::run_kind(sc, plant));
+    RrdRecorder::with_columns(
+        target.file,
+        &target.root,
+        &sc.params,
+        target.settings,
+        columns,
+    )
+    .with_wake(assemble::downwash(sc), &sc.params)
+    .with_contact(assemble::has_contact(sc, plant).then(|| sc.terrain.clone()))
 }
 
 /// A run's metrics (with its controller model, its contact metrics if it has contact, and the

@@ -12,7 +12,7 @@ use numpy::{
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList};
 
 use uosl::assemble::EpisodeOptions;
 use uosl::assemble::{self, AssembleError, PlantUse, RunOptions};
@@ -129,23 +129,47 @@ impl PyScenario {
     /// The vehicle it flies (after `[vehicle_overrides]`), SI units: `gravity`, `uav_mass`,
     /// `uav_inertia`, `arm_length`, `torque_ratio`, `max_rotor_thrust`, `load_mass`,
     /// `cable_length`, `suspension_point`, and `hover_rotor_thrust` = (m_q + m_p) g / 4.
+    /// A team's: its first vehicle's (`vehicles` has them all).
     #[getter]
     fn vehicle<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let p = &self.inner.params;
+        vehicle_dict(py, &self.inner.params)
+    }
+
+    /// Every vehicle it flies, as `vehicle` gives one: one for a one-vehicle scenario, a
+    /// team's in `[[vehicles]]` order (each `load_mass` its share at the hover).
+    #[getter]
+    fn vehicles<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        match &self.inner.team {
+            Some(team) => team
+                .params
+                .vehicles
+                .iter()
+                .map(|p| vehicle_dict(py, p))
+                .collect(),
+            None => Ok(vec![vehicle_dict(py, &self.inner.params)?]),
+        }
+    }
+
+    /// The surfaces, NED [m]: `ground`, the height (z) of the `[ground]` a body can touch, or of
+    /// the ground under the rotors' ground effect, or `None`; `obstacles`, each box's `center`
+    /// and edge lengths `size`.
+    #[getter]
+    fn terrain<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let t = &self.inner.terrain;
         let d = PyDict::new(py);
-        d.set_item("gravity", p.gravity)?;
-        d.set_item("uav_mass", p.uav_mass)?;
-        d.set_item("uav_inertia", p.uav_inertia.as_slice().to_vec())?;
-        d.set_item("arm_length", p.arm_length)?;
-        d.set_item("torque_ratio", p.torque_ratio)?;
-        d.set_item("max_rotor_thrust", p.max_rotor_thrust)?;
-        d.set_item("load_mass", p.load_mass)?;
-        d.set_item("cable_length", p.cable_length)?;
-        d.set_item("suspension_point", p.suspension_point.as_slice().to_vec())?;
-        d.set_item(
-            "hover_rotor_thrust",
-            (p.uav_mass + p.load_mass) * p.gravity / 4.0,
-        )?;
+        let ground = t
+            .ground
+            .map(|(h, _)| h)
+            .or(self.inner.disturbances.ground.map(|g| g.height));
+        d.set_item("ground", ground)?;
+        let obstacles = PyList::empty(py);
+        for o in &t.obstacles {
+            let b = PyDict::new(py);
+            b.set_item("center", o.center.to_vec())?;
+            b.set_item("size", o.size.to_vec())?;
+            obstacles.append(b)?;
+        }
+        d.set_item("obstacles", obstacles)?;
         Ok(d)
     }
 
@@ -158,6 +182,25 @@ impl PyScenario {
             self.inner.dt()
         )
     }
+}
+
+/// A vehicle's parameters as a dict (SI units; see `Scenario.vehicle`).
+fn vehicle_dict<'py>(py: Python<'py>, p: &uosl::model::Params) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("gravity", p.gravity)?;
+    d.set_item("uav_mass", p.uav_mass)?;
+    d.set_item("uav_inertia", p.uav_inertia.as_slice().to_vec())?;
+    d.set_item("arm_length", p.arm_length)?;
+    d.set_item("torque_ratio", p.torque_ratio)?;
+    d.set_item("max_rotor_thrust", p.max_rotor_thrust)?;
+    d.set_item("load_mass", p.load_mass)?;
+    d.set_item("cable_length", p.cable_length)?;
+    d.set_item("suspension_point", p.suspension_point.as_slice().to_vec())?;
+    d.set_item(
+        "hover_rotor_thrust",
+        (p.uav_mass + p.load_mass) * p.gravity / 4.0,
+    )?;
+    Ok(d)
 }
 
 /// Loads and validates a scenario file, with `--set`-style edits `(key, toml_text)` applied
@@ -532,6 +575,12 @@ fn team_state_dict<'py>(
         .map(|f| f.as_slice().to_vec())
         .collect();
     d.set_item("cable_force", PyArray2::from_vec2(py, &forces)?)?;
+    let ends: Vec<Vec<f64>> = p
+        .cable_ends()
+        .iter()
+        .map(|e| e.as_slice().to_vec())
+        .collect();
+    d.set_item("cable_ends", PyArray2::from_vec2(py, &ends)?)?;
     Ok(d)
 }
 
@@ -542,90 +591,153 @@ struct PySimulator {
     scenario: Scenario,
     plant: PlantKind,
     run: SimRun,
-    /// The samples of a one-vehicle run recorded as it steps (`record=True`), for `write`.
-    recording: Option<uosl::record::Trajectory>,
+    /// What a one-vehicle run records as it steps (`record=True`), for `write`.
+    recording: Option<uosl::experiment::SteppedRecording>,
     /// Whether `write` took the run's last sample (it may step no more).
     ended: bool,
 }
 
-/// What a [`PySimulator`] steps: one vehicle, or a team whose actions it sets.
+/// What a [`PySimulator`] steps: one vehicle whose actions it sets, one vehicle flown by the
+/// scenario's own controllers (`builtin=True`), or a team whose actions it sets.
 enum SimRun {
     One(Box<Run<AgentDriver>>),
+    Builtin(Box<Run<uosl::drive::ClosedLoopDriver>>),
     Team(Box<uosl::sim::TeamRun>, Arc<Mutex<Vec<[f64; 4]>>>),
 }
 
 impl PySimulator {
-    fn build(sc: &Scenario, plant: PlantKind) -> PyResult<SimRun> {
+    fn build(sc: &Scenario, plant: PlantKind, builtin: bool) -> PyResult<SimRun> {
         if sc.team.is_some() {
+            if builtin {
+                return Err(PyValueError::new_err(
+                    "builtin: a team's controllers are flown by uosl.simulate (a stepped team takes rotor thrusts)",
+                ));
+            }
             let (run, actions) = assemble::team_agent_run(sc, plant).map_err(assemble_error)?;
             return Ok(SimRun::Team(Box::new(run), actions));
+        }
+        if builtin {
+            let o = RunOptions {
+                plant,
+                ..RunOptions::of(sc)
+            };
+            return assemble::commanded_run(sc, &o)
+                .map(|r| SimRun::Builtin(Box::new(r)))
+                .map_err(assemble_error);
         }
         assemble::agent_run(sc, plant, ActionKind::RotorThrusts, 1, PlantUse::default())
             .map(|r| SimRun::One(Box::new(r)))
             .map_err(assemble_error)
     }
 
-    /// The one-vehicle run, or a clear error for a team.
-    fn one(&mut self, what: &str) -> PyResult<&mut Run<AgentDriver>> {
-        match &mut self.run {
-            SimRun::One(r) => Ok(r),
-            SimRun::Team(..) => Err(PyValueError::new_err(format!(
-                "{what}: a team's vehicles have perfect state feedback here: read `state`"
-            ))),
+    /// What labels the run in its metrics: the scenario's controllers' name when they fly it.
+    fn label(&self) -> String {
+        match self.run {
+            SimRun::Builtin(_) => assemble::label(&self.scenario, None),
+            _ => "python".into(),
         }
     }
+
+    fn recording(
+        sc: &Scenario,
+        plant: PlantKind,
+        label: &str,
+    ) -> PyResult<uosl::experiment::SteppedRecording> {
+        uosl::experiment::SteppedRecording::new(sc, plant, label)
+            .map_err(|e| ConfigError::new_err(format!("record: {e:#}")))
+    }
+
+    /// Refuses a step of a run that was written.
+    fn check_not_ended(&self, what: &str) -> PyResult<()> {
+        if self.ended {
+            return Err(PyValueError::new_err(format!(
+                "{what}: the run was written and has ended (reset() starts it again)"
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// The rotor thrusts of a collective thrust `up` [N, positive up] and a body torque [N·m, FRD]
+/// by `params`' exact allocation.
+fn mixed(params: &uosl::model::Params, up: f64, body_torque: [f64; 3]) -> [f64; 4] {
+    params.mixer().thrusts(&uosl_controllers::Wrench {
+        collective: -up,
+        torque: nalgebra::Vector3::from(body_torque),
+    })
+}
+
+/// One step of `run`, handed to `recording` when there is one.
+fn step_one<D: uosl::drive::Driver + ?Sized>(
+    run: &mut Run<D>,
+    recording: Option<&mut uosl::experiment::SteppedRecording>,
+) -> PyResult<()> {
+    match recording {
+        Some(r) => run.step_recorded(r),
+        None => run.step().map_err(Into::into),
+    }
+    .map_err(|e| SimulationError::new_err(e.to_string()))
 }
 
 #[pymethods]
 impl PySimulator {
     #[new]
-    #[pyo3(signature = (scenario, plant=None, record=false))]
-    fn new(scenario: &PyScenario, plant: Option<&str>, record: bool) -> PyResult<Self> {
+    #[pyo3(signature = (scenario, plant=None, record=false, builtin=false))]
+    fn new(
+        scenario: &PyScenario,
+        plant: Option<&str>,
+        record: bool,
+        builtin: bool,
+    ) -> PyResult<Self> {
         let sc = scenario.inner.clone();
         let plant = plant_kind(plant, &sc)?;
-        let run = Self::build(&sc, plant)?;
+        let run = Self::build(&sc, plant, builtin)?;
         if record && sc.team.is_some() {
             return Err(PyValueError::new_err(
                 "record: a team's run is recorded by uosl.simulate (a stepped team is not recorded yet)",
             ));
         }
-        Ok(Self {
+        let mut out = Self {
             scenario: sc,
             plant,
             run,
-            recording: record.then(uosl::record::Trajectory::default),
+            recording: None,
             ended: false,
-        })
+        };
+        if record {
+            out.recording = Some(Self::recording(&out.scenario, plant, &out.label())?);
+        }
+        Ok(out)
     }
 
     /// Writes the run so far into the directory `out` as `uosl simulate` writes one:
     /// `trajectory.csv` (the scenario's sample grid, its last sample the state now),
-    /// `metrics.json` and `manifest.json`, as a whole or not at all (the CLI's rules: a
-    /// directory uosl did not write is refused). Needs `record=True`; the run steps no more.
-    /// The last row's rotor thrusts are the last ones set (the CLI's controller ticks once more
-    /// there).
+    /// `metrics.json`, `manifest.json`, and `run.rrd` and `plots/` where the scenario's
+    /// `[record]` asks for them, as a whole or not at all (the CLI's rules: a directory uosl did
+    /// not write is refused). Needs `record=True`; the run steps no more. Stepped with
+    /// `rotor_thrusts`, the last row's rotor thrusts are the last ones set (the CLI's
+    /// controller ticks once more there); flown by `fly`, the directory is the CLI's.
     fn write(&mut self, out: PathBuf) -> PyResult<()> {
-        let (SimRun::One(run), Some(traj)) = (&mut self.run, self.recording.as_mut()) else {
+        let label = self.label();
+        let Some(rec) = self.recording.as_mut() else {
             return Err(PyValueError::new_err(
                 "write: make the Simulator with record=True",
             ));
         };
         if !self.ended {
-            run.record_end(traj)
-                .map_err(|e| SimulationError::new_err(e.to_string()))?;
+            match &mut self.run {
+                SimRun::One(run) => run.record_end(rec),
+                SimRun::Builtin(run) => run.record_end(rec),
+                SimRun::Team(..) => unreachable!("a team is not recorded"),
+            }
+            .map_err(|e| SimulationError::new_err(e.to_string()))?;
             self.ended = true;
         }
         let sim_err = |e: anyhow::Error| SimulationError::new_err(format!("{e:#}"));
         let dir = uosl::record::output::OutputDir::create(&out)
             .map_err(|e| ConfigError::new_err(format!("out: {e:#}")))?;
-        uosl::experiment::write_run(
-            &self.scenario,
-            self.plant,
-            "python",
-            &traj.samples,
-            dir.path(),
-        )
-        .map_err(sim_err)?;
+        rec.write(&self.scenario, self.plant, &label, dir.path())
+            .map_err(sim_err)?;
         dir.finish("simulate", &self.scenario.file)
             .map_err(sim_err)?;
         Ok(())
@@ -638,9 +750,10 @@ impl PySimulator {
         if let Some(s) = seed {
             self.scenario.seed = s;
         }
-        self.run = Self::build(&self.scenario, self.plant)?;
-        if let Some(t) = self.recording.as_mut() {
-            *t = uosl::record::Trajectory::default();
+        let builtin = matches!(self.run, SimRun::Builtin(_));
+        self.run = Self::build(&self.scenario, self.plant, builtin)?;
+        if self.recording.is_some() {
+            self.recording = Some(Self::recording(&self.scenario, self.plant, &self.label())?);
         }
         self.ended = false;
         Ok(())
@@ -658,6 +771,11 @@ impl PySimulator {
         collective: Option<f64>,
         body_torque: Option<[f64; 3]>,
     ) -> PyResult<()> {
+        if let SimRun::Builtin(_) = self.run {
+            return Err(PyValueError::new_err(
+                "step: the scenario's controllers fly a builtin=True Simulator: call fly(steps)",
+            ));
+        }
         if let SimRun::Team(run, actions) = &mut self.run {
             let n = run.plant.vehicles();
             let rows: Vec<[f64; 4]> = match (&rotor_thrusts, collective, body_torque) {
@@ -666,6 +784,11 @@ impl PySimulator {
                         "rotor_thrusts: a team of {n} takes {n} rows of 4 thrusts [N]"
                     ))
                 })?,
+                (None, Some(_), _) => {
+                    return Err(PyValueError::new_err(format!(
+                        "collective: a team of {n} takes rotor_thrusts (mix() turns each vehicle's wrench into its rotors')"
+                    )))
+                }
                 _ => {
                     return Err(PyValueError::new_err(format!(
                         "step: a team of {n} takes rotor_thrusts, {n} rows of 4 [N]"
@@ -699,13 +822,7 @@ impl PySimulator {
         let thrusts = match (rotor_thrusts, collective, body_torque) {
             (Some(f), None, None) => f,
             (None, Some(up), torque) => {
-                self.scenario
-                    .params
-                    .mixer()
-                    .thrusts(&uosl_controllers::Wrench {
-                        collective: -up,
-                        torque: nalgebra::Vector3::from(torque.unwrap_or([0.0; 3])),
-                    })
+                mixed(&self.scenario.params, up, torque.unwrap_or([0.0; 3]))
             }
             _ => {
                 return Err(PyValueError::new_err(
@@ -713,21 +830,61 @@ impl PySimulator {
                 ))
             }
         };
-        if self.ended {
-            return Err(PyValueError::new_err(
-                "step: the run was written and has ended (reset() starts it again)",
-            ));
-        }
-        let recording = self.recording.as_mut();
+        self.check_not_ended("step")?;
         let SimRun::One(run) = &mut self.run else {
-            unreachable!("a team stepped above");
+            unreachable!("a team and a builtin run are stepped above");
         };
         run.driver.set_action(thrusts);
-        match recording {
-            Some(traj) => run.step_recorded(traj),
-            None => run.step().map_err(Into::into),
+        step_one(run, self.recording.as_mut())
+    }
+
+    /// The rotor thrusts [N] (quad-X numbering) of `collective` thrust [N, positive up] and
+    /// `body_torque` [N·m, FRD] by vehicle `vehicle`'s exact allocation, unsaturated: what
+    /// `step(collective=..., body_torque=...)` flies, for a team's vehicles too.
+    #[pyo3(signature = (collective, body_torque, vehicle=0))]
+    fn mix(&self, collective: f64, body_torque: [f64; 3], vehicle: usize) -> PyResult<[f64; 4]> {
+        let params = match &self.scenario.team {
+            Some(team) => team.params.vehicles.get(vehicle).ok_or_else(|| {
+                PyValueError::new_err(format!(
+                    "vehicle: {vehicle} is not one of the team's {}",
+                    team.params.vehicles.len()
+                ))
+            })?,
+            None if vehicle == 0 => &self.scenario.params,
+            None => {
+                return Err(PyValueError::new_err(format!(
+                    "vehicle: {vehicle} in a one-vehicle scenario"
+                )))
+            }
+        };
+        Ok(mixed(params, collective, body_torque))
+    }
+
+    /// `steps` plant steps flown by the scenario's own controllers (a `builtin=True`
+    /// Simulator): `uosl simulate`'s run, bit for bit, until a `load_position` is given. A
+    /// `load_position` [m, NED] then holds from this step on: the controllers fly the load to it
+    /// and keep it there at rest (their position loop, docs/ros.md 3), yaw and the rest still
+    /// the scenario's. Runs in Rust, without the GIL's per-step cost.
+    #[pyo3(signature = (steps, load_position=None))]
+    fn fly(&mut self, steps: u64, load_position: Option<[f64; 3]>) -> PyResult<()> {
+        self.check_not_ended("fly")?;
+        let SimRun::Builtin(run) = &mut self.run else {
+            return Err(PyValueError::new_err(
+                "fly: make the Simulator with builtin=True (this one takes actions: step)",
+            ));
+        };
+        if let Some(p) = load_position {
+            if let Some(i) = p.iter().position(|x| !x.is_finite()) {
+                return Err(PyValueError::new_err(format!(
+                    "load_position[{i}]: not a finite number"
+                )));
+            }
+            run.driver.load_position_hold = Some(nalgebra::Vector3::from(p));
         }
-        .map_err(|e| SimulationError::new_err(e.to_string()))
+        for _ in 0..steps {
+            step_one(run, self.recording.as_mut())?;
+        }
+        Ok(())
     }
 
     /// Simulated time [s].
@@ -735,6 +892,7 @@ impl PySimulator {
     fn time(&self) -> f64 {
         match &self.run {
             SimRun::One(r) => r.time(),
+            SimRun::Builtin(r) => r.time(),
             SimRun::Team(r, _) => r.time(),
         }
     }
@@ -753,18 +911,33 @@ impl PySimulator {
                     .collect();
                 Ok(PyArray2::from_vec2(py, &rows)?)
             }
-            SimRun::One(_) => Err(PyValueError::new_err(
+            _ => Err(PyValueError::new_err(
                 "team_rotor_thrusts: a one-vehicle scenario has no team",
             )),
         }
+    }
+
+    /// The rotor thrusts the plant was last given, after the motors [N] (zeros before the first
+    /// step): 4, or N×4 for a team.
+    #[getter]
+    fn rotor_thrusts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let one = |r: &[f64; 4]| PyArray1::from_slice(py, r).into_any();
+        Ok(match &self.run {
+            SimRun::One(r) => one(&r.last_input().rotor_thrusts),
+            SimRun::Builtin(r) => one(&r.last_input().rotor_thrusts),
+            SimRun::Team(r, _) => {
+                let rows: Vec<Vec<f64>> = r.rotor_thrusts().iter().map(|x| x.to_vec()).collect();
+                PyArray2::from_vec2(py, &rows)?.into_any()
+            }
+        })
     }
 
     /// Number of vehicles (1 for a one-vehicle scenario).
     #[getter]
     fn vehicles(&self) -> usize {
         match &self.run {
-            SimRun::One(_) => 1,
             SimRun::Team(r, _) => r.plant.vehicles(),
+            _ => 1,
         }
     }
 
@@ -774,10 +947,12 @@ impl PySimulator {
     #[getter]
     ///
     /// A team's: `q` and `qdot` are N×8 (each vehicle in the same coordinates),
-    /// `cable_force` N×3 (each cable's force on the shared load).
+    /// `cable_force` N×3 (each cable's force on the shared load), and `cable_ends` N×3 (where
+    /// each cable meets the load, NED [m]: the load's position, or a rigid load's attachment).
     fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         match &self.run {
             SimRun::One(r) => state_dict(py, r.plant.as_ref()),
+            SimRun::Builtin(r) => state_dict(py, r.plant.as_ref()),
             SimRun::Team(r, _) => team_state_dict(py, r.plant.as_ref()),
         }
     }
@@ -786,7 +961,19 @@ impl PySimulator {
     /// rates and delays of `[sensors]`), as a dict of float64 arrays.
     #[getter]
     fn estimate<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        estimate_dict(py, &uosl::episode::estimate_now(self.one("estimate")?))
+        let e =
+            match &mut self.run {
+                SimRun::One(r) => uosl::episode::estimate_now(r),
+                SimRun::Builtin(r) => {
+                    let (k, t) = (r.step_index(), r.time());
+                    let (state, cable) = (r.plant.state(), r.plant.cable());
+                    r.driver.sensors.observe(k, t, &state, cable)
+                }
+                SimRun::Team(..) => return Err(PyValueError::new_err(
+                    "estimate: a team's vehicles have perfect state feedback here: read `state`",
+                )),
+            };
+        estimate_dict(py, &e)
     }
 
     /// The scenario's reference now (a dict, as a Python controller gets it).
@@ -794,6 +981,11 @@ impl PySimulator {
     fn reference<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         match &self.run {
             SimRun::One(r) => reference_dict(py, &r.driver.reference.at(r.time())),
+            SimRun::Builtin(r) => reference_dict(
+                py,
+                &uosl::drive::Driver::reference(r.driver.as_ref(), r.time())
+                    .expect("a closed loop has a reference"),
+            ),
             SimRun::Team(r, _) => reference_dict(py, &r.driver.reference(r.time())),
         }
     }

@@ -1,6 +1,7 @@
-"""The ROS 2 node (python/uosl/ros.py), issue 33 in progress: its command checks (pure), and, where
-rclpy is installed, the node and the example controller in two processes over DDS, confined to
-the machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, a domain id of this process's own)."""
+"""The ROS 2 node (python/uosl/ros.py, docs/ros.md): its checks (pure), the Simulator it flies
+(the scenario's own controllers with a commanded load position), and, where rclpy is installed,
+the node and its controllers in separate processes over DDS, confined to the machine
+(ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, a domain id of each test's own)."""
 
 import csv
 import json
@@ -15,10 +16,11 @@ import pytest
 
 import uosl
 import uosl.frames
-from uosl.ros import check_command
+from uosl.ros import check_command, topics, unknown_remaps
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "assets" / "scenarios" / "hover_swing.toml"
+UOSL_BIN = os.environ.get("UOSL_BIN", str(ROOT / "target" / "release" / "uosl"))
 
 
 def test_a_bad_command_is_refused_naming_its_field():
@@ -160,3 +162,70 @@ def test_no_command_in_lockstep_is_a_clear_error_and_the_output_stays_whole(tmp_
     assert "no subscriber within 1.0 s" in (r.stdout + r.stderr)
     assert (tmp_path / "ros" / "manifest.json").is_file()
     assert (tmp_path / "ros" / "trajectory.csv").is_file()
+
+
+def test_topics_and_remaps_are_checked_by_name():
+    names = topics(2)
+    assert names["cmd1"] == "/uosl/vehicle1/cmd" and names["clock"] == "/clock"
+    assert len(names) == 3 + 2 * 5
+    known = names.values()
+    assert unknown_remaps(["--ros-args", "-r", "/uosl/vehicle0/cmd:=/lab/cmd"], known) == []
+    assert unknown_remaps(["--ros-args", "-r", "__node:=sim", "-r", "__ns:=/a"], known) == []
+    assert unknown_remaps(["--ros-args", "--remap", "uosl:/uosl/load/odom:=/x"], known) == []
+    assert unknown_remaps(["--ros-args", "-r", "other:/not/ours:=/x"], known) == []
+    assert unknown_remaps(["--ros-args", "-r", "/uosl/vehicle2/cmd:=/x"], known) == [
+        "/uosl/vehicle2/cmd:=/x"
+    ]
+    assert unknown_remaps(["--ros-args", "-r", "uosl:/uosl/cmd:=/x"], known) == ["uosl:/uosl/cmd:=/x"]
+    np.testing.assert_array_equal(uosl.frames.ned_to_enu_size([1.0, 2.0, 3.0]), [2.0, 1.0, 3.0])
+
+
+def test_the_scenarios_own_controllers_fly_it_as_the_cli_does(tmp_path):
+    """A builtin Simulator, flown without a commanded position, is `uosl simulate`'s run: the
+    same CSV and metrics, byte for byte (the position loop it carries passes a reference
+    without a position through unchanged), with the .rrd and the figures the scenario asks for."""
+    sets = {"duration": 2.0, "record.rrd": True, "record.plots": True}
+    sc = uosl.load_scenario(SCENARIO, set=sets)
+    sim = uosl.Simulator(sc, plant="analytic", builtin=True, record=True)
+    with pytest.raises(ValueError, match="fly"):
+        sim.step(rotor_thrusts=[1.0] * 4)
+    steps = round(sc.duration / sc.dt)
+    sim.fly(steps // 2)
+    sim.fly(steps - steps // 2)
+    sim.write(tmp_path / "py")
+    cli = subprocess.run(
+        [UOSL_BIN, "simulate", str(SCENARIO), "--plant", "analytic", "--quiet", "--out",
+         str(tmp_path / "cli"), *[f"--set={k}={str(v).lower()}" for k, v in sets.items()]],
+        capture_output=True, text=True,
+    )
+    assert cli.returncode == 0, cli.stderr
+    for f in ["trajectory.csv", "metrics.json"]:
+        assert (tmp_path / "py" / f).read_bytes() == (tmp_path / "cli" / f).read_bytes(), f
+    assert (tmp_path / "py" / "run.rrd").stat().st_size > 100_000
+    assert (tmp_path / "py" / "plots" / "swing.png").is_file()
+    with pytest.raises(ValueError, match="written"):
+        sim.fly(1)
+
+
+def test_a_commanded_load_position_is_flown_to_and_held():
+    """flight_L012 (E3) follows a velocity reference; a commanded load position replaces it and
+    the controllers' position loop brings the load there and holds it at rest. Without a
+    disturbance the P loop over the velocity loop leaves no steady error: the error decays
+    (about e^(-0.33 t) here: 4.3 cm at 8 s, 6 mm at 14 s) to within 1 mm and 1 mm/s at 24 s
+    (measured 0.17 mm, 0.10 mm/s)."""
+    sc = uosl.load_scenario(ROOT / "assets" / "scenarios" / "flight_L012.toml", set={"duration": 24.0})
+    sim = uosl.Simulator(sc, plant="analytic", builtin=True)
+    start = sim.state["load_position"].copy()
+    target = start + np.array([1.0, -0.5, -0.3])
+    with pytest.raises(ValueError, match=r"load_position\[1\]: not a finite"):
+        sim.fly(1, load_position=[0.0, float("nan"), 0.0])
+    sim.fly(2000, load_position=list(target))
+    assert sim.reference["load_position"] == pytest.approx(list(target))
+    assert np.allclose(sim.reference["load_velocity"], 0.0)
+    sim.fly(6000)
+    at_8s = np.linalg.norm(sim.state["load_position"] - target)
+    sim.fly(16000)
+    s = sim.state
+    error = np.linalg.norm(s["load_position"] - target)
+    assert error < 1e-3 and error < at_8s / 20.0, (at_8s, error)
+    assert np.linalg.norm(s["load_velocity"]) < 1e-3

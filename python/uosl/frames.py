@@ -39,6 +39,11 @@ def enu_to_ned(v) -> np.ndarray:
     return WORLD @ np.asarray(v, dtype=float)
 
 
+def ned_to_enu_size(size) -> np.ndarray:
+    """A box's edge lengths along NED's axes, along ENU's (x and y trade places)."""
+    return np.abs(WORLD @ np.asarray(size, dtype=float))
+
+
 def frd_to_flu(v) -> np.ndarray:
     """A body vector (angular rate, specific force, torque) from FRD to FLU."""
     return BODY @ np.asarray(v, dtype=float)

@@ -8,7 +8,7 @@ use std::str::FromStr;
 
 use nalgebra::Vector3;
 
-use super::{measure, Driver, ReferenceProfile};
+use super::{Driver, ReferenceProfile, StepSensors};
 use crate::environment::Sensors;
 use crate::model::State;
 use crate::plant::CableReport;
@@ -88,10 +88,9 @@ pub struct AgentDriver {
     max_rotor_thrust: f64,
     /// The reference (the agent's task).
     pub reference: ReferenceProfile,
-    sensors: Option<Sensors>,
+    sensors: StepSensors,
     control_every: u64,
     dt: f64,
-    measured: Option<(u64, Estimate)>,
     held: Option<Command>,
 }
 
@@ -116,10 +115,9 @@ impl AgentDriver {
             mixer,
             max_rotor_thrust,
             reference,
-            sensors,
+            sensors: StepSensors::new(sensors),
             control_every: control_every.max(1),
             dt,
-            measured: None,
             held: None,
         }
     }
@@ -148,14 +146,7 @@ impl AgentDriver {
         state: &State,
         cable: Option<CableReport>,
     ) -> Estimate {
-        match self.measured {
-            Some((at, e)) if at == k => e,
-            _ => {
-                let e = measure(self.sensors.as_mut(), t, state, cable);
-                self.measured = Some((k, e));
-                e
-            }
-        }
+        self.sensors.observe(k, t, state, cable)
     }
 
     /// The command for the held action at a tick at `t` with estimate `e`.

@@ -23,6 +23,7 @@ pub use trajectory::{LoadPathSettings, LoadTrajectory, PathKind, PathPoint, Path
 use crate::environment::{perfect_estimate, Sensors};
 use crate::model::{Params, State};
 use crate::plant::CableReport;
+use nalgebra::Vector3;
 use uosl_controllers::{Command, Controller, Estimate, Reference};
 
 /// What decides the rotor thrusts: an input schedule or a controller.
@@ -109,8 +110,46 @@ pub fn measure(
     estimate
 }
 
+/// The sensors with a memo of one step's estimate: step `k`'s estimate is measured the first
+/// time anything asks for it (an observer outside the loop, or the driver's tick), and the same
+/// estimate is given again, so looking at the estimate moves the sensors no further than the
+/// run itself does.
+#[derive(Default)]
+pub struct StepSensors {
+    sensors: Option<Sensors>,
+    measured: Option<(u64, Estimate)>,
+}
+
+impl StepSensors {
+    /// These sensors (`None`: perfect state feedback).
+    pub fn new(sensors: Option<Sensors>) -> Self {
+        Self {
+            sensors,
+            measured: None,
+        }
+    }
+
+    /// The estimate at step `k` (time `t`) of `state` ([`measure`]), measured once per step.
+    pub fn observe(
+        &mut self,
+        k: u64,
+        t: f64,
+        state: &State,
+        cable: Option<CableReport>,
+    ) -> Estimate {
+        match self.measured {
+            Some((at, e)) if at == k => e,
+            _ => {
+                let e = measure(self.sensors.as_mut(), t, state, cable);
+                self.measured = Some((k, e));
+                e
+            }
+        }
+    }
+}
+
 /// Closed-loop driver: every `control_every` steps the true state goes through the sensors
-/// (perfect for now) to the active controller, whose rotor thrusts are held until its next tick.
+/// to the active controller, whose rotor thrusts are held until its next tick.
 pub struct ClosedLoopDriver {
     /// The controllers.
     pub controllers: ControllerSchedule,
@@ -120,8 +159,15 @@ pub struct ClosedLoopDriver {
     pub control_every: u64,
     /// Step [s].
     pub dt: f64,
-    /// What the controllers see; `None` is perfect state feedback.
-    pub sensors: Option<Sensors>,
+    /// What the controllers see.
+    pub sensors: StepSensors,
+    /// A load position commanded from outside the scenario (the ROS node's `load_position`
+    /// command, docs/ros.md 3), NED [m]. While it is set the reference holds the load there at
+    /// rest: it replaces the reference's load position, and its velocity and acceleration
+    /// feedforward are zero; yaw and the rest still come from the scenario. Only a run whose
+    /// controllers carry the position loop flies it (`crate::assemble::commanded_run`).
+    /// `None`: the scenario's reference.
+    pub load_position_hold: Option<Vector3<f64>>,
     held: Option<Command>,
 }
 
@@ -138,8 +184,23 @@ impl ClosedLoopDriver {
             reference,
             control_every: control_every.max(1),
             dt,
-            sensors: None,
+            sensors: StepSensors::default(),
+            load_position_hold: None,
             held: None,
+        }
+    }
+
+    /// The reference the controllers follow at `t`: the scenario's, or the commanded hold.
+    fn reference_at(&self, t: f64) -> Reference {
+        let r = self.reference.at(t);
+        match self.load_position_hold {
+            None => r,
+            Some(p) => Reference {
+                load_position: Some(p),
+                load_velocity: Vector3::zeros(),
+                load_acceleration: Vector3::zeros(),
+                ..r
+            },
         }
     }
 }
@@ -153,17 +214,18 @@ impl Driver for ClosedLoopDriver {
         cable: Option<CableReport>,
     ) -> ([f64; 4], Option<Command>) {
         // The sensors run at every step (their own rates and delays), the controller at its tick.
-        let estimate = measure(self.sensors.as_mut(), t, state, cable);
+        let estimate = self.sensors.observe(k, t, state, cable);
         if k.is_multiple_of(self.control_every) || self.held.is_none() {
             let period = self.dt * self.control_every as f64;
+            let r = self.reference_at(t);
             let c = self.controllers.active(t);
-            self.held = Some(c.update(&estimate, &self.reference.at(t), period));
+            self.held = Some(c.update(&estimate, &r, period));
         }
         let cmd = self.held.expect("set above");
         (cmd.rotor_thrusts, Some(cmd))
     }
 
     fn reference(&self, t: f64) -> Option<Reference> {
-        Some(self.reference.at(t))
+        Some(self.reference_at(t))
     }
 }

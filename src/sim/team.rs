@@ -65,6 +65,11 @@ impl TeamRun {
         states
     }
 
+    /// Each vehicle's rotor thrusts the plant was last given, after the motors [N].
+    pub fn rotor_thrusts(&self) -> &[[f64; 4]] {
+        &self.input.rotor_thrusts
+    }
+
     /// Simulated time [s] at the current step.
     pub fn time(&self) -> f64 {
         self.k as f64 * self.timing.dt
