@@ -229,3 +229,165 @@ def test_a_commanded_load_position_is_flown_to_and_held():
     error = np.linalg.norm(s["load_position"] - target)
     assert error < 1e-3 and error < at_8s / 20.0, (at_8s, error)
     assert np.linalg.norm(s["load_velocity"]) < 1e-3
+
+
+COMMANDER = """
+import json, sys, time
+import rclpy
+from nav_msgs.msg import Odometry
+from std_msgs.msg import Float64MultiArray
+from uosl.ros import answer_layout
+out, n, values = sys.argv[1], int(sys.argv[2]), json.loads(sys.argv[3])
+rclpy.init()
+node = rclpy.create_node("uosl_test_commander")
+cmds = [node.create_publisher(Float64MultiArray, f"/uosl/vehicle{i}/cmd", 10) for i in range(n)]
+heard = {i: [] for i in range(n)}
+def on_odom(m, i):
+    t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+    if heard[i] and heard[i][-1][0] == t:
+        return  # the same state again while the node waits: answered already
+    while cmds[i].get_subscription_count() == 0:
+        time.sleep(0.001)
+    c = Float64MultiArray()
+    c.data = [float(x) for x in values[i]]
+    answer_layout(c.layout, m.header.stamp)
+    cmds[i].publish(c)
+    p, q = m.pose.pose.position, m.pose.pose.orientation
+    heard[i].append((t, [p.x, p.y, p.z], [q.x, q.y, q.z, q.w]))
+for i in range(n):
+    node.create_subscription(Odometry, f"/uosl/vehicle{i}/odom", lambda m, i=i: on_odom(m, i), 10)
+start = last = time.monotonic()
+count = 0
+while time.monotonic() - start < 90.0 and (count == 0 and time.monotonic() - start < 60.0
+                                           or time.monotonic() - last < 2.0):
+    rclpy.spin_once(node, timeout_sec=0.05)
+    total = sum(len(h) for h in heard.values())
+    if total != count:
+        count, last = total, time.monotonic()
+json.dump(heard, open(out, "w"))
+"""
+
+
+def _commander(tmp_path, env, n, values):
+    script = tmp_path / "commander.py"
+    script.write_text(COMMANDER)
+    out = tmp_path / "commanded.json"
+    proc = subprocess.Popen(
+        [sys.executable, str(script), str(out), str(n), json.dumps(values)],
+        env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )
+    return proc, out
+
+
+def test_a_load_position_over_ros_is_the_in_process_flight(tmp_path):
+    """A controller process sends a load position (ENU) for every state in lockstep; the node's
+    own controllers fly it, bit for bit as `Simulator(builtin=True).fly` with that position in
+    NED. `ros_echo` (the `ros2 topic echo` of docs/ros.md 6) hears the markers meanwhile."""
+    pytest.importorskip("rclpy")
+    env = _env(100 + (os.getpid() + 11) % 100)
+    sc = uosl.load_scenario(SCENARIO, set={"duration": 1.0})
+    start = uosl.Simulator(sc).state["load_position"]
+    target_ned = start + np.array([0.3, -0.2, -0.1])
+    target_enu = uosl.frames.ned_to_enu(target_ned)
+    echo = subprocess.Popen(
+        [sys.executable, "-m", "uosl.ros_echo", "/uosl/markers", "--count", "2", "--timeout", "60"],
+        env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )
+    commander, _ = _commander(tmp_path, env, 1, [list(target_enu)])
+    node = subprocess.run(
+        [sys.executable, "-m", "uosl.ros", str(SCENARIO), "--plant", "analytic", "--lockstep",
+         "--command", "load_position", "--timeout", "30", "--set", "duration=1.0",
+         "--out", str(tmp_path / "ros")],
+        env=env, cwd=ROOT, capture_output=True, text=True, timeout=120,
+    )
+    assert node.returncode == 0, node.stdout + node.stderr
+    commander.communicate(timeout=120)
+    echoed, _ = echo.communicate(timeout=60)
+    assert echo.returncode == 0, echoed
+    assert "ns: vehicle0" in echoed and "ns: load" in echoed and echoed.count("---") == 2
+    sim = uosl.Simulator(sc, plant="analytic", builtin=True, record=True)
+    sim.fly(round(sc.duration / sc.dt), load_position=list(target_ned))
+    sim.write(tmp_path / "in_process")
+    ros = (tmp_path / "ros" / "trajectory.csv").read_bytes()
+    assert ros == (tmp_path / "in_process" / "trajectory.csv").read_bytes()
+    # And the command was flown: against the scenario's own flight (its swing damped in place),
+    # the load went toward the target.
+    free = uosl.Simulator(sc, plant="analytic", builtin=True)
+    free.fly(round(sc.duration / sc.dt))
+    toward = target_ned - start
+    gained = np.dot(sim.state["load_position"] - free.state["load_position"], toward)
+    assert gained / np.linalg.norm(toward) > 0.02, gained  # measured 4.8 cm in the 1 s
+
+
+def test_a_team_flies_over_ros_with_topics_per_vehicle(tmp_path):
+    """team_line's two vehicles, each commanded on its own /uosl/vehicle<i>/cmd with its hover
+    thrusts by a controller process in lockstep: what each vehicle's odometry says at every
+    stamp is the in-process team stepped with the same thrusts (1e-12: the frame conversion's
+    round-off)."""
+    pytest.importorskip("rclpy")
+    env = _env(100 + (os.getpid() + 53) % 100)
+    team = ROOT / "assets" / "scenarios" / "team_line.toml"
+    sc = uosl.load_scenario(team, set={"duration": 0.5})
+    sim = uosl.Simulator(sc, plant="analytic")
+    hover = sim.team_rotor_thrusts.tolist()
+    commander, heard_file = _commander(tmp_path, env, 2, hover)
+    node = subprocess.run(
+        [sys.executable, "-m", "uosl.ros", str(team), "--plant", "analytic", "--lockstep",
+         "--timeout", "30", "--set", "duration=0.5"],
+        env=env, cwd=ROOT, capture_output=True, text=True, timeout=120,
+    )
+    assert node.returncode == 0, node.stdout + node.stderr
+    commander.communicate(timeout=120)
+    heard = json.loads(heard_file.read_text())
+    rate_hz = sc.rate_hz or 1.0 / sc.dt
+    every = round(1.0 / (rate_hz * sc.dt))
+    periods = round(sc.duration / sc.dt) // every
+    assert [len(heard[str(i)]) for i in range(2)] == [periods + 1] * 2
+    for k in range(periods + 1):
+        s = sim.state
+        for i in range(2):
+            t, p, q = heard[str(i)][k]
+            assert abs(t - sim.time) < 1e-9
+            want = uosl.frames.odometry_enu(s["q"][i], s["qdot"][i])
+            assert np.max(np.abs(np.array(p) - want["position"])) <= 1e-12, (k, i)
+            assert np.max(np.abs(np.array(q) - want["orientation"])) <= 1e-12, (k, i)
+        if k < periods:
+            for _ in range(every):
+                sim.step(rotor_thrusts=hover)
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--ros-args", "-r", "/uosl/vehicle3/cmd:=/x"], "has no topic '/uosl/vehicle3/cmd'"),
+        (["--ros-args", "-p", "command:=thrust"], "parameter command: 'thrust' is not one of"),
+        (["--command", "thrust"], "argument --command: invalid choice: 'thrust'"),
+        (["--set", "duration=-1"], "duration"),
+    ],
+)
+def test_a_bad_start_is_a_named_error(tmp_path, args, words):
+    pytest.importorskip("rclpy")
+    env = _env(100 + (os.getpid() + 71) % 100)
+    r = subprocess.run(
+        [sys.executable, "-m", "uosl.ros", str(SCENARIO), "--plant", "analytic", *args],
+        env=env, cwd=ROOT, capture_output=True, text=True, timeout=60,
+    )
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert words in r.stderr, r.stderr
+
+
+def test_a_team_takes_no_load_position_and_no_unknown_vehicle():
+    pytest.importorskip("rclpy")
+    env = _env(100 + (os.getpid() + 79) % 100)
+    team = ROOT / "assets" / "scenarios" / "team_line.toml"
+    r = subprocess.run(
+        [sys.executable, "-m", "uosl.ros", str(team), "--command", "load_position"],
+        env=env, cwd=ROOT, capture_output=True, text=True, timeout=60,
+    )
+    assert r.returncode == 2 and "a team's controllers" in r.stderr, r.stderr
+    sim = uosl.Simulator(uosl.load_scenario(team))
+    with pytest.raises(ValueError, match="vehicle: 2 is not one of the team's 2"):
+        sim.mix(10.0, [0.0, 0.0, 0.0], 2)
+    one = uosl.Simulator(uosl.load_scenario(SCENARIO))
+    f = one.mix(20.0, [0.01, -0.02, 0.003])
+    assert sum(f) == pytest.approx(20.0)
