@@ -283,34 +283,7 @@ pub fn run_team_to_dir(
 ) -> Result<TeamOutput> {
     let mut run = assemble::team_run(sc, o)?;
     let label = run.driver.label();
-    let mut samples = Vec::new();
-    let team = sc.team.as_ref().context("a team scenario")?;
-    let columns = crate::record::columns::for_run(crate::record::columns::RunKind {
-        closed_loop: true,
-        position_reference: sc.closed_loop().is_some_and(|c| c.position_reference()),
-        ..Default::default()
-    });
-    let mut scenes: Vec<RrdRecorder> = match rrd {
-        Some((file, settings)) => team_roots(team.params.len())
-            .iter()
-            .zip(&team.params.vehicles)
-            .enumerate()
-            .map(|(i, (root, v))| {
-                let mut p = v.clone();
-                p.load_mass = team.params.load_mass;
-                // A rigid load is drawn as its shape, its cable to this vehicle's attachment.
-                if let Some((shape, rigid)) = &team.rigid_load {
-                    p.shapes.load = *shape;
-                    p.form.rigid_load = Some(crate::model::RigidLoad {
-                        inertia: rigid.inertia,
-                        attachment: rigid.attachments[i],
-                    });
-                }
-                RrdRecorder::with_columns(file, root, &p, settings, columns.clone())
-            })
-            .collect(),
-        None => Vec::new(),
-    };
+    let mut recording = TeamRecording::new(sc, rrd)?;
     let what = || {
         format!(
             "simulating {} ({label} team on {})",
@@ -318,37 +291,138 @@ pub fn run_team_to_dir(
             o.plant.name()
         )
     };
-    run.run(
-        &mut |s| {
-            for (i, scene) in scenes.iter_mut().enumerate() {
-                scene.record(&s.vehicle(i))?;
-            }
-            samples.push(s);
-            Ok(())
-        },
-        progress,
-    )
-    .with_context(what)?;
-    for scene in scenes {
-        scene.finish().context("recording the .rrd")?;
+    run.run(&mut |s| recording.record(s), progress)
+        .with_context(what)?;
+    recording.finish(sc, o.plant, &label, dir)
+}
+
+/// A team run's recorders as `uosl simulate` has them: its samples, and in an `.rrd` one scene
+/// per vehicle.
+pub struct TeamRecording {
+    samples: Vec<crate::record::TeamSample>,
+    scenes: Vec<RrdRecorder>,
+}
+
+impl TeamRecording {
+    /// The recorders of the team scenario `sc`, its scenes into `rrd` when given.
+    pub fn new(sc: &Scenario, rrd: Option<(&RrdFile, RrdSettings)>) -> Result<Self> {
+        let team = sc.team.as_ref().context("a team scenario")?;
+        let columns = crate::record::columns::for_run(crate::record::columns::RunKind {
+            closed_loop: true,
+            position_reference: sc.closed_loop().is_some_and(|c| c.position_reference()),
+            ..Default::default()
+        });
+        let scenes = match rrd {
+            Some((file, settings)) => team_roots(team.params.len())
+                .iter()
+                .zip(&team.params.vehicles)
+                .enumerate()
+                .map(|(i, (root, v))| {
+                    let mut p = v.clone();
+                    p.load_mass = team.params.load_mass;
+                    // A rigid load is drawn as its shape, its cable to this vehicle's attachment.
+                    if let Some((shape, rigid)) = &team.rigid_load {
+                        p.shapes.load = *shape;
+                        p.form.rigid_load = Some(crate::model::RigidLoad {
+                            inertia: rigid.inertia,
+                            attachment: rigid.attachments[i],
+                        });
+                    }
+                    RrdRecorder::with_columns(file, root, &p, settings, columns.clone())
+                })
+                .collect(),
+            None => Vec::new(),
+        };
+        Ok(Self {
+            samples: Vec::new(),
+            scenes,
+        })
     }
-    ensure_dir(dir)?;
-    crate::record::write_team_csv(&dir.join("trajectory.csv"), &samples)?;
-    let metrics = team_metrics_of(sc, o.plant, &label, &samples);
-    write_atomic(
-        &dir.join("metrics.json"),
-        serde_json::to_string_pretty(&metrics)?.as_bytes(),
-    )?;
-    Ok(TeamOutput {
-        label,
-        samples,
-        metrics,
-    })
+
+    /// Takes one sample.
+    pub fn record(&mut self, s: crate::record::TeamSample) -> Result<()> {
+        for (i, scene) in self.scenes.iter_mut().enumerate() {
+            scene.record(&s.vehicle(i))?;
+        }
+        self.samples.push(s);
+        Ok(())
+    }
+
+    /// Finishes the scenes and writes `dir/trajectory.csv` and `dir/metrics.json` (labelled
+    /// `label`).
+    pub fn finish(
+        self,
+        sc: &Scenario,
+        plant: PlantKind,
+        label: &str,
+        dir: &Path,
+    ) -> Result<TeamOutput> {
+        for scene in self.scenes {
+            scene.finish().context("recording the .rrd")?;
+        }
+        let samples = self.samples;
+        ensure_dir(dir)?;
+        crate::record::write_team_csv(&dir.join("trajectory.csv"), &samples)?;
+        let metrics = team_metrics_of(sc, plant, label, &samples);
+        write_atomic(
+            &dir.join("metrics.json"),
+            serde_json::to_string_pretty(&metrics)?.as_bytes(),
+        )?;
+        Ok(TeamOutput {
+            label: label.to_string(),
+            samples,
+            metrics,
+        })
+    }
 }
 
 /// The `.rrd` roots of a team of `n`: `vehicle0`, `vehicle1`, …
 pub fn team_roots(n: usize) -> Vec<String> {
     (0..n).map(|i| format!("vehicle{i}")).collect()
+}
+
+/// A private directory of a stepped run's `.rrd` until it is written where asked (removed
+/// when dropped).
+struct Scratch(PathBuf);
+
+impl Scratch {
+    /// A new empty directory under the system's temporary one.
+    fn new() -> Result<Self> {
+        use std::sync::atomic::{AtomicU64, Ordering};
+        static NEXT: AtomicU64 = AtomicU64::new(0);
+        let dir = std::env::temp_dir().join(format!(
+            "uosl-recording-{}-{}",
+            std::process::id(),
+            NEXT.fetch_add(1, Ordering::Relaxed)
+        ));
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("cannot create {}", dir.display()))?;
+        Ok(Self(dir))
+    }
+
+    /// The scenario's `.rrd` (its `[record]` settings) with these run roots, in here.
+    fn rrd(&self, sc: &Scenario, roots: &[String]) -> Result<RrdFile> {
+        RrdFile::create_at(
+            &self.0.join("run.rrd"),
+            &format!("uosl-{}", sc.name),
+            roots,
+            sc.record.open_at_end,
+        )
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// Finishes `file` and copies it to `dir/run.rrd`.
+fn place_rrd(file: RrdFile, dir: &Path) -> Result<()> {
+    let done = file.finish()?;
+    let dest = dir.join("run.rrd");
+    std::fs::copy(&done, &dest).with_context(|| format!("cannot write {}", dest.display()))?;
+    Ok(())
 }
 
 /// What `uosl simulate` records of a run, for a run stepped from outside (`uosl.Simulator`
@@ -361,7 +435,7 @@ pub struct SteppedRecording {
     contact: Option<ContactLog>,
     /// The recorder before its file: the recorder's worker sends into the file's stream.
     rrd: Option<(RrdRecorder, RrdFile)>,
-    scratch: Option<PathBuf>,
+    _scratch: Option<Scratch>,
 }
 
 impl SteppedRecording {
@@ -372,25 +446,11 @@ impl SteppedRecording {
             trajectory: Trajectory::default(),
             contact: assemble::has_contact(sc, plant).then(ContactLog::default),
             rrd: None,
-            scratch: None,
+            _scratch: None,
         };
         if sc.record.rrd {
-            use std::sync::atomic::{AtomicU64, Ordering};
-            static NEXT: AtomicU64 = AtomicU64::new(0);
-            let scratch = std::env::temp_dir().join(format!(
-                "uosl-recording-{}-{}",
-                std::process::id(),
-                NEXT.fetch_add(1, Ordering::Relaxed)
-            ));
-            std::fs::create_dir_all(&scratch)
-                .with_context(|| format!("cannot create {}", scratch.display()))?;
-            out.scratch = Some(scratch.clone());
-            let file = RrdFile::create_at(
-                &scratch.join("run.rrd"),
-                &format!("uosl-{}", sc.name),
-                &[root.to_string()],
-                sc.record.open_at_end,
-            )?;
+            let scratch = Scratch::new()?;
+            let file = scratch.rrd(sc, &[root.to_string()])?;
             let target = RrdTarget {
                 file: &file,
                 root: root.to_string(),
@@ -398,6 +458,7 @@ impl SteppedRecording {
             };
             let recorder = rrd_recorder(sc, plant, &target);
             out.rrd = Some((recorder, file));
+            out._scratch = Some(scratch);
         }
         Ok(out)
     }
@@ -409,7 +470,7 @@ impl SteppedRecording {
 
     /// Writes the run into `dir` as [`run_recorded`] does: `trajectory.csv`, `metrics.json`
     /// (labelled `label`), `run.rrd` where asked and `plots/` where asked. Once: the `.rrd` is
-    /// moved, not copied, and a second call writes none.
+    /// finished by the first call, and a second call writes none.
     pub fn write(
         &mut self,
         sc: &Scenario,
@@ -429,9 +490,7 @@ impl SteppedRecording {
         write_metrics(sc, plant, label, samples, &columns, contact, dir)?;
         if let Some((recorder, file)) = self.rrd.take() {
             recorder.finish().context("recording the .rrd")?;
-            let done = file.finish()?;
-            std::fs::copy(&done, dir.join("run.rrd"))
-                .with_context(|| format!("cannot write {}", dir.join("run.rrd").display()))?;
+            place_rrd(file, dir)?;
         }
         if sc.record.plots {
             crate::record::plots::write_run_plots(
@@ -463,13 +522,63 @@ impl Recorder for SteppedRecording {
     }
 }
 
-impl Drop for SteppedRecording {
-    fn drop(&mut self) {
-        // The recorder and its file go first (an unfinished file removes itself).
-        drop(self.rrd.take());
-        if let Some(dir) = self.scratch.take() {
-            let _ = std::fs::remove_dir_all(dir);
+/// [`SteppedRecording`] for a team (`uosl.Simulator` of a team with `record=True`): what
+/// `uosl simulate` writes of one.
+pub struct SteppedTeamRecording {
+    /// `None` once written.
+    recording: Option<TeamRecording>,
+    file: Option<RrdFile>,
+    _scratch: Option<Scratch>,
+}
+
+impl SteppedTeamRecording {
+    /// The recorders of the team scenario `sc` as `uosl simulate` has them.
+    pub fn new(sc: &Scenario) -> Result<Self> {
+        let team = sc.team.as_ref().context("a team scenario")?;
+        let (file, scratch) = if sc.record.rrd {
+            let scratch = Scratch::new()?;
+            (
+                Some(scratch.rrd(sc, &team_roots(team.params.len()))?),
+                Some(scratch),
+            )
+        } else {
+            (None, None)
+        };
+        let recording =
+            TeamRecording::new(sc, file.as_ref().map(|f| (f, assemble::rrd_settings(sc))))?;
+        Ok(Self {
+            recording: Some(recording),
+            file,
+            _scratch: scratch,
+        })
+    }
+
+    /// Takes one sample.
+    pub fn record(&mut self, s: crate::record::TeamSample) -> Result<()> {
+        self.recording
+            .as_mut()
+            .context("the recording was written")?
+            .record(s)
+    }
+
+    /// Writes the run into `dir` as `uosl simulate` writes a team's: `trajectory.csv`,
+    /// `metrics.json` (labelled `label`), `run.rrd` and `plots/` where asked. Once.
+    pub fn write(
+        &mut self,
+        sc: &Scenario,
+        plant: PlantKind,
+        label: &str,
+        dir: &Path,
+    ) -> Result<()> {
+        let recording = self.recording.take().context("the recording was written")?;
+        let out = recording.finish(sc, plant, label, dir)?;
+        if let Some(file) = self.file.take() {
+            place_rrd(file, dir)?;
         }
+        if sc.record.plots {
+            crate::record::plots::write_team_plots(&dir.join("plots"), &out.samples)?;
+        }
+        Ok(())
     }
 }
 

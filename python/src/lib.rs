@@ -591,8 +591,8 @@ struct PySimulator {
     scenario: Scenario,
     plant: PlantKind,
     run: SimRun,
-    /// What a one-vehicle run records as it steps (`record=True`), for `write`.
-    recording: Option<uosl::experiment::SteppedRecording>,
+    /// What the run records as it steps (`record=True`), for `write`.
+    recording: Option<Recording>,
     /// Whether `write` took the run's last sample (it may step no more).
     ended: bool,
 }
@@ -603,6 +603,12 @@ enum SimRun {
     One(Box<Run<AgentDriver>>),
     Builtin(Box<Run<uosl::drive::ClosedLoopDriver>>),
     Team(Box<uosl::sim::TeamRun>, Arc<Mutex<Vec<[f64; 4]>>>),
+}
+
+/// What a [`PySimulator`] records: one vehicle's run, or a team's.
+enum Recording {
+    One(uosl::experiment::SteppedRecording),
+    Team(uosl::experiment::SteppedTeamRecording),
 }
 
 impl PySimulator {
@@ -638,13 +644,12 @@ impl PySimulator {
         }
     }
 
-    fn recording(
-        sc: &Scenario,
-        plant: PlantKind,
-        label: &str,
-    ) -> PyResult<uosl::experiment::SteppedRecording> {
-        uosl::experiment::SteppedRecording::new(sc, plant, label)
-            .map_err(|e| ConfigError::new_err(format!("record: {e:#}")))
+    fn recording(sc: &Scenario, plant: PlantKind, label: &str) -> PyResult<Recording> {
+        let r = match sc.team {
+            Some(_) => uosl::experiment::SteppedTeamRecording::new(sc).map(Recording::Team),
+            None => uosl::experiment::SteppedRecording::new(sc, plant, label).map(Recording::One),
+        };
+        r.map_err(|e| ConfigError::new_err(format!("record: {e:#}")))
     }
 
     /// Refuses a step of a run that was written.
@@ -670,11 +675,11 @@ fn mixed(params: &uosl::model::Params, up: f64, body_torque: [f64; 3]) -> [f64; 
 /// One step of `run`, handed to `recording` when there is one.
 fn step_one<D: uosl::drive::Driver + ?Sized>(
     run: &mut Run<D>,
-    recording: Option<&mut uosl::experiment::SteppedRecording>,
+    recording: Option<&mut Recording>,
 ) -> PyResult<()> {
     match recording {
-        Some(r) => run.step_recorded(r),
-        None => run.step().map_err(Into::into),
+        Some(Recording::One(r)) => run.step_recorded(r),
+        _ => run.step().map_err(Into::into),
     }
     .map_err(|e| SimulationError::new_err(e.to_string()))
 }
@@ -692,11 +697,6 @@ impl PySimulator {
         let sc = scenario.inner.clone();
         let plant = plant_kind(plant, &sc)?;
         let run = Self::build(&sc, plant, builtin)?;
-        if record && sc.team.is_some() {
-            return Err(PyValueError::new_err(
-                "record: a team's run is recorded by uosl.simulate (a stepped team is not recorded yet)",
-            ));
-        }
         let mut out = Self {
             scenario: sc,
             plant,
@@ -725,10 +725,11 @@ impl PySimulator {
             ));
         };
         if !self.ended {
-            match &mut self.run {
-                SimRun::One(run) => run.record_end(rec),
-                SimRun::Builtin(run) => run.record_end(rec),
-                SimRun::Team(..) => unreachable!("a team is not recorded"),
+            match (&mut self.run, &mut *rec) {
+                (SimRun::One(run), Recording::One(r)) => run.record_end(r),
+                (SimRun::Builtin(run), Recording::One(r)) => run.record_end(r),
+                (SimRun::Team(run, _), Recording::Team(r)) => run.record_end(&mut |s| r.record(s)),
+                _ => unreachable!("a run's recording is of its kind"),
             }
             .map_err(|e| SimulationError::new_err(e.to_string()))?;
             self.ended = true;
@@ -736,8 +737,11 @@ impl PySimulator {
         let sim_err = |e: anyhow::Error| SimulationError::new_err(format!("{e:#}"));
         let dir = uosl::record::output::OutputDir::create(&out)
             .map_err(|e| ConfigError::new_err(format!("out: {e:#}")))?;
-        rec.write(&self.scenario, self.plant, &label, dir.path())
-            .map_err(sim_err)?;
+        match rec {
+            Recording::One(r) => r.write(&self.scenario, self.plant, &label, dir.path()),
+            Recording::Team(r) => r.write(&self.scenario, self.plant, &label, dir.path()),
+        }
+        .map_err(sim_err)?;
         dir.finish("simulate", &self.scenario.file)
             .map_err(sim_err)?;
         Ok(())
@@ -810,10 +814,17 @@ impl PySimulator {
                     "rotor_thrusts[{i}]: not finite"
                 )));
             }
+            if self.ended {
+                return Err(PyValueError::new_err(
+                    "step: the run was written and has ended (reset() starts it again)",
+                ));
+            }
             *actions.lock().unwrap_or_else(|e| e.into_inner()) = rows;
-            return run
-                .step()
-                .map_err(|e| SimulationError::new_err(e.to_string()));
+            return match self.recording.as_mut() {
+                Some(Recording::Team(r)) => run.step_recorded(&mut |s| r.record(s)),
+                _ => run.step(),
+            }
+            .map_err(|e| SimulationError::new_err(e.to_string()));
         }
         let rotor_thrusts: Option<[f64; 4]> = rotor_thrusts
             .map(|f| f.extract())

@@ -323,17 +323,20 @@ def test_a_team_flies_over_ros_with_topics_per_vehicle(tmp_path):
     """team_line's two vehicles, each commanded on its own /uosl/vehicle<i>/cmd with its hover
     thrusts by a controller process in lockstep: what each vehicle's odometry says at every
     stamp is the in-process team stepped with the same thrusts (1e-12: the frame conversion's
-    round-off)."""
+    round-off), and the node's --out directory (with its .rrd) is the in-process recording's,
+    the CSV byte for byte."""
     pytest.importorskip("rclpy")
     env = _env(100 + (os.getpid() + 53) % 100)
     team = ROOT / "assets" / "scenarios" / "team_line.toml"
-    sc = uosl.load_scenario(team, set={"duration": 0.5})
-    sim = uosl.Simulator(sc, plant="analytic")
+    sets = {"duration": 0.5, "record.rrd": True}
+    sc = uosl.load_scenario(team, set=sets)
+    sim = uosl.Simulator(sc, plant="analytic", record=True)
     hover = sim.team_rotor_thrusts.tolist()
     commander, heard_file = _commander(tmp_path, env, 2, hover)
     node = subprocess.run(
         [sys.executable, "-m", "uosl.ros", str(team), "--plant", "analytic", "--lockstep",
-         "--timeout", "30", "--set", "duration=0.5"],
+         "--timeout", "30", "--set", "duration=0.5", "--set", "record.rrd=true",
+         "--out", str(tmp_path / "ros")],
         env=env, cwd=ROOT, capture_output=True, text=True, timeout=120,
     )
     assert node.returncode == 0, node.stdout + node.stderr
@@ -354,6 +357,13 @@ def test_a_team_flies_over_ros_with_topics_per_vehicle(tmp_path):
         if k < periods:
             for _ in range(every):
                 sim.step(rotor_thrusts=hover)
+    sim.write(tmp_path / "in_process")
+    for d in ["ros", "in_process"]:
+        assert (tmp_path / d / "run.rrd").stat().st_size > 10_000, d
+        assert json.loads((tmp_path / d / "metrics.json").read_text())["vehicles"] == 2
+    csv_ros = (tmp_path / "ros" / "trajectory.csv").read_bytes()
+    assert csv_ros == (tmp_path / "in_process" / "trajectory.csv").read_bytes()
+    assert b"v1_x_q" in csv_ros.split(b"\n")[0]
 
 
 @pytest.mark.parametrize(

@@ -103,6 +103,37 @@ impl TeamRun {
         }
     }
 
+    /// One step that also hands `record` the step's sample where [`TeamRun::run`] would (on
+    /// the sample grid): for a run stepped from outside (`uosl.Simulator` with `record=True`).
+    pub fn step_recorded(
+        &mut self,
+        record: &mut dyn FnMut(TeamSample) -> anyhow::Result<()>,
+    ) -> Result<(), SimError> {
+        let k = self.k;
+        let states = self.prepare(k);
+        if k.is_multiple_of(self.timing.sample_every) {
+            record(self.sample(k, states)).map_err(SimError::Recorder)?;
+        }
+        self.plant.step(&self.input, self.timing.dt)?;
+        self.k = k + 1;
+        Ok(())
+    }
+
+    /// Hands `record` the sample of the step the run is at, without stepping, as
+    /// [`TeamRun::run`] records a run's last step (the driver moves on by one step, so the run
+    /// should not step again after it).
+    pub fn record_end(
+        &mut self,
+        record: &mut dyn FnMut(TeamSample) -> anyhow::Result<()>,
+    ) -> Result<(), SimError> {
+        let k = self.k;
+        let states = self.prepare(k);
+        if k.is_multiple_of(self.timing.sample_every) {
+            record(self.sample(k, states)).map_err(SimError::Recorder)?;
+        }
+        Ok(())
+    }
+
     /// Runs to the end, handing `record` a sample every `sample_every` steps and
     /// `progress(k, n)` every few hundred steps.
     pub fn run(
