@@ -607,7 +607,7 @@ enum SimRun {
 
 /// What a [`PySimulator`] records: one vehicle's run, or a team's.
 enum Recording {
-    One(uosl::experiment::SteppedRecording),
+    One(Box<uosl::experiment::SteppedRecording>),
     Team(uosl::experiment::SteppedTeamRecording),
 }
 
@@ -647,7 +647,8 @@ impl PySimulator {
     fn recording(sc: &Scenario, plant: PlantKind, label: &str) -> PyResult<Recording> {
         let r = match sc.team {
             Some(_) => uosl::experiment::SteppedTeamRecording::new(sc).map(Recording::Team),
-            None => uosl::experiment::SteppedRecording::new(sc, plant, label).map(Recording::One),
+            None => uosl::experiment::SteppedRecording::new(sc, plant, label)
+                .map(|r| Recording::One(Box::new(r))),
         };
         r.map_err(|e| ConfigError::new_err(format!("record: {e:#}")))
     }
@@ -678,7 +679,7 @@ fn step_one<D: uosl::drive::Driver + ?Sized>(
     recording: Option<&mut Recording>,
 ) -> PyResult<()> {
     match recording {
-        Some(Recording::One(r)) => run.step_recorded(r),
+        Some(Recording::One(r)) => run.step_recorded(r.as_mut()),
         _ => run.step().map_err(Into::into),
     }
     .map_err(|e| SimulationError::new_err(e.to_string()))
@@ -726,8 +727,8 @@ impl PySimulator {
         };
         if !self.ended {
             match (&mut self.run, &mut *rec) {
-                (SimRun::One(run), Recording::One(r)) => run.record_end(r),
-                (SimRun::Builtin(run), Recording::One(r)) => run.record_end(r),
+                (SimRun::One(run), Recording::One(r)) => run.record_end(r.as_mut()),
+                (SimRun::Builtin(run), Recording::One(r)) => run.record_end(r.as_mut()),
                 (SimRun::Team(run, _), Recording::Team(r)) => run.record_end(&mut |s| r.record(s)),
                 _ => unreachable!("a run's recording is of its kind"),
             }
