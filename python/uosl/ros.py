@@ -431,16 +431,20 @@ def _fly(a, sc, sim, node, form, command_type) -> int:
     markers_every = max(1, round(1.0 / (a.markers_hz * chunk * sc.dt)))
     out = _Publisher(node, sc, sim, every * sc.dt, markers_every)
     names = topics(n)
-    # Commands arrive on a thread of their own (an executor spinning the node), so the loop
-    # pays nothing to look for them: it reads this queue.
+    # Commands land in this queue. Free-running, an executor spins the node on a thread of its
+    # own, so the loop pays nothing to look for them; in lockstep the loop spins it while it
+    # waits (a second thread there only adds its handoffs to the round trip: 1.26 ms a period
+    # against 1.12).
     inbox: queue.SimpleQueue = queue.SimpleQueue()
     for i in range(n):
         node.create_subscription(command_type, names[f"cmd{i}"],
                                  lambda m, i=i: inbox.put((i, m)), 10)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    spinner = threading.Thread(target=executor.spin, name="uosl-ros-spin", daemon=True)
-    spinner.start()
+    spinner = None
+    if not a.lockstep:
+        spinner = threading.Thread(target=executor.spin, name="uosl-ros-spin", daemon=True)
+        spinner.start()
     held: list = [None] * n
     fresh = False  # a load position arrived since the last period
 
@@ -503,7 +507,7 @@ def _fly(a, sc, sim, node, form, command_type) -> int:
                         if counts[i]
                         else f"{names[f'odom{i}']}: no subscriber within {a.timeout} s (--lockstep)"
                     )
-                time.sleep(0.01)
+                executor.spin_once(timeout_sec=0.01)
         started = time.monotonic()
         for k in range(0, steps, chunk):
             t = k * sc.dt
@@ -524,12 +528,11 @@ def _fly(a, sc, sim, node, form, command_type) -> int:
                     if now > again:
                         out.publish(t)
                         again = now + 0.2
-                    try:
-                        i, msg = inbox.get(timeout=max(0.0, min(again, deadline) - now))
-                    except queue.Empty:
-                        continue
-                    if not answered[i] and take(i, msg, wanted):
-                        answered[i] = True
+                    executor.spin_once(timeout_sec=max(0.0, min(0.01, again - now, deadline - now)))
+                    while not inbox.empty():
+                        i, msg = inbox.get()
+                        if not answered[i] and take(i, msg, wanted):
+                            answered[i] = True
             else:
                 while not inbox.empty():
                     take(*inbox.get())
@@ -550,7 +553,8 @@ def _fly(a, sc, sim, node, form, command_type) -> int:
         status = 3
     finally:
         executor.shutdown(timeout_sec=1.0)
-        spinner.join(timeout=1.0)
+        if spinner is not None:
+            spinner.join(timeout=1.0)
         if a.out is not None:
             sim.write(a.out)
     return status
