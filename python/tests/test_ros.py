@@ -234,14 +234,19 @@ def test_a_commanded_load_position_is_flown_to_and_held():
 COMMANDER = """
 import json, sys, time
 import rclpy
+from rclpy.parameter import Parameter
 from nav_msgs.msg import Odometry
+from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray
 from uosl.ros import answer_layout
 out, n, values = sys.argv[1], int(sys.argv[2]), json.loads(sys.argv[3])
 rclpy.init()
-node = rclpy.create_node("uosl_test_commander")
+# On sim time: this node's clock follows the uosl node's /clock.
+node = rclpy.create_node("uosl_test_commander",
+                         parameter_overrides=[Parameter("use_sim_time", value=True)])
 cmds = [node.create_publisher(Float64MultiArray, f"/uosl/vehicle{i}/cmd", 10) for i in range(n)]
 heard = {i: [] for i in range(n)}
+imus = {i: [] for i in range(n)}
 def on_odom(m, i):
     t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
     if heard[i] and heard[i][-1][0] == t:
@@ -254,8 +259,13 @@ def on_odom(m, i):
     cmds[i].publish(c)
     p, q = m.pose.pose.position, m.pose.pose.orientation
     heard[i].append((t, [p.x, p.y, p.z], [q.x, q.y, q.z, q.w]))
+def on_imu(m, i):
+    t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+    q, w = m.orientation, m.angular_velocity
+    imus[i].append((t, [q.x, q.y, q.z, q.w], [w.x, w.y, w.z]))
 for i in range(n):
     node.create_subscription(Odometry, f"/uosl/vehicle{i}/odom", lambda m, i=i: on_odom(m, i), 10)
+    node.create_subscription(Imu, f"/uosl/vehicle{i}/imu", lambda m, i=i: on_imu(m, i), 1000)
 start = last = time.monotonic()
 count = 0
 while time.monotonic() - start < 90.0 and (count == 0 and time.monotonic() - start < 60.0
@@ -264,7 +274,8 @@ while time.monotonic() - start < 90.0 and (count == 0 and time.monotonic() - sta
     total = sum(len(h) for h in heard.values())
     if total != count:
         count, last = total, time.monotonic()
-json.dump(heard, open(out, "w"))
+json.dump({"odom": heard, "imu": imus, "clock_ns": node.get_clock().now().nanoseconds},
+          open(out, "w"))
 """
 
 
@@ -341,7 +352,10 @@ def test_a_team_flies_over_ros_with_topics_per_vehicle(tmp_path):
     )
     assert node.returncode == 0, node.stdout + node.stderr
     commander.communicate(timeout=120)
-    heard = json.loads(heard_file.read_text())
+    heard_all = json.loads(heard_file.read_text())
+    heard = heard_all["odom"]
+    # The commander ran on sim time: its clock is the node's last /clock, the run's end.
+    assert abs(heard_all["clock_ns"] * 1e-9 - sc.duration) <= 0.05, heard_all["clock_ns"]
     rate_hz = sc.rate_hz or 1.0 / sc.dt
     every = round(1.0 / (rate_hz * sc.dt))
     periods = round(sc.duration / sc.dt) // every
@@ -364,6 +378,44 @@ def test_a_team_flies_over_ros_with_topics_per_vehicle(tmp_path):
     csv_ros = (tmp_path / "ros" / "trajectory.csv").read_bytes()
     assert csv_ros == (tmp_path / "in_process" / "trajectory.csv").read_bytes()
     assert b"v1_x_q" in csv_ros.split(b"\n")[0]
+
+
+def test_the_imu_is_the_sensor_stage(tmp_path):
+    """gust_step has noisy, delayed sensors: the published IMU's orientation and angular
+    velocity are the Simulator's estimate at each stamp (the one the controllers see), in ENU
+    and FLU, within 1e-12, and not the true state (0.1° of attitude noise, 0.5°/s of rate
+    noise)."""
+    pytest.importorskip("rclpy")
+    env = _env(100 + (os.getpid() + 89) % 100)
+    gust = ROOT / "assets" / "scenarios" / "gust_step.toml"
+    sets = {"duration": 0.3}
+    sc = uosl.load_scenario(gust, set=sets)
+    hold_ned = uosl.Simulator(sc).state["load_position"]
+    commander, heard_file = _commander(tmp_path, env, 1, [list(uosl.frames.ned_to_enu(hold_ned))])
+    node = subprocess.run(
+        [sys.executable, "-m", "uosl.ros", str(gust), "--plant", "analytic", "--lockstep",
+         "--command", "load_position", "--timeout", "30", "--set", "duration=0.3"],
+        env=env, cwd=ROOT, capture_output=True, text=True, timeout=120,
+    )
+    assert node.returncode == 0, node.stdout + node.stderr
+    commander.communicate(timeout=120)
+    imus = {round(t, 9): (np.array(q), np.array(w)) for t, q, w in json.loads(heard_file.read_text())["imu"]["0"]}
+    sim = uosl.Simulator(sc, plant="analytic", builtin=True)
+    rate_hz = sc.rate_hz or 1.0 / sc.dt
+    every = round(1.0 / (rate_hz * sc.dt))
+    periods = round(sc.duration / sc.dt) // every
+    noise = []
+    for k in range(periods):
+        e, s = sim.estimate, sim.state
+        q, w = imus[round(sim.time, 9)]
+        want = uosl.frames.odometry_enu(np.r_[np.zeros(3), e["attitude"], np.zeros(2)],
+                                        np.r_[np.zeros(3), e["attitude_rates"], np.zeros(2)])
+        assert np.max(np.abs(q - want["orientation"])) <= 1e-12, k
+        assert np.max(np.abs(w - want["angular"])) <= 1e-12, k
+        truth = uosl.frames.odometry_enu(s["q"], s["qdot"])
+        noise.append(np.max(np.abs(w - truth["angular"])))
+        sim.fly(every, load_position=list(hold_ned) if k == 0 else None)
+    assert max(noise) > 1e-3, max(noise)
 
 
 @pytest.mark.parametrize(
