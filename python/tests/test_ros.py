@@ -418,6 +418,32 @@ def test_the_imu_is_the_sensor_stage(tmp_path):
     assert max(noise) > 1e-3, max(noise)
 
 
+def test_the_markers_draw_the_ground_and_the_obstacles():
+    """pickup's ground and its platform (NED centre [3.88, 0, -0.25], 1 × 1 × 0.5 m) are in the
+    marker array, in ENU: the platform's centre at x = 0, y = 3.88, z = 0.25."""
+    pytest.importorskip("rclpy")
+    env = _env(100 + (os.getpid() + 97) % 100)
+    pickup = ROOT / "assets" / "scenarios" / "pickup.toml"
+    echo = subprocess.Popen(
+        [sys.executable, "-m", "uosl.ros_echo", "/uosl/markers", "--count", "1", "--timeout", "60"],
+        env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )
+    node = subprocess.run(
+        [sys.executable, "-m", "uosl.ros", str(pickup), "--plant", "analytic", "--rate", "1.0",
+         "--command", "load_position", "--set", "duration=4.0"],
+        env=env, cwd=ROOT, capture_output=True, text=True, timeout=120,
+    )
+    assert node.returncode == 0, node.stdout + node.stderr
+    echoed, _ = echo.communicate(timeout=60)
+    assert echo.returncode == 0, echoed
+    assert "ns: ground" in echoed, echoed
+    platform = echoed[echoed.index("ns: obstacles"):]
+    position = platform[platform.index("position:"):platform.index("orientation:")]
+    assert "x: 0.0" in position and "y: 3.88" in position and "z: 0.25" in position, position
+    scale = platform[platform.index("scale:"):platform.index("color:")]
+    assert "x: 1.0" in scale and "y: 1.0" in scale and "z: 0.5" in scale, scale
+
+
 @pytest.mark.parametrize(
     "args, words",
     [
