@@ -417,12 +417,18 @@ impl Drop for Scratch {
     }
 }
 
-/// Finishes `file` and copies it to `dir/run.rrd`.
-fn place_rrd(file: RrdFile, dir: &Path) -> Result<()> {
+/// Finishes `file` and copies it to `dest` (through a partial file renamed into place, so a
+/// failure leaves no half-written `.rrd`).
+fn place_rrd(file: RrdFile, dest: &Path) -> Result<()> {
     let done = file.finish()?;
-    let dest = dir.join("run.rrd");
-    std::fs::copy(&done, &dest).with_context(|| format!("cannot write {}", dest.display()))?;
-    Ok(())
+    let partial = crate::record::partial_path(dest)?;
+    let copied = std::fs::copy(&done, &partial)
+        .with_context(|| format!("cannot write {}", partial.display()))
+        .and_then(|_| crate::record::rename_into_place(&partial, dest));
+    if copied.is_err() {
+        let _ = std::fs::remove_file(&partial);
+    }
+    copied
 }
 
 /// What `uosl simulate` records of a run, for a run stepped from outside (`uosl.Simulator`
@@ -469,14 +475,16 @@ impl SteppedRecording {
     }
 
     /// Writes the run into `dir` as [`run_recorded`] does: `trajectory.csv`, `metrics.json`
-    /// (labelled `label`), `run.rrd` where asked and `plots/` where asked. Once: the `.rrd` is
-    /// finished by the first call, and a second call writes none.
+    /// (labelled `label`), the `.rrd` where asked (at `rrd`, as `uosl simulate --rrd` places
+    /// it, else `dir/run.rrd`) and `plots/` where asked. Once: the `.rrd` is finished by the
+    /// first call, and a second call writes none.
     pub fn write(
         &mut self,
         sc: &Scenario,
         plant: PlantKind,
         label: &str,
         dir: &Path,
+        rrd: Option<&Path>,
     ) -> Result<()> {
         ensure_dir(dir)?;
         let columns = crate::record::columns::for_run(assemble::run_kind(sc, plant));
@@ -490,7 +498,7 @@ impl SteppedRecording {
         write_metrics(sc, plant, label, samples, &columns, contact, dir)?;
         if let Some((recorder, file)) = self.rrd.take() {
             recorder.finish().context("recording the .rrd")?;
-            place_rrd(file, dir)?;
+            place_rrd(file, rrd.unwrap_or(&dir.join("run.rrd")))?;
         }
         if sc.record.plots {
             crate::record::plots::write_run_plots(
@@ -562,18 +570,20 @@ impl SteppedTeamRecording {
     }
 
     /// Writes the run into `dir` as `uosl simulate` writes a team's: `trajectory.csv`,
-    /// `metrics.json` (labelled `label`), `run.rrd` and `plots/` where asked. Once.
+    /// `metrics.json` (labelled `label`), the `.rrd` (at `rrd`, else `dir/run.rrd`) and
+    /// `plots/` where asked. Once.
     pub fn write(
         &mut self,
         sc: &Scenario,
         plant: PlantKind,
         label: &str,
         dir: &Path,
+        rrd: Option<&Path>,
     ) -> Result<()> {
         let recording = self.recording.take().context("the recording was written")?;
         let out = recording.finish(sc, plant, label, dir)?;
         if let Some(file) = self.file.take() {
-            place_rrd(file, dir)?;
+            place_rrd(file, rrd.unwrap_or(&dir.join("run.rrd")))?;
         }
         if sc.record.plots {
             crate::record::plots::write_team_plots(&dir.join("plots"), &out.samples)?;

@@ -713,13 +713,20 @@ impl PySimulator {
 
     /// Writes the run so far into the directory `out` as `uosl simulate` writes one:
     /// `trajectory.csv` (the scenario's sample grid, its last sample the state now),
-    /// `metrics.json`, `manifest.json`, and `run.rrd` and `plots/` where the scenario's
-    /// `[record]` asks for them, as a whole or not at all (the CLI's rules: a directory uosl did
+    /// `metrics.json`, `manifest.json`, and `run.rrd` (or the `.rrd` file `rrd`, as
+    /// `uosl simulate --rrd` places it) and `plots/` where the scenario's `[record]` asks for
+    /// them, as a whole or not at all (the CLI's rules: a directory uosl did
     /// not write is refused). Needs `record=True`; the run steps no more. Stepped with
     /// `rotor_thrusts`, the last row's rotor thrusts are the last ones set (the CLI's
     /// controller ticks once more there); flown by `fly`, the directory is the CLI's.
-    fn write(&mut self, out: PathBuf) -> PyResult<()> {
+    #[pyo3(signature = (out, rrd=None))]
+    fn write(&mut self, out: PathBuf, rrd: Option<PathBuf>) -> PyResult<()> {
         let label = self.label();
+        if rrd.is_some() && !self.scenario.record.rrd {
+            return Err(PyValueError::new_err(
+                "rrd: this run records no .rrd (set record.rrd = true in the scenario)",
+            ));
+        }
         let Some(rec) = self.recording.as_mut() else {
             return Err(PyValueError::new_err(
                 "write: make the Simulator with record=True",
@@ -738,9 +745,14 @@ impl PySimulator {
         let sim_err = |e: anyhow::Error| SimulationError::new_err(format!("{e:#}"));
         let dir = uosl::record::output::OutputDir::create(&out)
             .map_err(|e| ConfigError::new_err(format!("out: {e:#}")))?;
+        let rrd = rrd
+            .map(|p| dir.place_file(&p, "rrd", "rrd"))
+            .transpose()
+            .map_err(|e| ConfigError::new_err(format!("{e:#}")))?;
+        let rrd = rrd.as_deref();
         match rec {
-            Recording::One(r) => r.write(&self.scenario, self.plant, &label, dir.path()),
-            Recording::Team(r) => r.write(&self.scenario, self.plant, &label, dir.path()),
+            Recording::One(r) => r.write(&self.scenario, self.plant, &label, dir.path(), rrd),
+            Recording::Team(r) => r.write(&self.scenario, self.plant, &label, dir.path(), rrd),
         }
         .map_err(sim_err)?;
         dir.finish("simulate", &self.scenario.file)

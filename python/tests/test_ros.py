@@ -308,7 +308,7 @@ def test_a_load_position_over_ros_is_the_in_process_flight(tmp_path):
     node = subprocess.run(
         [sys.executable, "-m", "uosl.ros", str(SCENARIO), "--plant", "analytic", "--lockstep",
          "--command", "load_position", "--timeout", "30", "--set", "duration=1.0",
-         "--out", str(tmp_path / "ros")],
+         "--out", str(tmp_path / "ros"), "--rrd", str(tmp_path / "node.rrd")],
         env=env, cwd=ROOT, capture_output=True, text=True, timeout=120,
     )
     assert node.returncode == 0, node.stdout + node.stderr
@@ -319,6 +319,9 @@ def test_a_load_position_over_ros_is_the_in_process_flight(tmp_path):
     sim = uosl.Simulator(sc, plant="analytic", builtin=True, record=True)
     sim.fly(round(sc.duration / sc.dt), load_position=list(target_ned))
     sim.write(tmp_path / "in_process")
+    # --rrd FILE, as uosl simulate's: the recording there, not in the directory.
+    assert (tmp_path / "node.rrd").stat().st_size > 100_000
+    assert not (tmp_path / "ros" / "run.rrd").exists()
     ros = (tmp_path / "ros" / "trajectory.csv").read_bytes()
     assert ros == (tmp_path / "in_process" / "trajectory.csv").read_bytes()
     # And the command was flown: against the scenario's own flight (its swing damped in place),
@@ -451,6 +454,7 @@ def test_the_markers_draw_the_ground_and_the_obstacles():
         (["--ros-args", "-p", "command:=thrust"], "parameter command: 'thrust' is not one of"),
         (["--command", "thrust"], "argument --command: invalid choice: 'thrust'"),
         (["--set", "duration=-1"], "duration"),
+        (["--rrd", "/tmp/x.rrd"], "--rrd /tmp/x.rrd: the node writes its recordings with --out"),
     ],
 )
 def test_a_bad_start_is_a_named_error(tmp_path, args, words):

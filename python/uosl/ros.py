@@ -1,6 +1,7 @@
 """A ROS 2 node that flies a uosl scenario (docs/ros.md).
 
-    python -m uosl.ros SCENARIO [--plant P] [--set K=V ...] [--out DIR] [--lockstep]
+    python -m uosl.ros SCENARIO [--plant P] [--set K=V ...] [--out DIR] [--dt DT] [--sample S]
+                                [--rrd FILE] [-q] [--lockstep]
                                 [--rate R] [--command rotor_thrusts|wrench|load_position]
                                 [--timeout S] [--subscribers N] [--publish-hz HZ]
                                 [--markers-hz HZ] [--ros-args -p command:=FORM -r FROM:=TO ...]
@@ -144,6 +145,10 @@ def _parse(argv):
     p.add_argument("--plant", choices=["rapier", "analytic"])
     p.add_argument("--set", action="append", default=[], metavar="K=V")
     p.add_argument("--out")
+    p.add_argument("--dt", type=float, help="step [s] (uosl simulate's: the scenario's plant.dt)")
+    p.add_argument("--sample", type=float, help="sample period of the CSV [s] (output.sample)")
+    p.add_argument("--rrd", help="also record the run to this .rrd file (needs --out)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no closing log line")
     p.add_argument("--lockstep", action="store_true")
     p.add_argument("--rate", type=float, default=1.0)
     p.add_argument("--command", choices=COMMANDS, default="rotor_thrusts")
@@ -162,6 +167,15 @@ def _parse(argv):
         if not sep:
             p.error(f"--set {kv}: expected KEY=VALUE")
         sets[k.strip()] = v.strip()
+    # uosl simulate's --dt and --sample are the scenario's own fields; --rrd records the run.
+    if a.dt is not None:
+        sets["plant.dt"] = repr(a.dt)
+    if a.sample is not None:
+        sets["output.sample"] = repr(a.sample)
+    if a.rrd is not None:
+        if a.out is None:
+            p.error(f"--rrd {a.rrd}: the node writes its recordings with --out DIR")
+        sets["record.rrd"] = "true"
     if not (a.rate > 0.0 and math.isfinite(a.rate)):
         p.error(f"--rate {a.rate}: a positive factor of real time")
     if not (a.timeout > 0.0 and math.isfinite(a.timeout)):
@@ -544,7 +558,7 @@ def _fly(a, sc, sim, node, form, command_type) -> int:
         out.publish(steps * sc.dt)
         wall = time.monotonic() - started
         periods = max(1, steps // every)
-        log.info(
+        (log.debug if a.quiet else log.info)(
             f"ran {steps} steps ({periods} control periods) in {wall:.3f} s: "
             f"{steps * sc.dt / wall:.2f}x real time, {wall / periods * 1e6:.1f} us a period"
         )
@@ -556,7 +570,7 @@ def _fly(a, sc, sim, node, form, command_type) -> int:
         if spinner is not None:
             spinner.join(timeout=1.0)
         if a.out is not None:
-            sim.write(a.out)
+            sim.write(a.out, rrd=a.rrd)
     return status
 
 
