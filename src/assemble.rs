@@ -642,12 +642,18 @@ fn closed_loop_driver(
     Ok(d)
 }
 
-/// The whole run of `sc` with options `o`: plant, driver, environment and timing.
-pub fn run(sc: &Scenario, o: &RunOptions) -> Result<Run, AssembleError> {
+/// The timing of a run of `sc` with options `o`, within the scenario's `[limits]`.
+fn checked_timing(sc: &Scenario, o: &RunOptions) -> Result<RunTiming, AssembleError> {
     let timing = RunTiming::new(sc.duration, o.dt, o.sample)
         .map_err(|e| AssembleError::Options(format!("sample period: {e}")))?;
     sc.check_work(o.dt, o.sample)
         .map_err(|e| AssembleError::Options(format!("{}: {e}", sc.file.display())))?;
+    Ok(timing)
+}
+
+/// The whole run of `sc` with options `o`: plant, driver, environment and timing.
+pub fn run(sc: &Scenario, o: &RunOptions) -> Result<Run, AssembleError> {
+    let timing = checked_timing(sc, o)?;
     let driver = driver(sc, o.controller, o.dt)?;
     Ok(Run::new(
         plant_with(sc, o.plant, o.plant_use())?,
@@ -666,10 +672,7 @@ pub fn commanded_run(
     sc: &Scenario,
     o: &RunOptions,
 ) -> Result<Run<ClosedLoopDriver>, AssembleError> {
-    let timing = RunTiming::new(sc.duration, o.dt, o.sample)
-        .map_err(|e| AssembleError::Options(format!("sample period: {e}")))?;
-    sc.check_work(o.dt, o.sample)
-        .map_err(|e| AssembleError::Options(format!("{}: {e}", sc.file.display())))?;
+    let timing = checked_timing(sc, o)?;
     let Some(cl) = sc.closed_loop() else {
         return Err(AssembleError::Options(format!(
             "{}: an open-loop scenario has no controller to command",
@@ -692,10 +695,7 @@ pub fn run_with_controller(
     o: &RunOptions,
     controller: Box<dyn uosl_controllers::Controller>,
 ) -> Result<Run, AssembleError> {
-    let timing = RunTiming::new(sc.duration, o.dt, o.sample)
-        .map_err(|e| AssembleError::Options(format!("sample period: {e}")))?;
-    sc.check_work(o.dt, o.sample)
-        .map_err(|e| AssembleError::Options(format!("{}: {e}", sc.file.display())))?;
+    let timing = checked_timing(sc, o)?;
     if sc.closed_loop().is_none() {
         return Err(AssembleError::Options(format!(
             "{}: an open-loop scenario has no controller to replace",

@@ -793,6 +793,7 @@ impl PySimulator {
                 "step: the scenario's controllers fly a builtin=True Simulator: call fly(steps)",
             ));
         }
+        self.check_not_ended("step")?;
         if let SimRun::Team(run, actions) = &mut self.run {
             let n = run.plant.vehicles();
             let rows: Vec<[f64; 4]> = match (&rotor_thrusts, collective, body_torque) {
@@ -827,11 +828,6 @@ impl PySimulator {
                     "rotor_thrusts[{i}]: not finite"
                 )));
             }
-            if self.ended {
-                return Err(PyValueError::new_err(
-                    "step: the run was written and has ended (reset() starts it again)",
-                ));
-            }
             *actions.lock().unwrap_or_else(|e| e.into_inner()) = rows;
             return match self.recording.as_mut() {
                 Some(Recording::Team(r)) => run.step_recorded(&mut |s| r.record(s)),
@@ -854,7 +850,6 @@ impl PySimulator {
                 ))
             }
         };
-        self.check_not_ended("step")?;
         let SimRun::One(run) = &mut self.run else {
             unreachable!("a team and a builtin run are stepped above");
         };
@@ -888,7 +883,7 @@ impl PySimulator {
     /// Simulator): `uosl simulate`'s run, bit for bit, until a `load_position` is given. A
     /// `load_position` [m, NED] then holds from this step on: the controllers fly the load to it
     /// and keep it there at rest (their position loop, docs/ros.md 3), yaw and the rest still
-    /// the scenario's. Runs in Rust, without the GIL's per-step cost.
+    /// the scenario's. Runs in Rust, without the GIL's per-step cost; at most to the run's end.
     #[pyo3(signature = (steps, load_position=None))]
     fn fly(&mut self, steps: u64, load_position: Option<[f64; 3]>) -> PyResult<()> {
         self.check_not_ended("fly")?;
@@ -904,6 +899,12 @@ impl PySimulator {
                 )));
             }
             run.driver.load_position_hold = Some(nalgebra::Vector3::from(p));
+        }
+        let (at, end) = (run.step_index(), run.timing.steps);
+        if steps > end - at.min(end) {
+            return Err(PyValueError::new_err(format!(
+                "steps: {steps} from step {at} pass the run's end at step {end} (its duration)"
+            )));
         }
         for _ in 0..steps {
             step_one(run, self.recording.as_mut())?;

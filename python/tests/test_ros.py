@@ -205,6 +205,9 @@ def test_the_scenarios_own_controllers_fly_it_as_the_cli_does(tmp_path):
     assert (tmp_path / "py" / "plots" / "swing.png").is_file()
     with pytest.raises(ValueError, match="written"):
         sim.fly(1)
+    fresh = uosl.Simulator(sc, plant="analytic", builtin=True)
+    with pytest.raises(ValueError, match="pass the run's end at step 2000"):
+        fresh.fly(2001)
 
 
 def test_a_commanded_load_position_is_flown_to_and_held():
@@ -445,6 +448,25 @@ def test_the_markers_draw_the_ground_and_the_obstacles():
     assert "x: 0.0" in position and "y: 3.88" in position and "z: 0.25" in position, position
     scale = platform[platform.index("scale:"):platform.index("color:")]
     assert "x: 1.0" in scale and "y: 1.0" in scale and "z: 0.5" in scale, scale
+
+
+def test_a_run_that_diverges_is_an_error_and_writes_nothing(tmp_path):
+    """Rotors 1 and 3 at full thrust, 2 and 4 off, flip hover_swing's UAV: the analytic plant
+    leaves its domain at 0.416 s (pitch past -90°). The node says so and exits 1, and writes no
+    output directory, as `uosl simulate` writes none for a run that diverged."""
+    pytest.importorskip("rclpy")
+    env = _env(100 + (os.getpid() + 61) % 100)
+    top = uosl.load_scenario(SCENARIO).vehicle["max_rotor_thrust"]
+    commander, _ = _commander(tmp_path, env, 1, [[top, 0.0, top, 0.0]])
+    node = subprocess.run(
+        [sys.executable, "-m", "uosl.ros", str(SCENARIO), "--plant", "analytic", "--lockstep",
+         "--timeout", "30", "--out", str(tmp_path / "ros")],
+        env=env, cwd=ROOT, capture_output=True, text=True, timeout=120,
+    )
+    commander.communicate(timeout=120)
+    assert node.returncode == 1, node.stdout + node.stderr
+    assert "left the model's domain at t = 0.4160 s" in node.stderr, node.stderr
+    assert not (tmp_path / "ros").exists()
 
 
 @pytest.mark.parametrize(

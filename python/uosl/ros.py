@@ -45,7 +45,8 @@ wrong period. Without ``--lockstep`` the node runs free at ``--rate`` times real
 and reads commands at ``--publish-hz`` of sim time, and takes commands as they come.
 
 An unknown command form, or a remapping (``--ros-args -r``) of a topic the node does not have,
-is an error at start (exit 2), as is a bad scenario.
+is an error at start (exit 2), as is a bad scenario. A run that diverges is an error (exit 1)
+and writes no ``--out``, as ``uosl simulate`` writes none.
 """
 
 from __future__ import annotations
@@ -58,7 +59,7 @@ import time
 import numpy as np
 
 from . import frames
-from . import ConfigError, Simulator, load_scenario
+from . import ConfigError, SimulationError, Simulator, load_scenario
 
 COMMANDS = ("rotor_thrusts", "wrench", "load_position")
 COMMAND_SIZE = {"rotor_thrusts": 4, "wrench": 4, "load_position": 3}
@@ -448,7 +449,7 @@ def _fly(a, sc, sim, node, form, command_type) -> int:
     # Commands land in this queue. Free-running, an executor spins the node on a thread of its
     # own, so the loop pays nothing to look for them; in lockstep the loop spins it while it
     # waits (a second thread there only adds its handoffs to the round trip: 1.26 ms a period
-    # against 1.12).
+    # against 0.80).
     inbox: queue.SimpleQueue = queue.SimpleQueue()
     for i in range(n):
         node.create_subscription(command_type, names[f"cmd{i}"],
@@ -563,14 +564,23 @@ def _fly(a, sc, sim, node, form, command_type) -> int:
             f"{steps * sc.dt / wall:.2f}x real time, {wall / periods * 1e6:.1f} us a period"
         )
     except TimeoutError as e:
+        # What ran is whole: written below.
         log.error(str(e))
         status = 3
+    except KeyboardInterrupt:
+        # Stopped by hand: what ran is whole, and written below.
+        log.warning(f"interrupted at t = {sim.time:.3f} s")
+        status = 130
+    except SimulationError as e:
+        # A run that diverged is not written, as `uosl simulate` writes none.
+        log.error(f"{a.scenario}: {e}")
+        return 1
     finally:
         executor.shutdown(timeout_sec=1.0)
         if spinner is not None:
             spinner.join(timeout=1.0)
-        if a.out is not None:
-            sim.write(a.out, rrd=a.rrd)
+    if a.out is not None:
+        sim.write(a.out, rrd=a.rrd)
     return status
 
 

@@ -109,13 +109,10 @@ impl TeamRun {
         &mut self,
         record: &mut dyn FnMut(TeamSample) -> anyhow::Result<()>,
     ) -> Result<(), SimError> {
-        let k = self.k;
-        let states = self.prepare(k);
-        if k.is_multiple_of(self.timing.sample_every) {
-            record(self.sample(k, states)).map_err(SimError::Recorder)?;
-        }
+        // The data path of this step, and its sample, are those of a run that ended here.
+        self.record_end(record)?;
         self.plant.step(&self.input, self.timing.dt)?;
-        self.k = k + 1;
+        self.k += 1;
         Ok(())
     }
 
