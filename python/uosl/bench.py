@@ -163,7 +163,8 @@ def run(plants=("analytic", "rapier"), sizes=(16, 64, 256), min_s: float = 1.0, 
 
 def ros_rows(domain: int = 91) -> list[dict]:
     """The ROS 2 node's cost (needs rclpy, ``pip install "./python[ros]"``): its free-running
-    real-time factor on E3 (flight_L012, analytic, the built-in controller, as fast as it goes)
+    real-time factor on E3 (flight_L012, analytic, the scenario's own controllers flown in Rust
+    by ``--command load_position`` with no command sent, as fast as it goes)
     and the lockstep round trip per control period with the example PD controller in another
     process (hover_swing, analytic), each less the processes' start (a run of one period)."""
     import subprocess
