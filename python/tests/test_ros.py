@@ -243,6 +243,7 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray
 from uosl.ros import answer_layout
 out, n, values = sys.argv[1], int(sys.argv[2]), json.loads(sys.argv[3])
+bad_first = sys.argv[4:] == ["bad-first"]  # a NaN command before each good one
 rclpy.init()
 # On sim time: this node's clock follows the uosl node's /clock.
 node = rclpy.create_node("uosl_test_commander",
@@ -256,6 +257,11 @@ def on_odom(m, i):
         return  # the same state again while the node waits: answered already
     while cmds[i].get_subscription_count() == 0:
         time.sleep(0.001)
+    if bad_first:
+        b = Float64MultiArray()
+        b.data = [float("nan")] + [float(x) for x in values[i][1:]]
+        answer_layout(b.layout, m.header.stamp)
+        cmds[i].publish(b)
     c = Float64MultiArray()
     c.data = [float(x) for x in values[i]]
     answer_layout(c.layout, m.header.stamp)
@@ -282,12 +288,12 @@ json.dump({"odom": heard, "imu": imus, "clock_ns": node.get_clock().now().nanose
 """
 
 
-def _commander(tmp_path, env, n, values):
+def _commander(tmp_path, env, n, values, *extra):
     script = tmp_path / "commander.py"
     script.write_text(COMMANDER)
     out = tmp_path / "commanded.json"
     proc = subprocess.Popen(
-        [sys.executable, str(script), str(out), str(n), json.dumps(values)],
+        [sys.executable, str(script), str(out), str(n), json.dumps(values), *extra],
         env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )
     return proc, out
@@ -448,6 +454,34 @@ def test_the_markers_draw_the_ground_and_the_obstacles():
     assert "x: 0.0" in position and "y: 3.88" in position and "z: 0.25" in position, position
     scale = platform[platform.index("scale:"):platform.index("color:")]
     assert "x: 1.0" in scale and "y: 1.0" in scale and "z: 0.5" in scale, scale
+
+
+def test_a_refused_command_is_logged_and_the_last_valid_one_holds(tmp_path):
+    """Each state is answered first with a NaN, then with the good thrusts: every NaN is
+    refused with a warning naming cmd.data[0], and the run is the one the good thrusts alone
+    fly (the in-process Simulator's, byte for byte)."""
+    pytest.importorskip("rclpy")
+    env = _env(100 + (os.getpid() + 67) % 100)
+    sc = uosl.load_scenario(SCENARIO, set={"duration": 0.2})
+    good = [sc.vehicle["hover_rotor_thrust"] * f for f in (1.01, 0.99, 1.0, 1.0)]
+    commander, _ = _commander(tmp_path, env, 1, [good], "bad-first")
+    node = subprocess.run(
+        [sys.executable, "-m", "uosl.ros", str(SCENARIO), "--plant", "analytic", "--lockstep",
+         "--timeout", "30", "--set", "duration=0.2", "--out", str(tmp_path / "ros")],
+        env=env, cwd=ROOT, capture_output=True, text=True, timeout=120,
+    )
+    commander.communicate(timeout=120)
+    assert node.returncode == 0, node.stdout + node.stderr
+    refused = node.stderr.count(
+        "/uosl/vehicle0/cmd: refused: cmd.data[0]: not a finite number; the last valid command holds"
+    )
+    assert refused == 200, node.stderr[-2000:]
+    sim = uosl.Simulator(sc, plant="analytic", record=True)
+    for _ in range(200):
+        sim.step(rotor_thrusts=good)
+    sim.write(tmp_path / "in_process")
+    ros = (tmp_path / "ros" / "trajectory.csv").read_bytes()
+    assert ros == (tmp_path / "in_process" / "trajectory.csv").read_bytes()
 
 
 def test_a_run_that_diverges_is_an_error_and_writes_nothing(tmp_path):
