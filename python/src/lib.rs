@@ -203,6 +203,14 @@ fn vehicle_dict<'py>(py: Python<'py>, p: &uosl::model::Params) -> PyResult<Bound
     Ok(d)
 }
 
+/// Checks that `path` may be an output directory (`uosl simulate --out`'s rules: absent, empty,
+/// or one uosl wrote), before a long run; a `ConfigError` naming it and the reason if not.
+#[pyfunction]
+fn check_output_dir(path: PathBuf) -> PyResult<()> {
+    uosl::record::output::OutputDir::check(&path)
+        .map_err(|e| ConfigError::new_err(format!("out: {e:#}")))
+}
+
 /// Loads and validates a scenario file, with `--set`-style edits `(key, toml_text)` applied
 /// first; a bad file is a `ConfigError` naming the file, the field and the reason.
 #[pyfunction]
@@ -1647,6 +1655,7 @@ mod bundled {
 #[pymodule]
 fn _uosl(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(load_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(check_output_dir, m)?)?;
     m.add_function(wrap_pyfunction!(controller_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_class::<PyScenario>()?;

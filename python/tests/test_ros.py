@@ -511,6 +511,7 @@ def test_a_run_that_diverges_is_an_error_and_writes_nothing(tmp_path):
         (["--command", "thrust"], "argument --command: invalid choice: 'thrust'"),
         (["--set", "duration=-1"], "duration"),
         (["--rrd", "/tmp/x.rrd"], "--rrd /tmp/x.rrd: the node writes its recordings with --out"),
+        (["--out", str(ROOT / "python")], "was not written by uosl (it has no manifest.json)"),
     ],
 )
 def test_a_bad_start_is_a_named_error(tmp_path, args, words):

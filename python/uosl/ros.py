@@ -60,6 +60,7 @@ import numpy as np
 
 from . import frames
 from . import ConfigError, SimulationError, Simulator, load_scenario
+from ._uosl import check_output_dir
 
 COMMANDS = ("rotor_thrusts", "wrench", "load_position")
 COMMAND_SIZE = {"rotor_thrusts": 4, "wrench": 4, "load_position": 3}
@@ -389,6 +390,8 @@ def main(argv=None) -> int:
     a, sets, ros_args = _parse(sys.argv[1:] if argv is None else argv)
     try:
         sc = load_scenario(a.scenario, set=sets)
+        if a.out is not None:
+            check_output_dir(a.out)  # before the run, as `uosl simulate` checks it
     except ConfigError as e:
         return _fail(str(e))
     n = len(sc.vehicles)
@@ -580,7 +583,10 @@ def _fly(a, sc, sim, node, form, command_type) -> int:
         if spinner is not None:
             spinner.join(timeout=1.0)
     if a.out is not None:
-        sim.write(a.out, rrd=a.rrd)
+        try:
+            sim.write(a.out, rrd=a.rrd)
+        except (ConfigError, SimulationError, ValueError) as e:
+            return _fail(str(e))
     return status
 
 

@@ -177,12 +177,10 @@ pub(crate) fn alive(pid: u32) -> bool {
 }
 
 impl OutputDir {
-    /// Starts writing `dest`. It may not exist, be empty, or be an earlier complete uosl output
-    /// (which is replaced as a whole when this one completes); anything else is refused, so no
-    /// run deletes what it did not create. Temporary directories of dead uosl processes beside
-    /// it are removed.
-    pub fn create(dest: &Path) -> Result<Self> {
-        let lock = OutputLock::take(dest)?;
+    /// Whether `dest` may be an output directory: absent, empty, or one uosl wrote (with its
+    /// manifest); not a symbolic link, not a file. What [`OutputDir::create`] checks first, for
+    /// a caller that must know before a long run (the ROS node's `--out`).
+    pub fn check(dest: &Path) -> Result<()> {
         if let Ok(m) = std::fs::symlink_metadata(dest) {
             if m.file_type().is_symlink() {
                 bail!(
@@ -209,6 +207,16 @@ impl OutputDir {
                 );
             }
         }
+        Ok(())
+    }
+
+    /// Starts writing `dest`. It may not exist, be empty, or be an earlier complete uosl output
+    /// (which is replaced as a whole when this one completes); anything else is refused, so no
+    /// run deletes what it did not create. Temporary directories of dead uosl processes beside
+    /// it are removed.
+    pub fn create(dest: &Path) -> Result<Self> {
+        let lock = OutputLock::take(dest)?;
+        Self::check(dest)?;
         let name = dest
             .file_name()
             .and_then(|n| n.to_str())
