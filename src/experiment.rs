@@ -469,11 +469,6 @@ impl SteppedRecording {
         Ok(out)
     }
 
-    /// The samples on the grid so far.
-    pub fn samples(&self) -> &[crate::record::Sample] {
-        &self.trajectory.samples
-    }
-
     /// Writes the run into `dir` as [`run_recorded`] does: `trajectory.csv`, `metrics.json`
     /// (labelled `label`), the `.rrd` where asked (at `rrd`, as `uosl simulate --rrd` places
     /// it, else `dir/run.rrd`) and `plots/` where asked. Once: the `.rrd` is finished by the
