@@ -270,8 +270,8 @@ def on_odom(m, i):
     heard[i].append((t, [p.x, p.y, p.z], [q.x, q.y, q.z, q.w]))
 def on_imu(m, i):
     t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
-    q, w = m.orientation, m.angular_velocity
-    imus[i].append((t, [q.x, q.y, q.z, q.w], [w.x, w.y, w.z]))
+    q, w, f = m.orientation, m.angular_velocity, m.linear_acceleration
+    imus[i].append((t, [q.x, q.y, q.z, q.w], [w.x, w.y, w.z], [f.x, f.y, f.z]))
 for i in range(n):
     node.create_subscription(Odometry, f"/uosl/vehicle{i}/odom", lambda m, i=i: on_odom(m, i), 10)
     node.create_subscription(Imu, f"/uosl/vehicle{i}/imu", lambda m, i=i: on_imu(m, i), 1000)
@@ -411,7 +411,7 @@ def test_the_imu_is_the_sensor_stage(tmp_path):
     )
     assert node.returncode == 0, node.stdout + node.stderr
     commander.communicate(timeout=120)
-    imus = {round(t, 9): (np.array(q), np.array(w)) for t, q, w in json.loads(heard_file.read_text())["imu"]["0"]}
+    imus = {round(t, 9): (np.array(q), np.array(w)) for t, q, w, _ in json.loads(heard_file.read_text())["imu"]["0"]}
     sim = uosl.Simulator(sc, plant="analytic", builtin=True)
     rate_hz = sc.rate_hz or 1.0 / sc.dt
     every = round(1.0 / (rate_hz * sc.dt))
@@ -456,6 +456,20 @@ def test_the_markers_draw_the_ground_and_the_obstacles():
     assert "x: 1.0" in scale and "y: 1.0" in scale and "z: 0.5" in scale, scale
 
 
+def _specific_force_flu(sim, thrusts, steps, m_q):
+    """``steps`` plant steps of ``sim`` with ``thrusts``, and the UAV's specific force over them
+    by Newton's law (the mean of each step's trapezoid of the thrust's direction and the plant's
+    mean cable pull over the step), in FLU at the end."""
+    up = np.array([0.0, 0.0, -sum(thrusts)])
+    total = np.zeros(3)
+    for _ in range(steps):
+        r0 = uosl.frames.rotation_from_euler(*sim.state["q"][3:6])
+        sim.step(rotor_thrusts=thrusts)
+        r1 = uosl.frames.rotation_from_euler(*sim.state["q"][3:6])
+        total += (0.5 * (r0 + r1) @ up - sim.state["cable_force"]) / m_q
+    return uosl.frames.frd_to_flu(r1.T @ (total / steps))
+
+
 def test_a_refused_command_is_logged_and_the_last_valid_one_holds(tmp_path):
     """Each state is answered first with a NaN, then with the good thrusts: every NaN is
     refused with a warning naming cmd.data[0], and the run is the one the good thrusts alone
@@ -464,7 +478,7 @@ def test_a_refused_command_is_logged_and_the_last_valid_one_holds(tmp_path):
     env = _env(100 + (os.getpid() + 67) % 100)
     sc = uosl.load_scenario(SCENARIO, set={"duration": 0.2})
     good = [sc.vehicle["hover_rotor_thrust"] * f for f in (1.01, 0.99, 1.0, 1.0)]
-    commander, _ = _commander(tmp_path, env, 1, [good], "bad-first")
+    commander, heard_file = _commander(tmp_path, env, 1, [good], "bad-first")
     node = subprocess.run(
         [sys.executable, "-m", "uosl.ros", str(SCENARIO), "--plant", "analytic", "--lockstep",
          "--timeout", "30", "--set", "duration=0.2", "--out", str(tmp_path / "ros")],
@@ -477,11 +491,55 @@ def test_a_refused_command_is_logged_and_the_last_valid_one_holds(tmp_path):
     )
     assert refused == 200, node.stderr[-2000:]
     sim = uosl.Simulator(sc, plant="analytic", record=True)
-    for _ in range(200):
-        sim.step(rotor_thrusts=good)
+    # The IMU's specific force against Newton's law for the UAV, an independent closed form:
+    # f = (thrust + cable pull) / m_q, its mean over each period (the thrust's direction by the
+    # trapezoid of the period's two ends, the cable's pull as the plant's mean over the step),
+    # in the body frame at the period's end as the node rotates it. Measured within 5.7e-6
+    # m/s²; 1e-4 m/s² is 1e-5 g.
+    imus = {round(t, 9): np.array(f) for t, _, _, f in json.loads(heard_file.read_text())["imu"]["0"]}
+    m_q = sc.vehicle["uav_mass"]
+    worst = 0.0
+    for k in range(200):
+        want = _specific_force_flu(sim, good, 1, m_q)
+        if k > 0:  # the first state has no interval before it
+            worst = max(worst, np.max(np.abs(imus[round(sim.time, 9)] - want)))
+    assert worst < 1e-4, worst
     sim.write(tmp_path / "in_process")
     ros = (tmp_path / "ros" / "trajectory.csv").read_bytes()
     assert ros == (tmp_path / "in_process" / "trajectory.csv").read_bytes()
+
+
+def test_the_free_running_imu_averages_over_its_publish_period(tmp_path):
+    """Free-running, the state goes out every 10 ms of sim time (10 control periods): the IMU's
+    specific force is the mean over those 10 ms, by Newton's law as above, within 1e-4 m/s² at
+    every stamp a subscriber heard (measured 3.7e-5 at 1 s, growing with the open-loop hover's
+    drift from 5e-6 at the start: the closed form's trapezoids; dividing by the control period
+    instead would be 10 times the acceleration off)."""
+    pytest.importorskip("rclpy")
+    env = _env(100 + (os.getpid() + 83) % 100)
+    sc = uosl.load_scenario(SCENARIO, set={"duration": 1.0})
+    hover = [sc.vehicle["hover_rotor_thrust"]] * 4
+    commander, heard_file = _commander(tmp_path, env, 1, [hover])
+    time.sleep(1.0)
+    node = subprocess.run(
+        [sys.executable, "-m", "uosl.ros", str(SCENARIO), "--plant", "analytic", "--rate", "1.0",
+         "--set", "duration=1.0"],
+        env=env, cwd=ROOT, capture_output=True, text=True, timeout=120,
+    )
+    assert node.returncode == 0, node.stdout + node.stderr
+    commander.communicate(timeout=120)
+    imus = {round(t, 9): np.array(f) for t, _, _, f in json.loads(heard_file.read_text())["imu"]["0"]}
+    sim = uosl.Simulator(sc, plant="analytic")
+    m_q = sc.vehicle["uav_mass"]
+    worst, matched = 0.0, 0
+    for _ in range(100):
+        want = _specific_force_flu(sim, hover, 10, m_q)
+        heard = imus.get(round(sim.time, 9))
+        if heard is not None:
+            worst = max(worst, np.max(np.abs(heard - want)))
+            matched += 1
+    assert matched >= 50, matched
+    assert worst < 1e-4, worst
 
 
 def test_a_run_that_diverges_is_an_error_and_writes_nothing(tmp_path):

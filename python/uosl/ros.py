@@ -18,7 +18,7 @@ each vehicle ``i`` (``vehicle0`` alone, or one per ``[[vehicles]]`` entry of a t
   load [N], ENU;
 * ``/uosl/vehicle<i>/imu`` (sensor_msgs/Imu): orientation and angular velocity from the
   scenario's sensors (their noise, rates and delays; a team's vehicles have perfect state), the
-  specific force from the true acceleration over the control period, in FLU;
+  specific force from the true acceleration since the last published state, in FLU;
 * ``/uosl/load/odom`` (nav_msgs/Odometry of the load);
 * ``/uosl/markers`` (visualization_msgs/MarkerArray): each UAV, its rotors and its cable, the
   load, and the ground and the obstacles where the scenario has them.
@@ -214,7 +214,7 @@ class _Publisher:
     """Everything the node publishes, from the Simulator's state at one stamp. Its messages are
     made once and refilled (making a ROS message in Python costs more than filling one)."""
 
-    def __init__(self, node, sc, sim, period_s: float, markers_every: int):
+    def __init__(self, node, sc, sim, markers_every: int):
         from geometry_msgs.msg import Point, Vector3Stamped
         from nav_msgs.msg import Odometry
         from rosgraph_msgs.msg import Clock
@@ -222,7 +222,7 @@ class _Publisher:
         from std_msgs.msg import Float64MultiArray
         from visualization_msgs.msg import Marker, MarkerArray
 
-        self.sim, self.period_s = sim, period_s
+        self.sim = sim
         self.n = n = sim.vehicles
         self.vehicles = sc.vehicles
         self.point = Point
@@ -296,8 +296,8 @@ class _Publisher:
         self.marker_msg.markers = self.all_markers
         self.markers_every = max(1, markers_every)
         self.published = 0
-        # Each vehicle's true velocity at the last period's state and its acceleration since
-        # (for the IMU's specific force).
+        # Each vehicle's true velocity at the last published state, and its acceleration over
+        # the interval before it (for the IMU's specific force).
         self.last_velocity = [None] * n
         self.acceleration = [np.zeros(3) for _ in range(n)]
         self.last_t = None
@@ -314,6 +314,7 @@ class _Publisher:
         # Sensors for one vehicle; a team's vehicles have perfect state.
         estimate = None if self.n > 1 else self.sim.estimate
         new_period = self.last_t != t
+        since = None if self.last_t is None or not new_period else t - self.last_t
         self.last_t = t
         _stamp(self.clock_msg.clock, t)
         self.clock.publish(self.clock_msg)
@@ -337,12 +338,13 @@ class _Publisher:
             _set_xyz(v.vector, frames.ned_to_enu(forces[i]))
             self.tension[i].publish(v)
             # The IMU: the sensors' attitude and rates; the specific force from the true
-            # acceleration over the last control period, f = Rᵀ (a − g e3), in FLU.
+            # acceleration since the last published state (the control period in lockstep),
+            # f = Rᵀ (a − g e3), in FLU.
             r_true = frames.rotation_from_euler(*q[3:6])
             vel = np.asarray(qdot[0:3], dtype=float)
-            if new_period:  # a new period's state (not the same one published again)
-                if self.last_velocity[i] is not None:
-                    self.acceleration[i] = (vel - self.last_velocity[i]) / self.period_s
+            if new_period:  # a new state (not the same one published again)
+                if since is not None and since > 0.0:
+                    self.acceleration[i] = (vel - self.last_velocity[i]) / since
                 self.last_velocity[i] = vel
             specific = r_true.T @ (self.acceleration[i] - self.gravity[i])
             if estimate is not None:
@@ -447,7 +449,7 @@ def _fly(a, sc, sim, node, form, command_type) -> int:
     # at --markers-hz of sim time (a display needs no more).
     chunk = every if a.lockstep else every * max(1, round(1.0 / (a.publish_hz * every * sc.dt)))
     markers_every = max(1, round(1.0 / (a.markers_hz * chunk * sc.dt)))
-    out = _Publisher(node, sc, sim, every * sc.dt, markers_every)
+    out = _Publisher(node, sc, sim, markers_every)
     names = topics(n)
     # Commands land in this queue. Free-running, an executor spins the node on a thread of its
     # own, so the loop pays nothing to look for them; in lockstep the loop spins it while it
