@@ -999,8 +999,7 @@ impl PySimulator {
                 SimRun::One(r) => uosl::episode::estimate_now(r),
                 SimRun::Builtin(r) => {
                     let (k, t) = (r.step_index(), r.time());
-                    let (state, cable) = (r.plant.state(), r.plant.cable());
-                    r.driver.sensors.observe(k, t, &state, cable)
+                    r.driver.sensors.observe_plant(k, t, r.plant.as_ref())
                 }
                 SimRun::Team(..) => return Err(PyValueError::new_err(
                     "estimate: a team's vehicles have perfect state feedback here: read `state`",

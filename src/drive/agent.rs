@@ -88,7 +88,8 @@ pub struct AgentDriver {
     max_rotor_thrust: f64,
     /// The reference (the agent's task).
     pub reference: ReferenceProfile,
-    sensors: StepSensors,
+    /// What the agent and the tick see, measured once per plant step.
+    pub sensors: StepSensors,
     control_every: u64,
     dt: f64,
     held: Option<Command>,
@@ -135,18 +136,6 @@ impl AgentDriver {
     /// The next action, in physical units; it takes effect at the next tick.
     pub fn set_action(&mut self, action: [f64; 4]) {
         self.action = action;
-    }
-
-    /// The sensors' estimate at step `k` (time `t`) of `state`: measured the first time step `k`
-    /// asks, then the same estimate for the tick.
-    pub fn observe(
-        &mut self,
-        k: u64,
-        t: f64,
-        state: &State,
-        cable: Option<CableReport>,
-    ) -> Estimate {
-        self.sensors.observe(k, t, state, cable)
     }
 
     /// The command for the held action at a tick at `t` with estimate `e`.
@@ -197,7 +186,7 @@ impl Driver for AgentDriver {
         state: &State,
         cable: Option<CableReport>,
     ) -> ([f64; 4], Option<Command>) {
-        let e = self.observe(k, t, state, cable);
+        let e = self.sensors.observe(k, t, state, cable);
         if k.is_multiple_of(self.control_every) || self.held.is_none() {
             self.held = Some(self.command(t, &e));
         }

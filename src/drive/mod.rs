@@ -146,6 +146,12 @@ impl StepSensors {
             }
         }
     }
+
+    /// [`StepSensors::observe`] of `plant` as it is, at step `k` (time `t`): the estimate a
+    /// run's next tick will see, for an observer outside the loop.
+    pub fn observe_plant(&mut self, k: u64, t: f64, plant: &dyn crate::plant::Plant) -> Estimate {
+        self.observe(k, t, &plant.state(), plant.cable())
+    }
 }
 
 /// Closed-loop driver: every `control_every` steps the true state goes through the sensors

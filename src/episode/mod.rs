@@ -393,9 +393,7 @@ impl Episode {
 /// the next tick reuses it).
 pub fn estimate_now(run: &mut Run<AgentDriver>) -> Estimate {
     let (k, t) = (run.step_index(), run.time());
-    let state = run.plant.state();
-    let cable = run.plant.cable();
-    run.driver.observe(k, t, &state, cable)
+    run.driver.sensors.observe_plant(k, t, run.plant.as_ref())
 }
 
 /// Many independent episodes stepped together, in parallel, with gymnasium's next-step
