@@ -339,7 +339,7 @@ class _Publisher:
             self.tension[i].publish(v)
             # The IMU: the sensors' attitude and rates; the specific force from the true
             # acceleration since the last published state (the control period in lockstep),
-            # f = Rᵀ (a − g e3), in FLU.
+            # f = Rᵀ (a − g e3), in FLU (docs/ros.md 2).
             r_true = frames.rotation_from_euler(*q[3:6])
             vel = np.asarray(qdot[0:3], dtype=float)
             if new_period:  # a new state (not the same one published again)
